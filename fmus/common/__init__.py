@@ -1,0 +1,1 @@
+"""Shared runtime pieces of the FMUs: the slave base class and fixed-step integrators."""

@@ -1,0 +1,198 @@
+"""Shared FMU layer of the seed 001 adaptive fuzzy controllers (FFB and the FB baseline).
+
+The mathematics lives in ``controllers.adaptive_fuzzy``; this class only maps FMI
+variables to it. Sampling: each ``do_step(t, h)`` first integrates the update laws
+(25)-(26) over ``[t, t + h]`` with the signals sampled at ``t`` (explicit Euler with
+projection), then samples the inputs and computes the control for the next interval.
+With the plant stepped before the controller (Gauss-Seidel), this is the usual
+sampled-data loop ``u_k = k(y_k)`` with no extra delay.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers import (
+    AdaptiveFuzzyConfig,
+    AdaptiveFuzzyController,
+    ControllerError,
+    GaussianPartition,
+    ParameterError,
+    ProductRuleBase,
+)
+from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, nonnegative, positive
+
+__all__ = ["AdaptiveFuzzySlave"]
+
+
+def _spd(a: np.ndarray) -> bool:
+    a = np.asarray(a, dtype=float)
+    return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
+
+
+class AdaptiveFuzzySlave(FuzzySlave):
+    """Adaptive fuzzy controller FMU for ``x'' = f(x) + G(x) u + w``, ``x`` in R^M.
+
+    Class attributes fix the structure (sizes cannot change after the build):
+
+    Attributes
+    ----------
+    M : int
+        Number of outputs/inputs of the plant.
+    MODE : {"ffb", "fb"}
+        Premises on the desired commands (FFB) or on the state (FB).
+    PARTITIONS : tuple of (centers, sigma)
+        Default Gaussian partition of each premise, in the order
+        ``[z_1 .. z_2M]`` = ``[xd; xd']`` (FFB) or ``[x; x']`` (FB).
+    X_UNIT, U_UNIT : str
+        Units of the controlled variable and of the control.
+    """
+
+    M: ClassVar[int] = 1
+    MODE: ClassVar[str] = "ffb"
+    PARTITIONS: ClassVar[tuple[tuple[tuple[float, ...], float], ...]] = ()
+    X_UNIT: ClassVar[str] = "rad"
+    U_UNIT: ClassVar[str] = "N"
+    DEFAULTS: ClassVar[dict[str, Any]] = {}
+
+    def declare(self) -> None:
+        m = self.M
+        d = {
+            "Lam": 2.0 * np.eye(m),
+            "K": 20.0 * np.eye(m),
+            "psi": 1.0,
+            "rho2": 0.5,
+            "gamma_f": 10.0,
+            "gamma_g": 1.0,
+            "theta_bar_f": 1e4,
+            "eps_f": 1e3,
+            "theta_bar_g": 1e3,
+            "eps_g": 1e2,
+            "g_min": 0.5,
+            "G0": 1.5 * np.eye(m),
+        }
+        d.update(self.DEFAULTS)
+        xu, uu = self.X_UNIT, self.U_UNIT
+        self.parameter("Lam", d["Lam"], "1/s", "error-surface slope Lambda in s = e' + Lambda e")
+        self.parameter("K", d["K"], f"{uu}.s/{xu}", "H-infinity gain K (LMI design)")
+        self.parameter("psi", d["psi"], "1", "nonlinear damping gain psi (u_damp = psi |eo|^2 s)",
+                       check=nonnegative)
+        self.parameter("rho2", d["rho2"], "1", "fuzzy-parameter-error attenuation rho2 (Corollary)",
+                       check=nonnegative)
+        self.parameter("gamma_f", d["gamma_f"], "1", "adaptation gain of f_hat, gamma_f",
+                       check=nonnegative)
+        self.parameter("gamma_g", d["gamma_g"], "1", "adaptation gain of G_hat, gamma_g",
+                       check=nonnegative)
+        self.parameter("theta_bar_f", d["theta_bar_f"], "1",
+                       "projection bound on tr(theta_f^T theta_f)", check=positive)
+        self.parameter("eps_f", d["eps_f"], "1", "smooth-projection band of theta_f", check=positive)
+        self.parameter("theta_bar_g", d["theta_bar_g"], "1",
+                       "projection bound on tr(theta_g^T theta_g)", check=positive)
+        self.parameter("eps_g", d["eps_g"], "1", "smooth-projection band of theta_g", check=positive)
+        self.parameter("g_min", d["g_min"], "1", "lower bound on lambda_min(G_hat)", check=positive)
+        self.parameter("G0", d["G0"], "1", "initial estimate of the input matrix G_hat(0)")
+        premise = "xd" if self.MODE == "ffb" else "x"
+        for i, (centers, sigma) in enumerate(self.PARTITIONS):
+            self.parameter(f"z{i + 1}_centers", np.array(centers, dtype=float), "1",
+                           f"centres of the fuzzy sets on premise z{i + 1} ({premise}-based)")
+            self.parameter(f"z{i + 1}_sigma", float(sigma), "1",
+                           f"width of the Gaussian sets on premise z{i + 1}", check=positive)
+        inputs = [("xd", xu, "desired command xd"),
+                  ("xd_dot", f"{xu}/s", "desired rate xd'"),
+                  ("xd_ddot", f"{xu}/s2", "desired acceleration xd''"),
+                  ("x", xu, "measured output x"),
+                  ("x_dot", f"{xu}/s", "measured rate x'")]
+        for name, unit, desc in inputs:
+            self.input(name, np.zeros(m), unit, desc)
+        deps = tuple(n for name, _, _ in inputs for n in self.input_names(name))
+        outputs = [("u", uu, "control u = u_ff + u_hinf + u_damp"),
+                   ("u_ff", uu, "feedforward fuzzy compensator"),
+                   ("u_hinf", uu, "H-infinity term K s"),
+                   ("u_damp", uu, "nonlinear damper"),
+                   ("e", xu, "tracking error e = xd - x"),
+                   ("s", f"{xu}/s", "auxiliary error s = e' + Lambda e")]
+        for name, unit, desc in outputs:
+            self.output(name, np.zeros(m), unit, desc, depends_on=deps)
+        self.output("theta_f_norm", 0.0, "1", "sqrt tr(theta_f^T theta_f)", depends_on=deps)
+        self.output("theta_g_norm", 0.0, "1", "sqrt tr(theta_g^T theta_g)", depends_on=deps)
+        self.output("g_hat_min_eig", 0.0, "1", "lambda_min(G_hat) at the current premises",
+                    depends_on=deps)
+        self.ctrl: AdaptiveFuzzyController | None = None
+
+    # ------------------------------------------------------------------ helpers
+    def _config(self) -> AdaptiveFuzzyConfig:
+        return AdaptiveFuzzyConfig(
+            mode=self.MODE, m=self.M, Lam=np.array(self.Lam), K=np.array(self.K),
+            psi=self.psi, rho2=self.rho2, gamma_f=self.gamma_f, gamma_g=self.gamma_g,
+            theta_bar_f=self.theta_bar_f, eps_f=self.eps_f, theta_bar_g=self.theta_bar_g,
+            eps_g=self.eps_g, g_min=self.g_min, G0=np.array(self.G0),
+        )
+
+    def _rule_base(self) -> ProductRuleBase:
+        parts = [
+            GaussianPartition(tuple(float(c) for c in getattr(self, f"z{i + 1}_centers")),
+                              float(getattr(self, f"z{i + 1}_sigma")), name=f"z{i + 1}")
+            for i in range(len(self.PARTITIONS))
+        ]
+        return ProductRuleBase(parts)
+
+    def validate(self) -> list[str]:
+        problems = []
+        for name in ("Lam", "K", "G0"):
+            if not _spd(getattr(self, name)):
+                problems.append(f"parameter {name} must be symmetric positive definite")
+        if not problems:
+            try:
+                self._config().validate()
+                AdaptiveFuzzyController(self._config(), self._rule_base())
+            except (ParameterError, ControllerError, ValueError) as exc:
+                problems.append(str(exc))
+        return problems
+
+    def setup(self) -> None:
+        try:
+            self.ctrl = AdaptiveFuzzyController(self._config(), self._rule_base())
+        except (ParameterError, ControllerError) as exc:
+            raise FmuParameterError(str(exc)) from exc
+
+    def compute_outputs(self) -> None:
+        if self.ctrl is None:
+            self.setup()
+        try:
+            out = self.ctrl.control(self.xd, self.xd_dot, self.xd_ddot, self.x, self.x_dot)
+        except ControllerError as exc:
+            raise FmuStepError(str(exc)) from exc
+        if not np.all(np.isfinite(out.u)):
+            raise FmuStepError(f"control is not finite: u = {out.u}")
+        self.u[:] = out.u
+        self.u_ff[:] = out.u_ff
+        self.u_hinf[:] = out.u_hinf
+        self.u_damp[:] = out.u_damp
+        self.e[:] = out.e
+        self.s[:] = out.s
+        self.theta_f_norm = float(np.sqrt(out.theta_norm_sq_f))
+        self.theta_g_norm = float(np.sqrt(out.theta_norm_sq_g))
+        self.g_hat_min_eig = float(out.g_hat_min_eig)
+
+    def step(self, t: float, h: float) -> None:
+        assert self.ctrl is not None
+        saved = self.ctrl.get_state()
+        try:
+            self.ctrl.adapt(h)
+            self.compute_outputs()
+        except (ControllerError, FmuStepError) as exc:
+            self.ctrl.set_state(saved)
+            raise FmuStepError(str(exc)) from exc
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"ctrl": self.ctrl.get_state() if self.ctrl is not None else None}
+
+    def set_internal_state(self, state: dict[str, Any]) -> None:
+        if state["ctrl"] is None:
+            self.ctrl = None
+            return
+        if self.ctrl is None:
+            self.setup()
+        self.ctrl.set_state(state["ctrl"])

@@ -1,0 +1,525 @@
+"""Base class of every FMU of the project: a thin, compliant layer over pythonfmu.
+
+Lifecycle contract (the order a master calls, FMI 2.0 co-simulation)
+--------------------------------------------------------------------
+1. ``fmi2Instantiate`` constructs the class: variables are declared, defaults set.
+2. ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``: parameters and input start
+   values may be set; reading an output in this mode computes it from the current
+   parameters and inputs (``initial="calculated"`` outputs, listed in InitialUnknowns).
+3. ``fmi2ExitInitializationMode``: every parameter is validated. A non-finite or
+   out-of-range parameter is logged with its name and the reason, and the call fails
+   (pythonfmu reports an exception as ``fmi2Fatal``; the instance must be freed).
+   Then :meth:`FuzzySlave.setup` builds the internal state.
+4. ``fmi2DoStep(t, h)``: inputs are checked first; a NaN, an infinity or a magnitude
+   above the input's bound is logged and the step returns ``fmi2Discard`` with the
+   state untouched. Otherwise :meth:`FuzzySlave.step` advances the model; an
+   :class:`FmuStepError` raised there is logged and reported as ``fmi2Discard``.
+5. ``fmi2GetFMUstate`` / ``fmi2SetFMUstate`` / serialization cover the registered
+   variables and everything :meth:`FuzzySlave.internal_state` returns (adaptive
+   parameters, integrator state, random generator state).
+6. ``fmi2Reset`` re-creates the instance; ``fmi2Terminate`` ends it.
+
+Every variable carries its unit, description, causality, variability and initial; the
+builder writes the model description from this metadata (see ``fmus.builder``).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+__all__ = [
+    "FuzzySlave",
+    "VariableMeta",
+    "FmuParameterError",
+    "FmuStepError",
+    "positive",
+    "nonnegative",
+    "at_least",
+    "integer_range",
+]
+
+Check = Callable[[float], "str | None"]
+
+
+class FmuParameterError(ValueError):
+    """A parameter is invalid; raised at the end of initialization."""
+
+
+class FmuStepError(RuntimeError):
+    """A step cannot be taken (bad input, numerical failure); reported as fmi2Discard."""
+
+
+def positive(v: float) -> str | None:
+    """Check that a parameter is > 0."""
+    return None if v > 0 else "must be > 0"
+
+
+def nonnegative(v: float) -> str | None:
+    """Check that a parameter is >= 0."""
+    return None if v >= 0 else "must be >= 0"
+
+
+def at_least(bound: float) -> Check:
+    """Return a check that a parameter is >= ``bound``."""
+
+    def check(v: float) -> str | None:
+        return None if v >= bound else f"must be >= {bound:g}"
+
+    return check
+
+
+def integer_range(lo: int, hi: int) -> Check:
+    """Return a check that a parameter is an integer in ``[lo, hi]``."""
+
+    def check(v: float) -> str | None:
+        return None if lo <= v <= hi and float(v).is_integer() else f"must be an integer in [{lo}, {hi}]"
+
+    return check
+
+
+@dataclass
+class VariableMeta:
+    """What the builder needs to describe one scalar variable."""
+
+    name: str
+    vr: int
+    kind: str  # "Real" or "Integer"
+    causality: str  # "parameter", "input", "output"
+    variability: str  # "fixed", "tunable", "continuous", "discrete"
+    initial: str | None  # "exact", "calculated" or None (inputs)
+    unit: str | None
+    description: str
+    start: float | int | None
+    depends_on: tuple[str, ...] = ()
+    init_depends_on: tuple[str, ...] = ()
+    getter: Callable[[], Any] = field(default=lambda: 0.0, repr=False)
+    check: Check | None = field(default=None, repr=False)
+    bound: float = 1e9
+
+
+def _encode(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return {
+            "__ndarray__": base64.b64encode(np.ascontiguousarray(obj).tobytes()).decode("ascii"),
+            "dtype": str(obj.dtype),
+            "shape": list(obj.shape),
+        }
+    if isinstance(obj, dict):
+        return {str(k): _encode(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return {"__float__": repr(obj)}
+    return obj
+
+
+def _decode(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        if "__ndarray__" in obj:
+            data = base64.b64decode(obj["__ndarray__"])
+            return np.frombuffer(data, dtype=np.dtype(obj["dtype"])).reshape(obj["shape"]).copy()
+        if "__float__" in obj:
+            return float(obj["__float__"])
+        return {k: _decode(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
+def _copy(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.copy()
+    if isinstance(obj, dict):
+        return {k: _copy(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_copy(v) for v in obj]
+    return obj
+
+
+def _structured(name: str, index: tuple[int, ...]) -> str:
+    return f"{name}[{','.join(str(i + 1) for i in index)}]"
+
+
+class FuzzySlave(Fmi2Slave):
+    """Base class: declared variables with units, validation, complete FMU state.
+
+    Subclasses set the class attributes and implement :meth:`declare`,
+    :meth:`setup`, :meth:`step` and :meth:`compute_outputs`.
+
+    Attributes
+    ----------
+    fmu_name : str
+        Model name and model identifier of the FMU (``InvertedPendulum``).
+    fmu_description : str
+        One-line description written to the model description.
+    default_stop, default_step : float
+        ``DefaultExperiment`` stop time and step size, s.
+    """
+
+    fmu_name: ClassVar[str] = "FuzzySlave"
+    fmu_description: ClassVar[str] = ""
+    fmu_version: ClassVar[str] = "0.1.0"
+    default_stop: ClassVar[float] = 10.0
+    default_step: ClassVar[float] = 1e-3
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.modelName = self.fmu_name
+        self.description = self.fmu_description
+        self.meta: list[VariableMeta] = []
+        self._getters: list[Callable[[], Any]] = []
+        self._setters: list[Callable[[Any], None] | None] = []
+        self._inputs: list[VariableMeta] = []
+        self._initializing = False
+        self._initialized = False
+        self._dirty = True
+        self.start_time = 0.0
+        self.declare()
+
+    # ------------------------------------------------------------------ declarations
+    def _register(self, meta: VariableMeta, setter: Callable[[Any], None] | None) -> None:
+        meta.vr = len(self.meta)
+        causality = getattr(Fmi2Causality, meta.causality)
+        variability = getattr(Fmi2Variability, meta.variability)
+        initial = getattr(Fmi2Initial, meta.initial) if meta.initial else None
+        cls = Real if meta.kind == "Real" else Integer
+        var = cls(
+            meta.name,
+            causality=causality,
+            variability=variability,
+            initial=initial,
+            description=meta.description,
+            getter=meta.getter,
+            setter=setter,
+        )
+        self.register_variable(var, nested=False)
+        self.meta.append(meta)
+        self._getters.append(meta.getter)
+        self._setters.append(setter)
+        if meta.causality == "input":
+            self._inputs.append(meta)
+
+    def _array_or_scalar(
+        self,
+        name: str,
+        value: float | int | np.ndarray,
+        kind: str,
+    ) -> list[tuple[str, Callable[[], Any], Callable[[Any], None]]]:
+        """Store ``value`` as attribute ``name`` and return (fmi name, getter, setter) per entry."""
+        attr = name
+        if np.ndim(value) == 0:
+            setattr(self, attr, int(value) if kind == "Integer" else float(value))
+
+            def getter(a: str = attr) -> Any:
+                return getattr(self, a)
+
+            def setter(v: Any, a: str = attr) -> None:
+                setattr(self, a, int(v) if kind == "Integer" else float(v))
+                self._dirty = True
+
+            return [(name, getter, setter)]
+        arr = np.array(value, dtype=float)
+        setattr(self, attr, arr)
+        entries = []
+        for index in np.ndindex(arr.shape):
+
+            def getter_i(a: str = attr, i: tuple[int, ...] = index) -> float:
+                return float(getattr(self, a)[i])
+
+            def setter_i(v: float, a: str = attr, i: tuple[int, ...] = index) -> None:
+                getattr(self, a)[i] = v
+                self._dirty = True
+
+            entries.append((_structured(name, index), getter_i, setter_i))
+        return entries
+
+    def parameter(
+        self,
+        name: str,
+        value: float | int | np.ndarray,
+        unit: str | None,
+        description: str,
+        *,
+        check: Check | None = None,
+        kind: str = "Real",
+        tunable: bool = False,
+    ) -> None:
+        """Declare a parameter (scalar, vector or matrix; structured names ``K[1,1]``).
+
+        Parameters
+        ----------
+        name : str
+            Attribute and FMI base name.
+        value : float, int or ndarray
+            Default (start) value; arrays become ``name[i]`` / ``name[i,j]`` variables.
+        unit : str or None
+            Unit (``None`` for Integer parameters).
+        description : str
+            One-line description (with the paper's symbol).
+        check : callable, optional
+            ``check(v) -> None | reason`` applied to every entry at initialization.
+        """
+        for fname, getter, setter in self._array_or_scalar(name, value, kind):
+            meta = VariableMeta(
+                name=fname,
+                vr=-1,
+                kind=kind,
+                causality="parameter",
+                variability="tunable" if tunable else "fixed",
+                initial="exact",
+                unit=unit if kind == "Real" else None,
+                description=description,
+                start=getter(),
+                getter=getter,
+                check=check,
+            )
+            self._register(meta, setter)
+
+    def input(
+        self,
+        name: str,
+        value: float | np.ndarray,
+        unit: str,
+        description: str,
+        *,
+        bound: float = 1e9,
+    ) -> None:
+        """Declare a continuous Real input (held over each step); ``bound`` is the largest accepted magnitude."""
+        for fname, getter, setter in self._array_or_scalar(name, value, "Real"):
+            meta = VariableMeta(
+                name=fname,
+                vr=-1,
+                kind="Real",
+                causality="input",
+                variability="continuous",
+                initial=None,
+                unit=unit,
+                description=description,
+                start=getter(),
+                getter=getter,
+                bound=bound,
+            )
+            self._register(meta, setter)
+
+    def output(
+        self,
+        name: str,
+        value: float | np.ndarray,
+        unit: str,
+        description: str,
+        *,
+        depends_on: Sequence[str] = (),
+        init_depends_on: Sequence[str] | None = None,
+    ) -> None:
+        """Declare a continuous Real output.
+
+        Parameters
+        ----------
+        depends_on : sequence of str
+            Inputs (FMI names) with direct feedthrough to this output; empty for a
+            plant output (no direct feedthrough). Written to ``ModelStructure/Outputs``.
+        init_depends_on : sequence of str, optional
+            Variables the initial value depends on (``InitialUnknowns``); defaults to
+            ``depends_on``.
+        """
+        for fname, getter, _setter in self._array_or_scalar(name, value, "Real"):
+            meta = VariableMeta(
+                name=fname,
+                vr=-1,
+                kind="Real",
+                causality="output",
+                variability="continuous",
+                initial="calculated",
+                unit=unit,
+                description=description,
+                start=None,
+                depends_on=tuple(depends_on),
+                init_depends_on=tuple(depends_on if init_depends_on is None else init_depends_on),
+                getter=getter,
+            )
+            self._register(meta, None)
+
+    def input_names(self, name: str) -> list[str]:
+        """FMI names of the declared input (or any variable) ``name`` (``x`` -> ``x[1]``, ...)."""
+        return [m.name for m in self.meta if m.name == name or m.name.startswith(name + "[")]
+
+    # ------------------------------------------------------------------ to implement
+    def declare(self) -> None:
+        """Declare parameters, inputs and outputs (called from ``__init__``)."""
+        raise NotImplementedError
+
+    def setup(self) -> None:
+        """Build the internal state from the validated parameters (end of initialization)."""
+        raise NotImplementedError
+
+    def step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` with the inputs held; update the outputs."""
+        raise NotImplementedError
+
+    def compute_outputs(self) -> None:
+        """Compute the outputs from the current state and inputs (initialization mode)."""
+        raise NotImplementedError
+
+    def validate(self) -> list[str]:
+        """Cross-parameter checks beyond the per-entry ones; return reasons (empty if fine)."""
+        return []
+
+    def internal_state(self) -> dict[str, Any]:
+        """Everything beyond the registered variables that the next step depends on."""
+        return {}
+
+    def set_internal_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`internal_state` returned."""
+
+    # ------------------------------------------------------------------ FMI callbacks
+    def _error(self, msg: str) -> None:
+        self.log(f"{self.fmu_name} '{self.instance_name}': {msg}", Fmi2Status.error)
+
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
+        self.start_time = float(start_time)
+
+    def enter_initialization_mode(self) -> None:
+        self._initializing = True
+        self._dirty = True
+
+    def _check_parameters(self) -> list[str]:
+        problems = []
+        for m in self.meta:
+            if m.causality != "parameter":
+                continue
+            v = m.getter()
+            if not math.isfinite(v):
+                problems.append(f"parameter {m.name} = {v!r} is not finite")
+                continue
+            if m.check is not None:
+                reason = m.check(v)
+                if reason:
+                    problems.append(f"parameter {m.name} = {v:g} {reason}")
+        if not problems:
+            problems.extend(self.validate())
+        return problems
+
+    def exit_initialization_mode(self) -> None:
+        problems = self._check_parameters()
+        if problems:
+            for p in problems:
+                self._error(p)
+            raise FmuParameterError("; ".join(problems))
+        bad = self._bad_inputs()
+        if bad:
+            self._error(bad)
+            raise FmuParameterError(bad)
+        try:
+            self.setup()
+            self.compute_outputs()
+        except FmuStepError as exc:
+            self._error(f"initialization failed: {exc}")
+            raise
+        self._initializing = False
+        self._initialized = True
+        self._dirty = False
+
+    def _bad_inputs(self) -> str | None:
+        for m in self._inputs:
+            v = m.getter()
+            if not math.isfinite(v):
+                return f"input {m.name} = {v!r} is not finite"
+            if abs(v) > m.bound:
+                return f"input {m.name} = {v:g} exceeds its bound {m.bound:g}"
+        return None
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self._initialized:
+            self._error("fmi2DoStep called before initialization ended")
+            return False
+        if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
+            self._error(f"invalid step: t = {current_time!r}, h = {step_size!r} (need h > 0)")
+            return False
+        bad = self._bad_inputs()
+        if bad:
+            self._error(f"at t = {current_time:.9g} s: {bad}; step rejected")
+            return False
+        try:
+            self.step(current_time, step_size)
+        except FmuStepError as exc:
+            self._error(f"at t = {current_time:.9g} s: {exc}")
+            return False
+        return True
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        if self._initializing and self._dirty:
+            try:
+                self.setup()
+                self.compute_outputs()
+            except (FmuStepError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                self._error(f"initial outputs cannot be computed yet: {exc}")
+            self._dirty = False
+        g = self._getters
+        return [float(g[vr]()) for vr in vrs]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        g = self._getters
+        return [int(g[vr]()) for vr in vrs]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        s = self._setters
+        for vr, v in zip(vrs, values):
+            setter = s[vr]
+            if setter is None:
+                self._error(f"variable {self.meta[vr].name} cannot be set")
+                raise FmuParameterError(f"variable {self.meta[vr].name} cannot be set")
+            setter(v)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self.set_real(vrs, values)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "vars": {m.name: m.getter() for m in self.meta},
+            "internal": _copy(self.internal_state()),
+            "flags": [self._initializing, self._initialized],
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        by_name = {m.name: (m, self._setters[m.vr]) for m in self.meta}
+        for name, value in state["vars"].items():
+            m, setter = by_name[name]
+            if setter is not None:
+                setter(value)
+            else:  # outputs: restore the stored attribute directly
+                self._restore_output(m, value)
+        self.set_internal_state(_copy(state["internal"]))
+        self._initializing, self._initialized = state["flags"]
+        self._dirty = False
+
+    def _restore_output(self, m: VariableMeta, value: float) -> None:
+        base, _, idx = m.name.partition("[")
+        if idx:
+            index = tuple(int(i) - 1 for i in idx.rstrip("]").split(","))
+            getattr(self, base)[index] = value
+        else:
+            setattr(self, base, value)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return json.dumps(_encode(state)).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        return _decode(json.loads(state.decode("utf-8")))

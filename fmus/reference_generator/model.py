@@ -1,0 +1,53 @@
+"""ReferenceGenerator FMU: desired commands yd, yd', yd'' on three channels."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fmus.common.slave import FuzzySlave, nonnegative
+from fmus.reference_generator.signals import sinusoid
+
+__all__ = ["ReferenceGeneratorSlave", "N_CHANNELS"]
+
+N_CHANNELS = 3
+
+
+class ReferenceGeneratorSlave(FuzzySlave):
+    """Three sinusoidal channels; outputs are exact at the communication points."""
+
+    fmu_name = "ReferenceGenerator"
+    fmu_description = (
+        "Desired commands y = offset + amplitude sin(omega t + phase) and their first "
+        "and second derivatives, three channels"
+    )
+    default_stop = 20.0
+    default_step = 1e-3
+
+    def declare(self) -> None:
+        n = N_CHANNELS
+        self.parameter("offset", np.zeros(n), "1", "offset of channel i (unit of the command)")
+        self.parameter("amplitude", np.zeros(n), "1", "amplitude of channel i", check=nonnegative)
+        self.parameter("omega", np.ones(n), "rad/s", "angular frequency of channel i")
+        self.parameter("phase", np.zeros(n), "rad", "phase of channel i")
+        self.output("y", np.zeros(n), "1", "command yd of channel i",
+                    init_depends_on=())
+        self.output("dy", np.zeros(n), "1/s", "first derivative of the command")
+        self.output("ddy", np.zeros(n), "1/s2", "second derivative of the command")
+        self.time = 0.0
+
+    def setup(self) -> None:
+        self.time = self.start_time
+
+    def compute_outputs(self) -> None:
+        self.y, self.dy, self.ddy = sinusoid(self.time, self.offset, self.amplitude,
+                                             self.omega, self.phase)
+
+    def step(self, t: float, h: float) -> None:
+        self.time = t + h
+        self.compute_outputs()
+
+    def internal_state(self) -> dict[str, float]:
+        return {"time": self.time}
+
+    def set_internal_state(self, state: dict[str, float]) -> None:
+        self.time = float(state["time"])
