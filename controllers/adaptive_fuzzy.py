@@ -50,13 +50,13 @@ from __future__ import annotations
 import copy
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from .errors import ControllerError, ParameterError
-from .fuzzy import RuleBase, block_regressor
+from .fuzzy import RuleBase
 from .projection import project_min_eigenvalue, projected_euler_step
 
 __all__ = [
@@ -204,7 +204,6 @@ class ControlOutput:
     theta_norm_sq_f: float
     theta_norm_sq_g: float
     g_hat_min_eig: float
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 _STATE_KEYS = ("theta_f", "Theta_g", "last_s", "last_xi", "last_u_ff", "has_last")
@@ -335,8 +334,8 @@ class AdaptiveFuzzyController:
         s = e_dot + self._Lam @ e
         z = np.concatenate([xd_, xdd]) if cfg.mode == "ffb" else np.concatenate([x_, xdot])
         xi = self._rb.basis(z)
-        Yd = block_regressor(xi, self._m)
-        f_hat = Yd @ self._theta_f
+        # Yd @ theta_f with Yd = block_regressor(xi, m), without forming Yd.
+        f_hat = self._theta_f.reshape(self._m, self._r) @ xi
         G_hat = self.g_hat(xi)
         rhs = xddd - f_hat if cfg.mode == "ffb" else xddd + self._Lam @ e_dot - f_hat
         u_ff = np.linalg.solve(G_hat, rhs)
@@ -382,8 +381,8 @@ class AdaptiveFuzzyController:
             return
         cfg = self._cfg
         s, xi, u_ff = self._last_s, self._last_xi, self._last_u_ff
-        Yd = block_regressor(xi, self._m)
-        rate_f = -float(cfg.gamma_f) * (Yd.T @ s)
+        # Yd^T s with Yd = block_regressor(xi, m) equals kron(s, xi).
+        rate_f = -float(cfg.gamma_f) * np.outer(s, xi).reshape(-1)
         self._theta_f = projected_euler_step(
             self._theta_f, rate_f, h, float(cfg.theta_bar_f), float(cfg.eps_f)
         )
@@ -394,7 +393,10 @@ class AdaptiveFuzzyController:
             self._Theta_g, rate_g, h, float(cfg.theta_bar_g), float(cfg.eps_g)
         )
         g_min = float(cfg.g_min)
-        tg = np.stack([project_min_eigenvalue(tg[l], g_min) for l in range(self._r)])
+        tg = 0.5 * (tg + np.transpose(tg, (0, 2, 1)))
+        low = np.flatnonzero(np.linalg.eigvalsh(tg)[:, 0] < g_min)
+        for l in low:
+            tg[l] = project_min_eigenvalue(tg[l], g_min)
         self._Theta_g = self._shrink_into_ball(tg, float(cfg.theta_bar_g), g_min)
 
     def _shrink_into_ball(self, tg: np.ndarray, theta_bar: float, g_min: float) -> np.ndarray:

@@ -53,7 +53,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import cvxpy as cp
 import numpy as np
 
 from .errors import DesignError, ParameterError
@@ -67,6 +66,13 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+
+def _cvxpy() -> Any:
+    """Import cvxpy on first use: FMUs import this package at run time and never design."""
+    import cvxpy
+
+    return cvxpy
 
 _OK_STATUSES = ("optimal", "optimal_inaccurate")
 _MAX_JACOBIAN_SAMPLES = 200
@@ -207,6 +213,7 @@ def lmi_matrix(
 
 
 def _solver_candidates(solver: str | None) -> list[str]:
+    cp = _cvxpy()
     installed = set(cp.installed_solvers())
     if solver is not None:
         if solver.upper() not in installed:
@@ -267,6 +274,7 @@ def design_hinf_gain(
         Solver status other than optimal / optimal_inaccurate, solver failure, or the
         numeric check ``max eig(N + Q) < 0`` (and ``P, K > 0``) fails.
     """
+    cp = _cvxpy()
     lam = _check_lam(Lam)
     m = lam.shape[0]
     if not (isinstance(rho1, (int, float, np.floating)) and math.isfinite(rho1) and rho1 > 0):
@@ -360,6 +368,7 @@ def estimate_mismatch_bound(jacobians: np.ndarray, *, margin: float = 1.1) -> np
     ndarray, shape (2m, 2m)
         Symmetric positive semidefinite ``Psi_e``.
     """
+    cp = _cvxpy()
     J = np.asarray(jacobians, dtype=float)
     if J.ndim != 3 or J.shape[2] != 2 * J.shape[1] or J.shape[0] < 1:
         raise ParameterError(f"jacobians must have shape (N, m, 2m) with N >= 1, got {J.shape}")

@@ -1,0 +1,68 @@
+"""Control mathematics of fuzzycosim: fuzzy inference, projections, LMI gains, controllers.
+
+Plain functions and small classes with no FMI dependency; FMUs vendor this package
+(possibly under another name), so all internal imports are relative.
+
+Modules
+-------
+errors
+    :class:`ControllerError`, :class:`DesignError`, :class:`ParameterError`.
+fuzzy
+    Gaussian partitions, product/diagonal rule bases, fuzzy basis functions, ``Y_d``.
+projection
+    Smooth projection (seed 000 update law (10)), ball clipping, eigenvalue projection.
+lmi
+    H-infinity gain LMI (structure of seed 000 (15) / seed 001 (27), reconstructed).
+adaptive_fuzzy
+    FFB adaptive fuzzy controller of seed 001 and its FB baseline.
+"""
+
+from .adaptive_fuzzy import AdaptiveFuzzyConfig, AdaptiveFuzzyController, ControlOutput
+from .errors import ControllerError, DesignError, ParameterError
+from .fuzzy import (
+    DiagonalRuleBase,
+    GaussianPartition,
+    ProductRuleBase,
+    RuleBase,
+    block_regressor,
+    gaussian_membership,
+    rule_table,
+)
+from .lmi import (
+    HinfDesign,
+    design_hinf_gain,
+    estimate_mismatch_bound,
+    lmi_matrix,
+    sample_mismatch_jacobians,
+)
+from .projection import (
+    clip_to_ball,
+    project_min_eigenvalue,
+    projected_euler_step,
+    smooth_projection,
+)
+
+__all__ = [
+    "AdaptiveFuzzyConfig",
+    "AdaptiveFuzzyController",
+    "ControlOutput",
+    "ControllerError",
+    "DesignError",
+    "DiagonalRuleBase",
+    "GaussianPartition",
+    "HinfDesign",
+    "ParameterError",
+    "ProductRuleBase",
+    "RuleBase",
+    "block_regressor",
+    "clip_to_ball",
+    "design_hinf_gain",
+    "estimate_mismatch_bound",
+    "gaussian_membership",
+    "lmi_matrix",
+    "project_min_eigenvalue",
+    "projected_euler_step",
+    "rule_table",
+    "sample_mismatch_jacobians",
+    "smooth_projection",
+]

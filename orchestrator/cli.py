@@ -1,0 +1,316 @@
+"""Command-line front door: ``fuzzycosim build | design | run | list``.
+
+``build`` and ``design`` dispatch to the FMU builder (``fmus.builder``) and to the
+scenarios' design recipes (``systems.designs``), imported on demand; the master
+itself (``orchestrator.execution``) only talks FMI. Every expected failure ends in a
+one-line message on stderr and a non-zero exit status, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import platform
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigurationError, FMUError, OrchestratorError, SystemStructureError
+from .execution import Execution, default_fmu_dir
+from .metrics import compute_metrics
+from .observer import ProgressObserver, Recorder
+from .plots import plot_run, read_results_csv
+from .structure import SystemStructure, available_systems, evaluate_number, load_system
+
+__all__ = ["main", "run_system", "ensure_built", "ensure_design"]
+
+logger = logging.getLogger("fuzzycosim")
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class CliError(OrchestratorError):
+    """A command cannot be carried out; the message is shown as is."""
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for pkg in ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "cvxpy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def ensure_built(fmu_dir: Path, force: bool = False) -> list[Any]:
+    """Build (incrementally) every FMU into ``fmu_dir``; raise CliError on failure."""
+    from fmus.builder import BuildError, build_all
+
+    try:
+        return build_all(fmu_dir, force=force)
+    except BuildError as exc:
+        raise CliError(f"build failed: {exc}") from None
+
+
+def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False) -> dict[str, Any]:
+    """Run or reuse the system's gain design; return its record (parameters, report)."""
+    from controllers import ControllerError
+    from systems.designs import design_system
+
+    assert system.design is not None
+    spec = dict(system.design)
+    for key in ("recipe", "component"):
+        if key not in spec:
+            raise CliError(f"system {system.name}: design needs {key!r}")
+    comp = spec["component"]
+    if comp not in system.components:
+        raise CliError(f"system {system.name}: design component {comp!r} does not exist")
+    plant = spec.get("plant")
+    plant_params = dict(system.components[plant].parameters) if plant in system.components else {}
+    for k, v in list(spec.items()):
+        if isinstance(v, str) and k not in ("recipe", "component", "plant"):
+            spec[k] = evaluate_number(v, f"system {system.name}: design {k}")
+    try:
+        return design_system(system.name, spec, plant_params, build_dir, force=force)
+    except KeyError as exc:
+        raise CliError(f"system {system.name}: {exc.args[0]}") from None
+    except ControllerError as exc:
+        raise CliError(f"design of {system.name} failed: {exc}") from None
+
+
+def _parse_sets(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        key, eq, val = item.partition("=")
+        if not eq or "." not in key:
+            raise CliError(f"--set {item!r}: expected INSTANCE.VARIABLE=VALUE")
+        value = evaluate_number(val, f"--set {key}")
+        if math.isnan(value):
+            raise CliError(f"--set {key}: value is NaN")
+        out[key.strip()] = value
+    return out
+
+
+def run_system(
+    name: str,
+    *,
+    out_dir: Path | None = None,
+    stop: float | None = None,
+    step: float | None = None,
+    algorithm: str | None = None,
+    plot: bool = False,
+    sets: dict[str, float] | None = None,
+    progress: bool = True,
+    build_dir: Path | None = None,
+) -> dict[str, Any]:
+    """Build if needed, design if needed, run a system, write results; return ``run.json``.
+
+    Raises
+    ------
+    OrchestratorError
+        Any failure; the partial ``results.csv`` and a ``run.json`` with
+        ``status: failed`` are kept in ``out_dir``.
+    """
+    system = load_system(name)
+    build_dir = build_dir or ROOT / "build"
+    fmu_dir = build_dir / "fmus"
+    out_dir = out_dir or ROOT / "runs" / system.name
+    ensure_built(fmu_dir)
+    overrides: dict[str, float] = {}
+    design_record = None
+    if system.design:
+        design_record = ensure_design(system, build_dir)
+        comp = design_record["component"]
+        overrides.update({f"{comp}.{k}": v for k, v in design_record["parameters"].items()})
+    overrides.update(sets or {})
+    execution = Execution(
+        system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
+        parameter_overrides=overrides,
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    recorder = Recorder(system.record, system.record_decimation, out_dir / "results.csv")
+    execution.add_observer(recorder)
+    execution.add_observer(ProgressObserver(system.name, enabled=progress))
+    info: dict[str, Any] = {
+        "system": system.name,
+        "description": system.description,
+        "source": str(system.source) if system.source else None,
+        "structure": system.to_dict(),
+        "versions": _versions(),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "design": design_record,
+    }
+    t0 = time.perf_counter()
+    error: BaseException | None = None
+    try:
+        execution.run()
+    except (OrchestratorError, KeyboardInterrupt) as exc:
+        error = exc
+    wall = time.perf_counter() - t0
+    info.update(execution.metadata())
+    info["wall_time_s"] = wall
+    info["simulated_time_s"] = execution.time
+    info["real_time_factor"] = execution.time / wall if wall > 0 else None
+    info["steps"] = execution.step_index
+    info["results"] = "results.csv"
+    if error is None:
+        info["status"] = "ok"
+        info["metrics"] = compute_metrics(system.metrics, recorder.as_dict())
+    else:
+        info["status"] = "interrupted" if isinstance(error, KeyboardInterrupt) else "failed"
+        info["error"] = str(error) or type(error).__name__
+        if isinstance(error, FMUError):
+            info["fmu_log"] = error.log[-20:]
+        info["metrics"] = {}
+    (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
+    if error is not None:
+        if isinstance(error, KeyboardInterrupt):
+            raise CliError(
+                f"interrupted at t = {execution.time:g} s; partial results in {out_dir}"
+            ) from None
+        raise error
+    if plot:
+        compare = {}
+        for spec in system.plots:
+            other = spec.compare_with
+            if other and other not in compare:
+                other_dir = out_dir.parent / other
+                other_info = _read_json(other_dir / "run.json")
+                if not _same_experiment(other_info, info):
+                    logger.info("running %s for the comparison plot", other)
+                    run_system(other, out_dir=other_dir, stop=stop, step=step,
+                               algorithm=algorithm, progress=progress, build_dir=build_dir)
+                compare[other] = read_results_csv(other_dir / "results.csv")
+        info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
+                                                   system.name, compare)]
+        (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
+    return info
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _same_experiment(a: dict[str, Any] | None, b: dict[str, Any]) -> bool:
+    if not a or a.get("status") != "ok":
+        return False
+    keys = ("step_size", "stop_time", "algorithm")
+    return all(a.get(k) == b.get(k) for k in keys) and a.get("versions") == b.get("versions")
+
+
+# ---------------------------------------------------------------------- commands
+def _cmd_build(args: argparse.Namespace) -> int:
+    from fmpy.validation import validate_fmu
+
+    results = ensure_built(Path(args.out), force=args.force)
+    bad = 0
+    for r in results:
+        problems = validate_fmu(str(r.path))
+        bad += bool(problems)
+        state = "built" if r.rebuilt else "up to date"
+        print(f"{r.name:24s} {state:11s} {r.path}  validation: "
+              f"{'no message' if not problems else '; '.join(problems)}")
+    if bad:
+        raise CliError(f"{bad} FMU(s) failed fmpy validation")
+    return 0
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    system = load_system(args.system)
+    if not system.design:
+        raise CliError(f"system {system.name} declares no design")
+    rec = ensure_design(system, Path(args.build_dir), force=args.force)
+    print(json.dumps({"component": rec["component"], "parameters": rec["parameters"],
+                      "report": rec["report"]}, indent=2))
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    for what, v in (("--stop", args.stop), ("--step", args.step)):
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise ConfigurationError(f"{what} must be a finite number > 0, got {v!r}")
+    info = run_system(
+        args.system,
+        out_dir=Path(args.out) if args.out else None,
+        stop=args.stop,
+        step=args.step,
+        algorithm=args.algorithm,
+        plot=args.plot,
+        sets=_parse_sets(args.set or []),
+        progress=not args.no_progress,
+        build_dir=Path(args.build_dir),
+    )
+    out = Path(args.out) if args.out else ROOT / "runs" / info["system"]
+    print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
+          f"({info['algorithm']}), wall time {info['wall_time_s']:.2f} s, "
+          f"real-time factor {info['real_time_factor']:.2f}")
+    for k, m in info["metrics"].items():
+        print(f"  {k:24s} {m['value']:.6g} {m['unit']}")
+    print(f"  results: {out / 'results.csv'}")
+    for p in info.get("plots", []):
+        print(f"  plot: {out / p}")
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    for name in available_systems():
+        s = load_system(name)
+        print(f"{name:20s} {s.description.strip().splitlines()[0] if s.description else ''}")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fuzzycosim", description=__doc__.splitlines()[0])
+    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = p.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="build every FMU under fmus/ into build/fmus")
+    b.add_argument("--out", default=str(default_fmu_dir()), help="output folder")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.set_defaults(func=_cmd_build)
+    d = sub.add_parser("design", help="LMI gain design of a system's controller")
+    d.add_argument("system")
+    d.add_argument("--force", action="store_true")
+    d.add_argument("--build-dir", default=str(ROOT / "build"))
+    d.set_defaults(func=_cmd_design)
+    r = sub.add_parser("run", help="run a system (scenario name or YAML path)")
+    r.add_argument("system")
+    r.add_argument("--stop", type=float, help="stop time, s")
+    r.add_argument("--step", type=float, help="base step, s")
+    r.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    r.add_argument("--out", help="output folder (default runs/<system>)")
+    r.add_argument("--plot", action="store_true", help="write the scenario's PNG figures")
+    r.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
+                   help="override a parameter (repeatable)")
+    r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--build-dir", default=str(ROOT / "build"))
+    r.set_defaults(func=_cmd_run)
+    ls = sub.add_parser("list", help="list the scenarios")
+    ls.set_defaults(func=_cmd_list)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``fuzzycosim`` command."""
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:
+        print(f"fuzzycosim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fuzzycosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

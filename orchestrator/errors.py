@@ -1,0 +1,78 @@
+"""Typed errors of the orchestrator; every message is one line a user can act on."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = [
+    "OrchestratorError",
+    "ConfigurationError",
+    "SystemStructureError",
+    "FMUError",
+    "AlgebraicLoopError",
+]
+
+
+class OrchestratorError(Exception):
+    """Base class of every error the orchestrator raises on purpose."""
+
+
+class ConfigurationError(OrchestratorError):
+    """A run option is invalid (step <= 0, stop time not a multiple of the step, ...)."""
+
+
+class SystemStructureError(OrchestratorError):
+    """A system definition is invalid (unknown FMU, variable, component, bad value)."""
+
+
+class FMUError(OrchestratorError):
+    """An FMI call returned a status worse than warning.
+
+    Attributes
+    ----------
+    instance : str
+        Component (instance) name.
+    function : str
+        FMI function, e.g. ``fmi2DoStep``.
+    status : int
+        FMI status code (2 discard, 3 error, 4 fatal).
+    time : float or None
+        Simulation time of the call, s.
+    log : list of str
+        Messages the FMU logged for this instance.
+    """
+
+    STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+    def __init__(
+        self,
+        instance: str,
+        function: str,
+        status: int,
+        time: float | None = None,
+        log: Sequence[str] = (),
+    ) -> None:
+        self.instance = instance
+        self.function = function
+        self.status = status
+        self.time = time
+        self.log = list(log)
+        where = f" at t = {time:.9g} s" if time is not None else ""
+        last = f": {self.log[-1]}" if self.log else ""
+        super().__init__(
+            f"{instance}: {function} returned {self.STATUS.get(status, status)}{where}{last}"
+        )
+
+
+class AlgebraicLoopError(OrchestratorError):
+    """Connections with direct feedthrough form a cycle.
+
+    Attributes
+    ----------
+    variables : list of str
+        The ``instance.variable`` names around the loop.
+    """
+
+    def __init__(self, variables: Sequence[str]) -> None:
+        self.variables = list(variables)
+        super().__init__("algebraic loop through " + " -> ".join(self.variables))

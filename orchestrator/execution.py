@@ -1,0 +1,479 @@
+"""Fixed-step execution of a system: lifecycle, schedule and data exchange.
+
+Lifecycle: instantiate -> setup experiment -> initialization mode (parameter sets,
+start values, initial outputs propagated in dependency order) -> ``step()`` /
+``step_until(t)`` -> terminate -> free.
+
+Time is kept in integer nanoseconds; component ``i`` steps every ``decimation_i``
+base steps with step ``decimation_i * h``.
+
+Gauss-Seidel order
+------------------
+An edge A -> B exists when a connection ends at an input of B that has direct
+feedthrough to an output of B (declared in B's ``ModelStructure/Outputs``). The
+components are sorted topologically over these edges; among the components that are
+free to go, those without any direct feedthrough go first (plants, which have inputs,
+before pure sources such as generators, so that a plant holds the values its sources
+had at ``t`` over ``[t, t + h]``), then declaration order. Within a base step, a component reads the outputs of components
+already stepped in this base step (values at ``t + h``) and of the others (values at
+``t``). A cycle of feedthrough edges is an algebraic loop and an error.
+
+Jacobi: every component reads the outputs as they were at ``t``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time as _time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
+from .fmu import FmuImage, FmuInstance, RealPort, load_image
+from .structure import SystemStructure
+
+__all__ = ["Execution", "Observer", "RunResult", "NS", "to_ns", "schedule_order"]
+
+logger = logging.getLogger(__name__)
+
+NS = 1_000_000_000
+
+
+def to_ns(seconds: float, what: str) -> int:
+    """Seconds to integer nanoseconds, rejecting values that are not whole nanoseconds."""
+    if not np.isfinite(seconds):
+        raise ConfigurationError(f"{what} = {seconds!r} is not finite")
+    ns = round(seconds * NS)
+    if abs(ns - seconds * NS) > 1e-3:
+        raise ConfigurationError(f"{what} = {seconds!r} s is not a whole number of nanoseconds")
+    return int(ns)
+
+
+class Observer(Protocol):
+    """Receives the values after initialization and after every base step."""
+
+    def start(self, execution: Execution) -> None: ...
+
+    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None: ...
+
+    def finish(self, execution: Execution, error: BaseException | None) -> None: ...
+
+
+@dataclass
+class _Link:
+    """Data of one connection, resolved to array positions."""
+
+    src_slot: int
+    factor: float
+    offset: float
+
+
+@dataclass
+class _Comp:
+    name: str
+    inst: FmuInstance
+    decimation: int
+    inputs: RealPort | None = None
+    input_links: list[_Link] = field(default_factory=list)
+    outputs: RealPort | None = None
+    out_slots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    feedthrough: bool = False
+    src_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class RunResult:
+    """Summary of a finished (or failed) run."""
+
+    steps: int
+    stop_time: float
+    wall_time: float
+    error: BaseException | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.stop_time / self.wall_time if self.wall_time > 0 else float("inf")
+
+
+def _feedthrough_inputs(image: FmuImage) -> dict[str, set[str]]:
+    """For each output name, the input names it depends on directly."""
+    md = image.md
+    deps: dict[str, set[str]] = {}
+    for unknown in md.outputs:
+        v = unknown.variable
+        if unknown.dependencies is None:  # no attribute: depends on every input
+            deps[v.name] = {x.name for x in md.modelVariables if x.causality == "input"}
+        else:
+            deps[v.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
+    return deps
+
+
+def schedule_order(
+    system: SystemStructure, images: dict[str, FmuImage]
+) -> tuple[list[str], dict[str, bool]]:
+    """Gauss-Seidel order of the components and, per component, whether it has feedthrough.
+
+    Raises
+    ------
+    AlgebraicLoopError
+        If feedthrough connections form a cycle; lists the variables on it.
+    """
+    ft_inputs: dict[str, set[str]] = {}
+    for name in system.components:
+        deps = _feedthrough_inputs(images[name])
+        ft_inputs[name] = set().union(*deps.values()) if deps else set()
+    edges: dict[str, list[tuple[str, str, str]]] = {n: [] for n in system.components}
+    for c in system.connections:
+        if c.target_variable in ft_inputs[c.target_instance]:
+            edges[c.source_instance].append((c.target_instance, c.source, c.target))
+    feed = {n: bool(ft_inputs[n]) for n in system.components}
+    has_inputs = {n: False for n in system.components}
+    for c in system.connections:
+        has_inputs[c.target_instance] = True
+    indeg = {n: 0 for n in system.components}
+    for src, outs in edges.items():
+        for dst, _, _ in outs:
+            indeg[dst] += 1
+    declared = list(system.components)
+    order: list[str] = []
+    ready = [n for n in declared if indeg[n] == 0]
+    while ready:
+        ready.sort(key=lambda n: (feed[n], not has_inputs[n], declared.index(n)))
+        n = ready.pop(0)
+        order.append(n)
+        for dst, _, _ in edges[n]:
+            indeg[dst] -= 1
+            if indeg[dst] == 0:
+                ready.append(dst)
+    if len(order) < len(declared):
+        raise AlgebraicLoopError(_find_cycle(edges, [n for n in declared if n not in order]))
+    return order, feed
+
+
+def _find_cycle(edges: dict[str, list[tuple[str, str, str]]], nodes: list[str]) -> list[str]:
+    remaining = set(nodes)
+    start = nodes[0]
+    path: list[tuple[str, str, str]] = []
+    seen: dict[str, int] = {}
+    node = start
+    while node not in seen:
+        seen[node] = len(path)
+        nxt = next((e for e in edges[node] if e[0] in remaining), None)
+        if nxt is None:
+            break
+        path.append(nxt)
+        node = nxt[0]
+    loop = path[seen.get(node, 0):]
+    names: list[str] = []
+    for _, src, dst in loop:
+        names.extend([src, dst])
+    return names or nodes
+
+
+class Execution:
+    """A running system.
+
+    Parameters
+    ----------
+    system : SystemStructure
+        The system.
+    fmu_dir : Path
+        Where FMUs named in the system by name are found (``<fmu_dir>/<Name>.fmu``).
+    step_size, stop_time : float, optional
+        Override the system's default experiment.
+    algorithm : {"gauss-seidel", "jacobi"}, optional
+        Override the system's algorithm.
+    parameter_overrides : dict, optional
+        ``{"instance.variable": value}`` applied after the system's parameter sets.
+    """
+
+    def __init__(
+        self,
+        system: SystemStructure,
+        fmu_dir: Path,
+        *,
+        step_size: float | None = None,
+        stop_time: float | None = None,
+        algorithm: str | None = None,
+        parameter_overrides: dict[str, float] | None = None,
+    ) -> None:
+        self.system = system
+        self.algorithm = algorithm or system.algorithm
+        if self.algorithm not in ("gauss-seidel", "jacobi"):
+            raise ConfigurationError(
+                f"algorithm {self.algorithm!r} is not 'gauss-seidel' or 'jacobi'"
+            )
+        self.step_size = float(system.step_size if step_size is None else step_size)
+        self.stop_time = float(system.stop_time if stop_time is None else stop_time)
+        if not (self.step_size > 0):
+            raise ConfigurationError(f"step size must be > 0, got {self.step_size!r}")
+        if not (self.stop_time > 0):
+            raise ConfigurationError(f"stop time must be > 0, got {self.stop_time!r}")
+        self.h_ns = to_ns(self.step_size, "step size")
+        self.stop_ns = to_ns(self.stop_time, "stop time")
+        if self.h_ns <= 0:
+            raise ConfigurationError(f"step size {self.step_size!r} s is below 1 ns")
+        for comp in system.components.values():
+            period = comp.decimation * self.h_ns
+            if self.stop_ns % period:
+                raise ConfigurationError(
+                    f"stop time {self.stop_time:g} s is not a multiple of the step of "
+                    f"{comp.name} ({comp.decimation} x {self.step_size:g} s)"
+                )
+        self.n_steps = self.stop_ns // self.h_ns
+        self.fmu_dir = Path(fmu_dir)
+        self.overrides = dict(parameter_overrides or {})
+        self.t_ns = 0
+        self.step_index = 0
+        self.observers: list[Observer] = []
+        self._images: dict[str, FmuImage] = {}
+        self._comps: dict[str, _Comp] = {}
+        self.order: list[str] = []
+        self.slot_names: list[str] = []
+        self.values = np.zeros(0)
+        self._started = False
+        self._closed = False
+
+    # ------------------------------------------------------------------ setup
+    def _resolve_fmu(self, fmu: str) -> Path:
+        p = Path(fmu)
+        if p.suffix == ".fmu":
+            if not p.is_absolute() and self.system.source is not None:
+                p = self.system.source.parent / p
+            return p
+        return self.fmu_dir / f"{fmu}.fmu"
+
+    def add_observer(self, observer: Observer) -> None:
+        """Attach an observer (recording, progress) before :meth:`initialize`."""
+        self.observers.append(observer)
+
+    def slot(self, ref: str) -> int:
+        """Index in :attr:`values` of the output ``instance.variable``."""
+        try:
+            return self._slot_index[ref]
+        except KeyError:
+            raise SystemStructureError(f"{ref!r} is not an output of the system") from None
+
+    def output_names(self) -> list[str]:
+        """Every output of every component, as ``instance.variable``."""
+        return list(self.slot_names)
+
+    def initialize(self) -> None:
+        """Load, instantiate and initialize every component; propagate initial outputs."""
+        sys_ = self.system
+        images: dict[str, FmuImage] = {}
+        cache: dict[Path, FmuImage] = {}
+        for name, comp in sys_.components.items():
+            path = self._resolve_fmu(comp.fmu)
+            if path not in cache:
+                cache[path] = load_image(path)
+            images[name] = cache[path]
+        self._images = images
+        self._unique_images = list(cache.values())
+        # check connection endpoints against the model descriptions
+        for c in sys_.connections:
+            where = f"system {sys_.name}: connection {c.source} -> {c.target}"
+            sv = images[c.source_instance].variable(c.source_variable, where)
+            tv = images[c.target_instance].variable(c.target_variable, where)
+            if sv.causality != "output":
+                raise SystemStructureError(f"{where}: {c.source} is not an output")
+            if tv.causality != "input":
+                raise SystemStructureError(f"{where}: {c.target} is not an input")
+            if sv.type != "Real" or tv.type != "Real":
+                raise SystemStructureError(f"{where}: only Real connections are supported")
+        self.order, feed = schedule_order(sys_, images)
+        if self.algorithm == "jacobi":
+            self.order = list(sys_.components)
+        # slots: every output of every component
+        slot_names: list[str] = []
+        for name in sys_.components:
+            for v in images[name].md.modelVariables:
+                if v.causality == "output" and v.type == "Real":
+                    slot_names.append(f"{name}.{v.name}")
+        self.slot_names = slot_names
+        self._slot_index = {n: i for i, n in enumerate(slot_names)}
+        self.values = np.zeros(len(slot_names))
+        for name, comp in sys_.components.items():
+            inst = FmuInstance(name, images[name])
+            self._comps[name] = _Comp(name, inst, comp.decimation, feedthrough=feed[name])
+        for name, c in self._comps.items():
+            outs = [s.partition(".")[2] for s in slot_names if s.partition(".")[0] == name]
+            c.outputs = c.inst.make_real_port(outs, f"component {name}")
+            c.out_slots = np.array([self._slot_index[f"{name}.{o}"] for o in outs], dtype=int)
+            links = [x for x in sys_.connections if x.target_instance == name]
+            c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
+            c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
+            c.factors = np.array([x.factor for x in links])
+            c.offsets = np.array([x.offset for x in links])
+        # lifecycle
+        for c in self._comps.values():
+            c.inst.instantiate()
+        for c in self._comps.values():
+            c.inst.setup_experiment(0.0, self.stop_time)
+        for c in self._comps.values():
+            c.inst.enter_initialization_mode()
+        for name, comp in sys_.components.items():
+            for var, value in comp.parameters.items():
+                self._comps[name].inst.set_start(var, value, f"system {sys_.name}: {name}")
+        for ref, value in self.overrides.items():
+            inst, _, var = ref.partition(".")
+            if inst not in self._comps:
+                raise SystemStructureError(
+                    f"parameter override {ref}: unknown component {inst!r} "
+                    f"(known: {sorted(self._comps)})"
+                )
+            self._comps[inst].inst.set_start(var, value, f"parameter override {ref}")
+        # initial outputs in dependency order (the Gauss-Seidel order is one)
+        init_order, _ = schedule_order(sys_, images)
+        for name in init_order:
+            c = self._comps[name]
+            self._write_inputs(c, self.values)
+            self._read_outputs(c)
+        for name in init_order:
+            self._comps[name].inst.exit_initialization_mode()
+        for name in init_order:
+            self._read_outputs(self._comps[name])
+        self._started = True
+        for obs in self.observers:
+            obs.start(self)
+        for obs in self.observers:
+            obs.observe(0, 0, self)
+
+    # ------------------------------------------------------------------ stepping
+    def _write_inputs(self, c: _Comp, source: np.ndarray) -> None:
+        if c.inputs is not None and c.inputs.n:
+            c.inputs.values[:] = source[c.src_idx] * c.factors + c.offsets
+            c.inputs.write()
+
+    def _read_outputs(self, c: _Comp) -> None:
+        if c.outputs is not None and c.outputs.n:
+            self.values[c.out_slots] = c.outputs.read()
+
+    def step(self) -> None:
+        """Advance one base step."""
+        if not self._started:
+            raise ConfigurationError("initialize() must be called before step()")
+        if self.step_index >= self.n_steps:
+            raise ConfigurationError("the run has reached its stop time")
+        n = self.step_index
+        t = self.t_ns / NS
+        due = [self._comps[name] for name in self.order if n % self._comps[name].decimation == 0]
+        if self.algorithm == "jacobi":
+            snapshot = self.values.copy()
+            for c in due:
+                self._write_inputs(c, snapshot)
+            for c in due:
+                c.inst.do_step(t, c.decimation * self.h_ns / NS)
+            for c in due:
+                self._read_outputs(c)
+        else:
+            for c in due:
+                self._write_inputs(c, self.values)
+                c.inst.do_step(t, c.decimation * self.h_ns / NS)
+                self._read_outputs(c)
+        self.step_index += 1
+        self.t_ns = self.step_index * self.h_ns
+        for obs in self.observers:
+            obs.observe(self.t_ns, self.step_index, self)
+
+    def step_until(self, t_end: float, progress: Callable[[int], None] | None = None) -> None:
+        """Step until the simulation time reaches ``t_end`` (rounded to whole base steps)."""
+        target = min(self.n_steps, to_ns(t_end, "end time") // self.h_ns)
+        while self.step_index < target:
+            self.step()
+            if progress is not None:
+                progress(self.step_index)
+
+    def run(self, progress: Callable[[int], None] | None = None) -> RunResult:
+        """Initialize (if needed), step to the stop time, terminate; observers always finish."""
+        t0 = _time.perf_counter()
+        error: BaseException | None = None
+        try:
+            if not self._started:
+                self.initialize()
+            self.step_until(self.stop_time, progress)
+        except (FMUError, SystemStructureError, ConfigurationError, AlgebraicLoopError) as exc:
+            error = exc
+        except KeyboardInterrupt as exc:
+            error = exc
+        finally:
+            for obs in self.observers:
+                try:
+                    obs.finish(self, error)
+                except Exception:  # noqa: BLE001 - an observer must not mask the run's error
+                    logger.exception("observer failed while finishing")
+            self.close()
+        wall = _time.perf_counter() - t0
+        result = RunResult(self.step_index, self.t_ns / NS, wall, error)
+        if error is not None and not isinstance(error, KeyboardInterrupt):
+            raise error
+        if isinstance(error, KeyboardInterrupt):
+            raise error
+        return result
+
+    # ------------------------------------------------------------------ access
+    def get(self, ref: str) -> float:
+        """Current value of an output ``instance.variable``."""
+        return float(self.values[self.slot(ref)])
+
+    def set_input(self, ref: str, value: float) -> None:
+        """Set an (unconnected) input or tunable parameter of a component now."""
+        inst, _, var = ref.partition(".")
+        if inst not in self._comps:
+            raise SystemStructureError(f"unknown component {inst!r}")
+        self._comps[inst].inst.set_start(var, value, f"set {ref}")
+
+    @property
+    def time(self) -> float:
+        """Current simulation time, s."""
+        return self.t_ns / NS
+
+    def instances(self) -> Iterable[FmuInstance]:
+        return (c.inst for c in self._comps.values())
+
+    def close(self) -> None:
+        """Terminate and free every instance and remove the extracted FMUs."""
+        if self._closed:
+            return
+        self._closed = True
+        for c in self._comps.values():
+            try:
+                c.inst.terminate()
+            except FMUError as exc:
+                logger.warning("%s", exc)
+            try:
+                c.inst.free()
+            except OSError as exc:  # pragma: no cover
+                logger.warning("%s: freeing failed: %s", c.name, exc)
+        for img in getattr(self, "_unique_images", []):
+            img.cleanup()
+
+    def metadata(self) -> dict[str, Any]:
+        """What ``run.json`` records about the execution."""
+        return {
+            "algorithm": self.algorithm,
+            "step_size": self.step_size,
+            "stop_time": self.stop_time,
+            "order": self.order,
+            "decimation": {n: c.decimation for n, c in self._comps.items()},
+            "fmus": {
+                n: {"path": str(self._images[n].path), "guid": self._images[n].md.guid}
+                for n in self._comps
+            } if self._images else {},
+            "parameter_overrides": self.overrides,
+        }
+
+
+def default_fmu_dir() -> Path:
+    """``build/fmus`` of the project."""
+    return Path(__file__).resolve().parent.parent / "build" / "fmus"
+
+
+__all__ += ["default_fmu_dir"]

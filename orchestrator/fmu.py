@@ -1,0 +1,259 @@
+"""One FMU instance driven through FMI 2.0 co-simulation calls (fmpy's ctypes layer).
+
+Values are exchanged through preallocated ctypes arrays addressed by value
+reference; the model description is read with fmpy's reader.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import hashlib
+import logging
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from .errors import FMUError, SystemStructureError
+
+__all__ = ["FmuInstance", "FmuImage", "load_image"]
+
+logger = logging.getLogger(__name__)
+
+_STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+_libc = ctypes.CDLL(None)
+_calloc = _libc.calloc
+_calloc.restype = ctypes.c_void_p
+_calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_free = _libc.free
+_free.argtypes = [ctypes.c_void_p]
+_free.restype = None
+
+
+@dataclass
+class FmuImage:
+    """An extracted FMU: its path, model description and unzip folder (shared by instances)."""
+
+    path: Path
+    md: ModelDescription
+    unzip_dir: Path
+    variables: dict[str, ScalarVariable]
+
+    def variable(self, name: str, where: str) -> ScalarVariable:
+        try:
+            return self.variables[name]
+        except KeyError:
+            close = [n for n in self.variables if n.split("[")[0] == name.split("[")[0]]
+            hint = f" (did you mean {close[:4]})" if close else ""
+            raise SystemStructureError(
+                f"{where}: FMU {self.md.modelName} has no variable {name!r}{hint}"
+            ) from None
+
+    def cleanup(self) -> None:
+        """Kept for symmetry; extracted images live until the process exits (see load_image)."""
+
+
+_IMAGES: dict[tuple[str, str], FmuImage] = {}
+
+
+@atexit.register
+def _remove_images() -> None:
+    for img in _IMAGES.values():
+        shutil.rmtree(img.unzip_dir, ignore_errors=True)
+
+
+def load_image(path: Path) -> FmuImage:
+    """Read and extract an FMU, once per process and FMU content.
+
+    All pythonfmu-based FMUs share one shared-library SONAME, so the dynamic loader
+    maps them onto one library; unloading it (``dlclose``) while the interpreter lives
+    and loading it again corrupts the wrapper's state. Images are therefore extracted
+    once per content hash, their libraries are never unloaded, and the folders are
+    removed when the process exits.
+
+    Raises
+    ------
+    SystemStructureError
+        If the file is missing or not a co-simulation FMU 2.0.
+    """
+    if not path.exists():
+        raise SystemStructureError(f"FMU {path} does not exist (run 'fuzzycosim build')")
+    key = (str(path.resolve()), hashlib.sha256(path.read_bytes()).hexdigest())
+    if key in _IMAGES:
+        return _IMAGES[key]
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions for bad archives
+        raise SystemStructureError(f"{path}: cannot read the model description ({exc})") from None
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise SystemStructureError(f"{path}: not an FMI 2.0 co-simulation FMU")
+    unzip = Path(extract(str(path), tempfile.mkdtemp(prefix=f"fcs_{md.modelName}_")))
+    img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables})
+    _IMAGES[key] = img
+    return img
+
+
+class FmuInstance:
+    """An instantiated FMU with status checking, log capture and fast real I/O.
+
+    Parameters
+    ----------
+    name : str
+        Instance name (component name in the system).
+    image : FmuImage
+        The extracted FMU.
+    """
+
+    def __init__(self, name: str, image: FmuImage) -> None:
+        self.name = name
+        self.image = image
+        self.log: list[str] = []
+        self.time: float | None = None
+        md = image.md
+        self._fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(image.unzip_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
+            logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+        self._instantiated = False
+        self._terminated = False
+
+    # ------------------------------------------------------------------ logging
+    def _on_log(self, component, instance_name, status, category, message) -> None:  # noqa: ANN001
+        text = message.decode("utf-8", "replace") if message else ""
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.log.append(f"[{label}] {text}")
+        level = logging.WARNING if status >= 1 else logging.DEBUG
+        logger.log(level, "%s: [%s] %s", self.name, label, text)
+
+    def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
+        try:
+            return fn(*args)
+        except FMICallException as exc:
+            raise FMUError(self.name, function, exc.status, self.time, self.log) from None
+        except OSError as exc:  # an access violation inside the FMU
+            raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
+
+    # ------------------------------------------------------------------ lifecycle
+    def instantiate(self, logging_on: bool = True) -> None:
+        f = self._fmu
+        f.callbacks = self._callbacks
+        f.component = f.fmi2Instantiate(
+            self.name.encode("utf-8"),
+            1,  # fmi2CoSimulation
+            self.image.md.guid.encode("utf-8"),
+            (self.image.unzip_dir / "resources").as_uri().encode("utf-8"),
+            ctypes.byref(self._callbacks),
+            0,
+            1 if logging_on else 0,
+        )
+        if not f.component:
+            raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log)
+        self._instantiated = True
+
+    def setup_experiment(self, start: float, stop: float | None) -> None:
+        self.time = start
+        self._call("fmi2SetupExperiment", self._fmu.setupExperiment, None, start, stop)
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1)
+
+    def terminate(self) -> None:
+        if self._instantiated and not self._terminated:
+            self._terminated = True
+            self._call("fmi2Terminate", self._fmu.terminate)
+
+    def free(self) -> None:
+        """``fmi2FreeInstance``; the library stays loaded (see :func:`load_image`)."""
+        if self._instantiated:
+            self._instantiated = False
+            self._fmu.fmi2FreeInstance(self._fmu.component)
+
+    # ------------------------------------------------------------------ values
+    def make_real_port(self, names: list[str], where: str) -> RealPort:
+        """Preallocated value-reference and value arrays for ``names``."""
+        vrs = [self.image.variable(n, where).valueReference for n in names]
+        return RealPort(self, names, vrs)
+
+    def set_start(self, name: str, value: float, where: str) -> None:
+        v = self.image.variable(name, where)
+        if v.causality not in ("parameter", "input"):
+            raise SystemStructureError(
+                f"{where}: {self.name}.{name} has causality {v.causality}; only parameters "
+                "and inputs take start values"
+            )
+        if v.type == "Integer":
+            if not float(value).is_integer():
+                raise SystemStructureError(f"{where}: {self.name}.{name} must be an integer")
+            self._call("fmi2SetInteger", self._fmu.setInteger, [v.valueReference], [int(value)])
+        elif v.type == "Real":
+            self._call("fmi2SetReal", self._fmu.setReal, [v.valueReference], [float(value)])
+        else:
+            raise SystemStructureError(f"{where}: {self.name}.{name} of type {v.type} unsupported")
+
+    def get_state(self) -> ctypes.c_void_p:
+        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+
+
+class RealPort:
+    """A fixed set of Real variables of one instance, read or written in one FMI call."""
+
+    def __init__(self, inst: FmuInstance, names: list[str], vrs: list[int]) -> None:
+        self.inst = inst
+        self.names = names
+        self.n = len(vrs)
+        self._vr = (ctypes.c_uint * self.n)(*vrs)
+        self._buf = (ctypes.c_double * self.n)()
+        self.values = np.frombuffer(self._buf, dtype=np.float64) if self.n else np.zeros(0)
+
+    def read(self) -> np.ndarray:
+        """Get the values (``fmi2GetReal``) into :attr:`values` (a view, no copy)."""
+        if self.n:
+            f = self.inst._fmu
+            self.inst._call("fmi2GetReal", f.fmi2GetReal, f.component, self._vr, self.n, self._buf)
+        return self.values
+
+    def write(self, values: np.ndarray | None = None) -> None:
+        """Set the values (``fmi2SetReal``) from ``values`` or from :attr:`values`."""
+        if self.n:
+            if values is not None:
+                self.values[:] = values
+            f = self.inst._fmu
+            self.inst._call("fmi2SetReal", f.fmi2SetReal, f.component, self._vr, self.n, self._buf)

@@ -1,0 +1,87 @@
+"""PNG figures of a run, as the scenario declares them (matplotlib, no screen needed)."""
+
+from __future__ import annotations
+
+import csv
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SystemStructureError
+from .structure import PlotSpec
+
+__all__ = ["plot_run", "read_results_csv"]
+
+logger = logging.getLogger(__name__)
+
+
+def read_results_csv(path: Path) -> dict[str, np.ndarray]:
+    """Read a ``results.csv`` written by the recorder into ``{column: array}``."""
+    with open(path, encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        rows = np.array([[float(x) for x in r] for r in reader if r])
+    if rows.size == 0:
+        rows = np.zeros((0, len(header)))
+    return {h: rows[:, j] for j, h in enumerate(header)}
+
+
+def plot_run(
+    specs: list[PlotSpec],
+    series: dict[str, np.ndarray],
+    out_dir: Path,
+    system_name: str,
+    compare: dict[str, dict[str, np.ndarray]] | None = None,
+) -> list[Path]:
+    """Write every declared figure to ``out_dir``; return the files written.
+
+    Parameters
+    ----------
+    specs : list of PlotSpec
+        Figures of the scenario.
+    series : dict
+        ``{"time": t, "instance.variable": values}`` of this run.
+    compare : dict, optional
+        ``{system_name: series}`` of the runs named by ``compare_with``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    t = series["time"]
+    for spec in specs:
+        n = max(1, len(spec.panels))
+        fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), sharex=True, squeeze=False)
+        for ax, panel in zip(axes[:, 0], spec.panels):
+            for s in panel.get("series", []):
+                var = s["var"]
+                if var not in series:
+                    plt.close(fig)
+                    raise SystemStructureError(f"plot {spec.file}: {var!r} was not recorded")
+                ax.plot(t, series[var], s.get("style", "-"), label=s.get("label", var), lw=1.2)
+            if spec.compare_with:
+                other = (compare or {}).get(spec.compare_with)
+                if other is None:
+                    plt.close(fig)
+                    raise SystemStructureError(
+                        f"plot {spec.file}: results of {spec.compare_with} are missing"
+                    )
+                for s in panel.get("series", []):
+                    if s["var"] in other:
+                        ax.plot(other["time"], other[s["var"]], "--", lw=1.2,
+                                label=f"{spec.compare_with}: {s['var'].split('.')[-1]}")
+            ax.set_ylabel(panel.get("ylabel", ""))
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="best", fontsize=8)
+        axes[-1, 0].set_xlabel("time (s)")
+        fig.suptitle(spec.title or system_name, fontsize=11)
+        fig.tight_layout()
+        path = out_dir / spec.file
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+        logger.info("wrote %s", path)
+    return written

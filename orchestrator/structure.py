@@ -1,0 +1,366 @@
+"""System structure: components, connections, parameter sets and scenario metadata.
+
+A system is a YAML file under ``systems/``. Its vocabulary is the one of SSP 1.0
+(``SystemStructure.ssd``) so that it maps one to one onto ``.ssd``/``.ssv`` files:
+
+==================  =====================================================
+YAML                SSP 1.0
+==================  =====================================================
+``components``      ``ssd:Elements/ssd:Component`` (``source`` = the FMU)
+``parameters``      ``ssd:ParameterBindings`` with an ``.ssv`` parameter set
+``connections``     ``ssd:Connections/ssd:Connection``
+``factor/offset``   ``ssc:LinearTransformation``
+``stop_time`` ...   ``ssd:DefaultExperiment`` and the run's annotations
+==================  =====================================================
+
+Numbers may be written as expressions of ``pi`` (``pi/30``), evaluated safely.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import SystemStructureError
+
+__all__ = [
+    "Component",
+    "Connection",
+    "MetricSpec",
+    "PlotSpec",
+    "SystemStructure",
+    "evaluate_number",
+    "load_system",
+    "split_variable",
+]
+
+_BINOPS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
+_NAMES = {"pi": math.pi, "e": math.e, "inf": math.inf}
+_FUNCS = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "exp": math.exp}
+
+
+def evaluate_number(value: Any, where: str) -> float:
+    """Evaluate a number or a small arithmetic expression of ``pi``.
+
+    Parameters
+    ----------
+    value : float, int or str
+        ``0.1``, ``"pi/30"``, ``"2*pi"``, ``"sqrt(2)/2"``.
+    where : str
+        Context for the error message.
+
+    Raises
+    ------
+    SystemStructureError
+        If the value is not a number or an allowed expression.
+    """
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)):
+        return float(value)
+    if not isinstance(value, str):
+        raise SystemStructureError(f"{where}: expected a number, got {value!r}")
+
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            return _BINOPS[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            v = ev(node.operand)
+            return -v if isinstance(node.op, ast.USub) else v
+        if isinstance(node, ast.Name) and node.id in _NAMES:
+            return _NAMES[node.id]
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in _FUNCS
+            and len(node.args) == 1
+        ):
+            return _FUNCS[node.func.id](ev(node.args[0]))
+        raise ValueError(ast.dump(node))
+
+    try:
+        return float(ev(ast.parse(value.strip(), mode="eval")))
+    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as exc:
+        raise SystemStructureError(f"{where}: cannot evaluate {value!r} ({exc})") from None
+
+
+def split_variable(ref: str, where: str) -> tuple[str, str]:
+    """Split ``"instance.variable"`` (the variable may contain dots and brackets)."""
+    inst, dot, var = ref.partition(".")
+    if not dot or not inst or not var:
+        raise SystemStructureError(f"{where}: {ref!r} is not of the form instance.variable")
+    return inst, var
+
+
+@dataclass
+class Component:
+    """One FMU instance.
+
+    Attributes
+    ----------
+    name : str
+        Instance name.
+    fmu : str
+        FMU name (resolved in the FMU folder) or a path to an ``.fmu`` file.
+    parameters : dict
+        Start values of parameters (and inputs), by FMI variable name.
+    decimation : int
+        The component steps every ``decimation`` base steps.
+    """
+
+    name: str
+    fmu: str
+    parameters: dict[str, float] = field(default_factory=dict)
+    decimation: int = 1
+
+
+@dataclass
+class Connection:
+    """``source -> target`` with the linear transformation ``target = factor*source + offset``."""
+
+    source: str
+    target: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def source_instance(self) -> str:
+        return self.source.partition(".")[0]
+
+    @property
+    def source_variable(self) -> str:
+        return self.source.partition(".")[2]
+
+    @property
+    def target_instance(self) -> str:
+        return self.target.partition(".")[0]
+
+    @property
+    def target_variable(self) -> str:
+        return self.target.partition(".")[2]
+
+
+@dataclass
+class MetricSpec:
+    """A scalar the user judges a run by, computed from the recorded signals.
+
+    ``kind`` is ``rms`` (root mean square over ``[start, end]``), ``max_abs``,
+    ``final_abs`` (absolute value at the last sample) or ``min``/``max``.
+    """
+
+    name: str
+    kind: str
+    variable: str
+    start: float | None = None
+    end: float | None = None
+    unit: str = ""
+    description: str = ""
+
+
+@dataclass
+class PlotSpec:
+    """A figure: panels of recorded variables, or a comparison with another system."""
+
+    file: str
+    title: str
+    panels: list[dict[str, Any]]
+    compare_with: str | None = None
+
+
+@dataclass
+class SystemStructure:
+    """A whole co-simulation system with its default experiment and scenario metadata."""
+
+    name: str
+    description: str
+    components: dict[str, Component]
+    connections: list[Connection]
+    stop_time: float
+    step_size: float
+    algorithm: str = "gauss-seidel"
+    record: list[str] = field(default_factory=lambda: ["*"])
+    record_decimation: int = 1
+    metrics: list[MetricSpec] = field(default_factory=list)
+    plots: list[PlotSpec] = field(default_factory=list)
+    design: dict[str, Any] | None = None
+    source: Path | None = None
+
+    def validate(self) -> None:
+        """Check names and references that do not need the FMUs."""
+        for c in self.connections:
+            for ref, inst in ((c.source, c.source_instance), (c.target, c.target_instance)):
+                if inst not in self.components:
+                    raise SystemStructureError(
+                        f"system {self.name}: connection {c.source} -> {c.target} names unknown "
+                        f"component {inst!r} (known: {sorted(self.components)})"
+                    )
+                split_variable(ref, f"system {self.name}")
+        targets = [c.target for c in self.connections]
+        dup = sorted({t for t in targets if targets.count(t) > 1})
+        if dup:
+            raise SystemStructureError(f"system {self.name}: inputs connected twice: {dup}")
+        for comp in self.components.values():
+            if comp.decimation < 1:
+                raise SystemStructureError(
+                    f"system {self.name}: component {comp.name} has decimation "
+                    f"{comp.decimation} (must be an integer >= 1)"
+                )
+        if self.algorithm not in ("gauss-seidel", "jacobi"):
+            raise SystemStructureError(
+                f"system {self.name}: algorithm {self.algorithm!r} is not gauss-seidel or jacobi"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (for ``run.json``)."""
+        return {
+            "name": self.name,
+            "components": {
+                n: {"fmu": c.fmu, "parameters": c.parameters, "decimation": c.decimation}
+                for n, c in self.components.items()
+            },
+            "connections": [
+                {"from": c.source, "to": c.target, "factor": c.factor, "offset": c.offset}
+                for c in self.connections
+            ],
+            "stop_time": self.stop_time,
+            "step_size": self.step_size,
+            "algorithm": self.algorithm,
+        }
+
+
+def _require(d: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in d:
+        raise SystemStructureError(f"{where}: missing key {key!r}")
+    return d[key]
+
+
+def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemStructure:
+    if not isinstance(data, Mapping):
+        raise SystemStructureError(f"{where}: the file must hold a mapping")
+    name = str(_require(data, "name", where))
+    comps_raw = _require(data, "components", where)
+    if not isinstance(comps_raw, Mapping) or not comps_raw:
+        raise SystemStructureError(f"{where}: 'components' must be a non-empty mapping")
+    components = {}
+    for cname, craw in comps_raw.items():
+        cw = f"{where}: component {cname}"
+        if not isinstance(craw, Mapping):
+            raise SystemStructureError(f"{cw}: must be a mapping with 'fmu'")
+        params = {
+            str(k): evaluate_number(v, f"{cw} parameter {k}")
+            for k, v in (craw.get("parameters") or {}).items()
+        }
+        dec = craw.get("decimation", 1)
+        if not isinstance(dec, int) or isinstance(dec, bool):
+            raise SystemStructureError(f"{cw}: decimation must be an integer, got {dec!r}")
+        components[str(cname)] = Component(str(cname), str(_require(craw, "fmu", cw)), params, dec)
+    connections = []
+    for i, raw in enumerate(data.get("connections") or []):
+        cw = f"{where}: connection {i + 1}"
+        if isinstance(raw, (list, tuple)) and len(raw) == 2:
+            src, dst, factor, offset = raw[0], raw[1], 1.0, 0.0
+        elif isinstance(raw, Mapping):
+            src, dst = _require(raw, "from", cw), _require(raw, "to", cw)
+            factor = evaluate_number(raw.get("factor", 1.0), f"{cw} factor")
+            offset = evaluate_number(raw.get("offset", 0.0), f"{cw} offset")
+        else:
+            raise SystemStructureError(f"{cw}: expected [from, to] or a mapping with from/to")
+        split_variable(str(src), cw)
+        split_variable(str(dst), cw)
+        connections.append(Connection(str(src), str(dst), factor, offset))
+    metrics = []
+    for mname, mraw in (data.get("metrics") or {}).items():
+        mw = f"{where}: metric {mname}"
+        kind = str(_require(mraw, "kind", mw))
+        if kind not in ("rms", "max_abs", "final_abs", "min", "max"):
+            raise SystemStructureError(f"{mw}: unknown kind {kind!r}")
+        metrics.append(
+            MetricSpec(
+                name=str(mname),
+                kind=kind,
+                variable=str(_require(mraw, "variable", mw)),
+                start=None if mraw.get("start") is None else evaluate_number(mraw["start"], mw),
+                end=None if mraw.get("end") is None else evaluate_number(mraw["end"], mw),
+                unit=str(mraw.get("unit", "")),
+                description=str(mraw.get("description", "")),
+            )
+        )
+    plots = [
+        PlotSpec(
+            file=str(_require(p, "file", f"{where}: plot")),
+            title=str(p.get("title", "")),
+            panels=list(p.get("panels") or []),
+            compare_with=p.get("compare_with"),
+        )
+        for p in (data.get("plots") or [])
+    ]
+    system = SystemStructure(
+        name=name,
+        description=str(data.get("description", "")),
+        components=components,
+        connections=connections,
+        stop_time=evaluate_number(_require(data, "stop_time", where), f"{where}: stop_time"),
+        step_size=evaluate_number(_require(data, "step_size", where), f"{where}: step_size"),
+        algorithm=str(data.get("algorithm", "gauss-seidel")),
+        record=[str(r) for r in (data.get("record") or ["*"])],
+        record_decimation=int(data.get("record_decimation", 1)),
+        metrics=metrics,
+        plots=plots,
+        design=dict(data["design"]) if data.get("design") else None,
+        source=source,
+    )
+    system.validate()
+    return system
+
+
+def systems_dir() -> Path:
+    """The folder holding the project's scenario files."""
+    return Path(__file__).resolve().parent.parent / "systems"
+
+
+def available_systems() -> list[str]:
+    """Names of the scenarios under ``systems/``."""
+    return sorted(p.stem for p in systems_dir().glob("*.yaml"))
+
+
+def load_system(name_or_path: str | Path) -> SystemStructure:
+    """Load a system by scenario name (``pendulum-ffb``) or from a YAML path.
+
+    Raises
+    ------
+    SystemStructureError
+        Unknown name, unreadable file or invalid content.
+    """
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml"):
+        path = p
+    else:
+        path = systems_dir() / f"{name_or_path}.yaml"
+        if not path.exists():
+            raise SystemStructureError(
+                f"unknown system {str(name_or_path)!r}; available: {', '.join(available_systems())}"
+            )
+    if not path.exists():
+        raise SystemStructureError(f"system file {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise SystemStructureError(f"{path}: not valid YAML ({exc})".replace("\n", " ")) from None
+    return _parse(data, str(path.name), path)

@@ -1,0 +1,1 @@
+"""Scenarios (one YAML file per paper example) and their gain-design recipes."""
