@@ -1,0 +1,1 @@
+"""Monolithic references and benchmarks (imported by tests and the benchmark command)."""
