@@ -14,8 +14,8 @@ feedthrough to an output of B (declared in B's ``ModelStructure/Outputs``). The
 components are sorted topologically over these edges; among the components that are
 free to go, those without any direct feedthrough go first (plants, which have inputs,
 before pure sources such as generators, so that a plant holds the values its sources
-had at ``t`` over ``[t, t + h]``), then declaration order. Within a base step, a component reads the outputs of components
-already stepped in this base step (values at ``t + h``) and of the others (values at
+had at ``t`` over ``[t, t + h]``), then declaration order. Within a base step, a
+component reads the outputs of components already stepped in this base step (values at ``t + h``) and of the others (values at
 ``t``). A cycle of feedthrough edges is an algebraic loop and an error.
 
 Jacobi: every component reads the outputs as they were at ``t``.
@@ -138,7 +138,7 @@ def schedule_order(
     for c in system.connections:
         has_inputs[c.target_instance] = True
     indeg = {n: 0 for n in system.components}
-    for src, outs in edges.items():
+    for outs in edges.values():
         for dst, _, _ in outs:
             indeg[dst] += 1
     declared = list(system.components)

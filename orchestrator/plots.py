@@ -55,7 +55,7 @@ def plot_run(
     for spec in specs:
         n = max(1, len(spec.panels))
         fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), sharex=True, squeeze=False)
-        for ax, panel in zip(axes[:, 0], spec.panels):
+        for ax, panel in zip(axes[:, 0], spec.panels, strict=False):
             for s in panel.get("series", []):
                 var = s["var"]
                 if var not in series:

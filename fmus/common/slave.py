@@ -478,7 +478,7 @@ class FuzzySlave(Fmi2Slave):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         s = self._setters
-        for vr, v in zip(vrs, values):
+        for vr, v in zip(vrs, values, strict=False):
             setter = s[vr]
             if setter is None:
                 self._error(f"variable {self.meta[vr].name} cannot be set")
