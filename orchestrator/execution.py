@@ -15,8 +15,8 @@ components are sorted topologically over these edges; among the components that 
 free to go, those without any direct feedthrough go first (plants, which have inputs,
 before pure sources such as generators, so that a plant holds the values its sources
 had at ``t`` over ``[t, t + h]``), then declaration order. Within a base step, a
-component reads the outputs of components already stepped in this base step (values at ``t + h``) and of the others (values at
-``t``). A cycle of feedthrough edges is an algebraic loop and an error.
+component reads the outputs of components already stepped in this base step (values
+at ``t + h``) and of the others (values at ``t``). A cycle of feedthrough edges is an algebraic loop and an error.
 
 Jacobi: every component reads the outputs as they were at ``t``.
 """
