@@ -41,7 +41,8 @@ def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[
     ----------
     spec : dict
         ``rho1`` (attenuation level), ``Q`` (scalar weight, ``Q = q I``), ``Lam``,
-        ``amplitude`` (rad) and ``omega`` (rad/s) of the reference, ``n_samples``.
+        ``amplitude`` (rad) and ``omega`` (rad/s) of the reference, ``n_samples``, and
+        optionally ``k_max`` (actuator authority: K <= k_max, may make the LMI infeasible).
     plant_params : dict
         Nominal plant parameters (mc, m, l, g).
 
@@ -57,6 +58,7 @@ def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[
     amp = float(spec.get("amplitude", np.pi / 30))
     om = float(spec.get("omega", 1.0))
     n = int(spec.get("n_samples", 64))
+    k_max = spec.get("k_max")
     Lam = np.array([[lam]])
 
     def m_form(x: np.ndarray, xdot: np.ndarray) -> tuple[float, float]:
@@ -75,7 +77,8 @@ def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[
     )[:, :, None]
     jac = sample_mismatch_jacobians(delta, Lam, samples)
     psi_e = estimate_mismatch_bound(jac)
-    d = design_hinf_gain(Lam, rho1, q * np.eye(2), psi_e)
+    d = design_hinf_gain(Lam, rho1, q * np.eye(2), psi_e,
+                         k_max=None if k_max is None else float(k_max))
     return {
         "parameters": {"K[1,1]": float(d.K[0, 0]), "Lam[1,1]": lam},
         "report": {
