@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigurationError, FMUError, OrchestratorError, SystemStructureError
-from .execution import Execution, default_fmu_dir
+from .execution import Execution
 from .metrics import compute_metrics
 from .observer import ProgressObserver, Recorder
 from .plots import plot_run, read_results_csv
@@ -207,10 +207,30 @@ def _same_experiment(a: dict[str, Any] | None, b: dict[str, Any]) -> bool:
 
 
 # ---------------------------------------------------------------------- commands
+def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
+    """Write ``build/systems/<scenario>.ssp`` for every scenario (with its designed gains)."""
+    from .ssp import write_ssp
+
+    fmu_dir = build_dir / "fmus"
+    fmu_paths = {p.stem: p for p in fmu_dir.glob("*.fmu")}
+    out = []
+    for name in names or available_systems():
+        system = load_system(name)
+        extra: dict[str, dict[str, float]] = {}
+        if system.design:
+            rec = ensure_design(system, build_dir)
+            extra[rec["component"]] = dict(rec["parameters"])
+        path = build_dir / "systems" / f"{system.name}.ssp"
+        write_ssp(system, fmu_paths, path, extra)
+        out.append(path)
+    return out
+
+
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    results = ensure_built(Path(args.out), force=args.force)
+    out = Path(args.out)
+    results = ensure_built(out / "fmus", force=args.force)
     bad = 0
     for r in results:
         problems = validate_fmu(str(r.path))
@@ -220,6 +240,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
               f"{'no message' if not problems else '; '.join(problems)}")
     if bad:
         raise CliError(f"{bad} FMU(s) failed fmpy validation")
+    for p in pack_systems(out):
+        print(f"{p.stem:24s} packed      {p}  (SSP 1.0, schema-checked)")
     return 0
 
 
@@ -272,7 +294,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build every FMU under fmus/ into build/fmus")
-    b.add_argument("--out", default=str(default_fmu_dir()), help="output folder")
+    b.add_argument("--out", default=str(ROOT / "build"),
+                   help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=_cmd_build)
     d = sub.add_parser("design", help="LMI gain design of a system's controller")

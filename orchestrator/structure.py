@@ -139,6 +139,7 @@ class Connection:
     target: str
     factor: float = 1.0
     offset: float = 0.0
+    explicit: bool = False  # an explicit LinearTransformation (replaces unit conversion)
 
     @property
     def source_instance(self) -> str:
@@ -274,17 +275,19 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
     connections = []
     for i, raw in enumerate(data.get("connections") or []):
         cw = f"{where}: connection {i + 1}"
+        explicit = False
         if isinstance(raw, (list, tuple)) and len(raw) == 2:
             src, dst, factor, offset = raw[0], raw[1], 1.0, 0.0
         elif isinstance(raw, Mapping):
             src, dst = _require(raw, "from", cw), _require(raw, "to", cw)
             factor = evaluate_number(raw.get("factor", 1.0), f"{cw} factor")
             offset = evaluate_number(raw.get("offset", 0.0), f"{cw} offset")
+            explicit = "factor" in raw or "offset" in raw
         else:
             raise SystemStructureError(f"{cw}: expected [from, to] or a mapping with from/to")
         split_variable(str(src), cw)
         split_variable(str(dst), cw)
-        connections.append(Connection(str(src), str(dst), factor, offset))
+        connections.append(Connection(str(src), str(dst), factor, offset, explicit))
     metrics = []
     for mname, mraw in (data.get("metrics") or {}).items():
         mw = f"{where}: metric {mname}"
@@ -341,7 +344,7 @@ def available_systems() -> list[str]:
 
 
 def load_system(name_or_path: str | Path) -> SystemStructure:
-    """Load a system by scenario name (``pendulum-ffb``) or from a YAML path.
+    """Load a system by scenario name (``pendulum-ffb``), a YAML file, an ``.ssd`` or an ``.ssp``.
 
     Raises
     ------
@@ -349,6 +352,20 @@ def load_system(name_or_path: str | Path) -> SystemStructure:
         Unknown name, unreadable file or invalid content.
     """
     p = Path(name_or_path)
+    if p.suffix in (".ssp", ".ssd"):
+        from .ssp import read_ssd, read_ssp
+
+        if not p.exists():
+            raise SystemStructureError(f"system file {p} does not exist")
+        if p.suffix == ".ssd":
+            return read_ssd(p)
+        import atexit
+        import shutil
+        import tempfile
+
+        work = Path(tempfile.mkdtemp(prefix="fcs_ssp_"))
+        atexit.register(shutil.rmtree, work, ignore_errors=True)
+        return read_ssp(p, work)
     if p.suffix in (".yaml", ".yml"):
         path = p
     else:

@@ -22,11 +22,13 @@ components:
 connections:
   - [plant.angle, "controller.x[1]"]
   - [plant.angular_velocity, "controller.x_dot[1]"]
-  - ["reference.y[1]", "controller.xd[1]"]
-  - ["reference.dy[1]", "controller.xd_dot[1]"]
-  - ["reference.ddy[1]", "controller.xd_ddot[1]"]
+  # the generator is unit-agnostic (unit "1"): an explicit identity transformation
+  # states the unit of the command (SSP LinearTransformation replaces unit conversion)
+  - {from: "reference.y[1]", to: "controller.xd[1]", factor: 1.0}
+  - {from: "reference.dy[1]", to: "controller.xd_dot[1]", factor: 1.0}
+  - {from: "reference.ddy[1]", to: "controller.xd_ddot[1]", factor: 1.0}
   - ["controller.u[1]", plant.force]
-  - ["disturbance.y[1]", plant.disturbance]
+  - {from: "disturbance.y[1]", to: plant.disturbance, factor: 1.0}
 design:
   recipe: pendulum_hinf
   component: controller

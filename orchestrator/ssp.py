@@ -1,0 +1,574 @@
+"""SSP 1.0 both ways: write ``.ssp``/``.ssd``/``.ssv`` for a system, and read them back.
+
+Written archives run unchanged in libcosim (``CosimExecution.from_ssp_file``):
+the base step is the OSP annotation ``osp:FixedStepAlgorithm/@baseStepSize`` of the
+``DefaultExperiment``, a component's decimation its ``osp:StepSizeHint``. What only
+this orchestrator uses (algorithm, recording, metrics, plots) travels in an annotation
+of type ``org.fuzzycosim.scenario`` that other tools ignore.
+
+Reading supports: ``ssd:System`` with ``ssd:Elements/ssd:Component`` (FMU sources),
+``ssd:Connectors`` (kinds and types), ``ssd:ParameterBindings`` (external ``.ssv`` or
+inline ``ssd:ParameterValues``), ``ssd:Connections`` with ``ssc:LinearTransformation``,
+unit conversion between connectors whose units differ in ``ssd:Units`` only by factor
+and offset, ``ssd:DefaultExperiment`` and the annotations above. Any other element is
+an error naming it and its line, never silently ignored. Files are checked against the
+SSP 1.0 schemas that fmpy ships.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+from lxml import etree
+
+from .errors import SystemStructureError
+from .structure import Component, Connection, MetricSpec, PlotSpec, SystemStructure
+
+__all__ = [
+    "SSD",
+    "SSC",
+    "SSV",
+    "OSP",
+    "FCS",
+    "SspPackage",
+    "read_ssd",
+    "read_ssp",
+    "safe_extract",
+    "write_ssd",
+    "write_ssp",
+    "write_ssv",
+]
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+FCS = "urn:fuzzycosim:scenario"
+NSMAP = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "fcs": FCS}
+# libcosim's parser (boost property tree) takes a namespace declaration on
+# osp:Algorithm for an algorithm element: every prefix is declared on the root.
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def _schema_dir() -> Path:
+    import fmpy.ssp
+
+    return Path(fmpy.ssp.__file__).resolve().parent / "schema"
+
+
+_SCHEMAS: dict[str, etree.XMLSchema] = {}
+
+
+def _schema(name: str) -> etree.XMLSchema:
+    if name not in _SCHEMAS:
+        _SCHEMAS[name] = etree.XMLSchema(file=str(_schema_dir() / name))
+    return _SCHEMAS[name]
+
+
+def validate_xml(root: etree._Element, schema: str, where: str) -> None:
+    """Validate against an SSP 1.0 schema; raise SystemStructureError with the first problems."""
+    sch = _schema(schema)
+    if not sch.validate(root):
+        errs = [f"line {e.line}: {e.message}" for e in list(sch.error_log)[:3]]
+        raise SystemStructureError(f"{where}: does not conform to {schema}: " + "; ".join(errs))
+
+
+# ---------------------------------------------------------------------- writing
+_BASE_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _unit_element(parent: etree._Element, name: str, unit: Any) -> None:
+    """``ssc:Unit`` from an fmpy ``Unit`` of the FMUs' UnitDefinitions."""
+    u = etree.SubElement(parent, _q(SSC, "Unit"), name=name)
+    b = unit.baseUnit if unit is not None else None
+    attrs = {}
+    if b is not None:
+        attrs = {k: str(getattr(b, k)) for k in _BASE_KEYS if getattr(b, k)}
+        if b.factor != 1.0:
+            attrs["factor"] = repr(b.factor)
+        if b.offset != 0.0:
+            attrs["offset"] = repr(b.offset)
+    etree.SubElement(u, _q(SSC, "BaseUnit"), attrs)
+
+
+def write_ssv(name: str, values: dict[str, tuple[str, float | int]]) -> bytes:
+    """A parameter set (``.ssv``): ``{variable: (type, value)}`` with type Real or Integer."""
+    root = etree.Element(_q(SSV, "ParameterSet"), nsmap={"ssv": SSV}, version="1.0", name=name)
+    params = etree.SubElement(root, _q(SSV, "Parameters"))
+    for var, (kind, value) in values.items():
+        p = etree.SubElement(params, _q(SSV, "Parameter"), name=var)
+        text = repr(float(value)) if kind == "Real" else str(int(value))
+        etree.SubElement(p, _q(SSV, kind), value=text)
+    validate_xml(root, "SystemStructureParameterValues.xsd", f"parameter set {name}")
+    return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
+
+
+def write_ssd(
+    system: SystemStructure,
+    model_descriptions: dict[str, Any],
+    sources: dict[str, str],
+    ssv_files: dict[str, str],
+) -> bytes:
+    """The ``SystemStructure.ssd`` of a system.
+
+    Parameters
+    ----------
+    system : SystemStructure
+        The system.
+    model_descriptions : dict
+        ``{component: fmpy ModelDescription}`` (connectors are written from them).
+    sources : dict
+        ``{component: path of the FMU relative to the .ssd}``.
+    ssv_files : dict
+        ``{component: path of its .ssv relative to the .ssd}`` (components with parameters).
+    """
+    root = etree.Element(_q(SSD, "SystemStructureDescription"), nsmap=NSMAP, version="1.0",
+                         name=system.name)
+    sysel = etree.SubElement(root, _q(SSD, "System"), name=system.name)
+    if system.description:
+        sysel.set("description", " ".join(system.description.split()))
+    elements = etree.SubElement(sysel, _q(SSD, "Elements"))
+    units: dict[str, Any] = {}
+    for name, comp in system.components.items():
+        md = model_descriptions[name]
+        defs = {u.name: u for u in md.unitDefinitions}
+        el = etree.SubElement(elements, _q(SSD, "Component"), name=name, type=FMU_TYPE,
+                              source=sources[name])
+        conns = etree.SubElement(el, _q(SSD, "Connectors"))
+        for v in md.modelVariables:
+            if v.causality not in ("input", "output", "parameter"):
+                continue
+            c = etree.SubElement(conns, _q(SSD, "Connector"), name=v.name, kind=v.causality)
+            attrs = {}
+            if v.type == "Real" and v.unit:
+                attrs["unit"] = v.unit
+                units.setdefault(v.unit, defs.get(v.unit))
+            etree.SubElement(c, _q(SSC, v.type), attrs)
+        if name in ssv_files:
+            pb = etree.SubElement(el, _q(SSD, "ParameterBindings"))
+            etree.SubElement(pb, _q(SSD, "ParameterBinding"), source=ssv_files[name])
+        if comp.decimation != 1:
+            ann = etree.SubElement(el, _q(SSD, "Annotations"))
+            a = etree.SubElement(ann, _q(SSC, "Annotation"), type="com.opensimulationplatform")
+            etree.SubElement(a, _q(OSP, "StepSizeHint"),
+                             value=repr(comp.decimation * system.step_size))
+    if system.connections:
+        cs = etree.SubElement(sysel, _q(SSD, "Connections"))
+        for c in system.connections:
+            e = etree.SubElement(cs, _q(SSD, "Connection"), startElement=c.source_instance,
+                                 startConnector=c.source_variable, endElement=c.target_instance,
+                                 endConnector=c.target_variable)
+            if c.explicit or c.factor != 1.0 or c.offset != 0.0:
+                etree.SubElement(e, _q(SSC, "LinearTransformation"), factor=repr(c.factor),
+                                 offset=repr(c.offset))
+    if units:
+        ue = etree.SubElement(root, _q(SSD, "Units"))
+        for u in sorted(units):
+            _unit_element(ue, u, units[u])
+    de = etree.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0",
+                          stopTime=repr(system.stop_time))
+    anns = etree.SubElement(de, _q(SSD, "Annotations"))
+    a = etree.SubElement(anns, _q(SSC, "Annotation"), type="com.opensimulationplatform")
+    alg = etree.SubElement(a, _q(OSP, "Algorithm"))
+    etree.SubElement(alg, _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(system.step_size))
+    a2 = etree.SubElement(anns, _q(SSC, "Annotation"), type="org.fuzzycosim.scenario")
+    sc = etree.SubElement(a2, _q(FCS, "Scenario"), algorithm=system.algorithm)
+    sc.text = etree.CDATA(json.dumps(_scenario_extras(system), indent=1))
+    validate_xml(root, "SystemStructureDescription.xsd", f"system {system.name}")
+    return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
+
+
+def _scenario_extras(system: SystemStructure) -> dict[str, Any]:
+    return {
+        "description": system.description,
+        "record": system.record,
+        "record_decimation": system.record_decimation,
+        "metrics": [m.__dict__ for m in system.metrics],
+        "plots": [p.__dict__ for p in system.plots],
+    }
+
+
+@dataclass
+class SspPackage:
+    """What ``write_ssp`` produced."""
+
+    path: Path
+    ssd: bytes
+
+
+def write_ssp(
+    system: SystemStructure,
+    fmu_paths: dict[str, Path],
+    out: Path,
+    extra_parameters: dict[str, dict[str, float]] | None = None,
+) -> SspPackage:
+    """Pack a system into ``out`` (``.ssp``): ``SystemStructure.ssd``, ``.ssv`` and FMUs.
+
+    Parameters
+    ----------
+    system : SystemStructure
+        The system (component ``fmu`` names are keys of ``fmu_paths``).
+    fmu_paths : dict
+        ``{fmu name: path of the built .fmu}``.
+    out : Path
+        Archive to write.
+    extra_parameters : dict, optional
+        ``{component: {variable: value}}`` merged over the system's parameter sets
+        (the designed gains).
+    """
+    from fmpy import read_model_description
+
+    mds, sources, ssvs, files = {}, {}, {}, {}
+    for name, comp in system.components.items():
+        fmu = fmu_paths.get(comp.fmu)
+        if fmu is None:
+            raise SystemStructureError(f"system {system.name}: FMU {comp.fmu!r} of {name} is not built")
+        md = read_model_description(str(fmu))
+        mds[name] = md
+        arc = f"resources/{Path(fmu).name}"
+        sources[name] = arc
+        files[arc] = Path(fmu).read_bytes()
+        values = dict(comp.parameters)
+        values.update((extra_parameters or {}).get(name, {}))
+        if values:
+            types = {v.name: v.type for v in md.modelVariables}
+            for var in values:
+                if var not in types:
+                    raise SystemStructureError(
+                        f"system {system.name}: parameter binding {name}.{var}: FMU {comp.fmu} "
+                        "has no such variable"
+                    )
+            ssv_arc = f"resources/{name}.ssv"
+            ssvs[name] = ssv_arc
+            files[ssv_arc] = write_ssv(f"{name}-parameters",
+                                       {k: (types[k], v) for k, v in values.items()})
+    ssd = write_ssd(system, mds, sources, ssvs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".ssp.part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", ssd)
+        for arc, data in sorted(files.items()):
+            zf.writestr(arc, data)
+    tmp.replace(out)
+    return SspPackage(out, ssd)
+
+
+# ---------------------------------------------------------------------- reading
+def safe_extract(archive: Path, target: Path) -> Path:
+    """Extract a zip archive, refusing entries that would land outside ``target``.
+
+    Raises
+    ------
+    SystemStructureError
+        For absolute paths, ``..`` components, drive letters or symbolic links.
+    """
+    target = target.resolve()
+    try:
+        zf = zipfile.ZipFile(archive)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise SystemStructureError(f"{archive}: not a zip archive ({exc})") from None
+    with zf:
+        for info in zf.infolist():
+            name = info.filename
+            p = PurePosixPath(name.replace("\\", "/"))
+            mode = info.external_attr >> 16
+            if (
+                p.is_absolute()
+                or ".." in p.parts
+                or (p.parts and ":" in p.parts[0])
+                or (mode & 0o170000) == 0o120000
+            ):
+                raise SystemStructureError(
+                    f"{archive}: refusing archive entry {name!r} (it would land outside the target folder)"
+                )
+            dest = (target / p).resolve()
+            if target not in dest.parents and dest != target:
+                raise SystemStructureError(f"{archive}: refusing archive entry {name!r}")
+        zf.extractall(target)
+    return target
+
+
+_SUPPORTED_SYSTEM_CHILDREN = {"Elements", "Connections", "Connectors", "Annotations"}
+_SUPPORTED_ROOT_CHILDREN = {"System", "Units", "DefaultExperiment", "Annotations", "Enumerations"}
+
+
+def _local(el: etree._Element) -> str:
+    return etree.QName(el).localname
+
+
+def _unsupported(el: etree._Element, where: str) -> SystemStructureError:
+    return SystemStructureError(
+        f"{where} line {el.sourceline}: element <{etree.QName(el).localname}> is not supported"
+    )
+
+
+def _parse_xml(path: Path, data: bytes | None = None) -> etree._Element:
+    try:
+        parser = etree.XMLParser(resolve_entities=False, no_network=True)
+        tree = etree.fromstring(data, parser) if data is not None else etree.parse(str(path), parser).getroot()
+    except etree.XMLSyntaxError as exc:
+        raise SystemStructureError(f"{path.name}: malformed XML: {exc}") from None
+    except OSError as exc:
+        raise SystemStructureError(f"{path}: cannot read ({exc})") from None
+    return tree
+
+
+def _read_ssv(path: Path, where: str) -> dict[str, float]:
+    if not path.exists():
+        raise SystemStructureError(f"{where}: parameter set {path.name} does not exist")
+    root = _parse_xml(path)
+    validate_xml(root, "SystemStructureParameterValues.xsd", path.name)
+    return _parameter_values(root, path.name)
+
+
+def _parameter_values(pset: etree._Element, where: str) -> dict[str, float]:
+    out = {}
+    for p in pset.iter(_q(SSV, "Parameter")):
+        name = p.get("name")
+        typed = [c for c in p if isinstance(c.tag, str) and c.tag.startswith(f"{{{SSV}}}")]
+        if not typed:
+            raise SystemStructureError(f"{where} line {p.sourceline}: parameter {name} has no value")
+        t = typed[0]
+        kind = _local(t)
+        if kind not in ("Real", "Integer", "Boolean"):
+            raise SystemStructureError(
+                f"{where} line {t.sourceline}: parameter {name} of type {kind} is not supported"
+            )
+        raw = t.get("value")
+        try:
+            value = float(raw == "true") if kind == "Boolean" else float(raw)
+        except (TypeError, ValueError):
+            raise SystemStructureError(
+                f"{where} line {t.sourceline}: parameter {name} has value {raw!r}"
+            ) from None
+        out[str(name)] = value
+    return out
+
+
+def _units(root: etree._Element, where: str) -> dict[str, tuple[dict[str, int], float, float]]:
+    out = {}
+    ue = root.find(_q(SSD, "Units"))
+    if ue is None:
+        return out
+    keys = _BASE_KEYS
+    for u in ue.findall(_q(SSC, "Unit")):
+        b = u.find(_q(SSC, "BaseUnit"))
+        if b is None:
+            raise SystemStructureError(f"{where} line {u.sourceline}: unit {u.get('name')} has no BaseUnit")
+        exps = {k: int(b.get(k, "0")) for k in keys if int(b.get(k, "0"))}
+        out[str(u.get("name"))] = (exps, float(b.get("factor", "1")), float(b.get("offset", "0")))
+    return out
+
+
+def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None) -> SystemStructure:
+    """Read a ``SystemStructure.ssd`` (written by this project or another tool).
+
+    Parameters
+    ----------
+    path : Path
+        The ``.ssd`` file (component sources and ``.ssv`` files resolve relative to it).
+    base_dir : Path, optional
+        Folder to resolve relative paths against (default: the file's folder).
+
+    Raises
+    ------
+    SystemStructureError
+        Malformed XML, schema violations, unsupported elements (with their line),
+        unknown connectors, mismatched types or units without a conversion.
+    """
+    where = path.name
+    root = _parse_xml(path, data)
+    if _local(root) != "SystemStructureDescription" or etree.QName(root).namespace != SSD:
+        raise SystemStructureError(f"{where}: root element is not ssd:SystemStructureDescription")
+    validate_xml(root, "SystemStructureDescription.xsd", where)
+    base = base_dir or path.parent
+    for child in root:
+        if isinstance(child.tag, str) and _local(child) not in _SUPPORTED_ROOT_CHILDREN:
+            raise _unsupported(child, where)
+    sysel = root.find(_q(SSD, "System"))
+    assert sysel is not None  # the schema requires it
+    for child in sysel:
+        if isinstance(child.tag, str) and _local(child) not in _SUPPORTED_SYSTEM_CHILDREN:
+            raise _unsupported(child, where)
+    units = _units(root, where)
+    # default experiment
+    stop, step, algorithm, extras = None, None, "jacobi", {}
+    de = root.find(_q(SSD, "DefaultExperiment"))
+    if de is not None:
+        stop = float(de.get("stopTime")) if de.get("stopTime") else None
+        for a in de.iter(_q(SSC, "Annotation")):
+            if a.get("type") == "com.opensimulationplatform":
+                fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
+                if fs is not None:
+                    step = float(fs.get("baseStepSize"))
+            elif a.get("type") == "org.fuzzycosim.scenario":
+                sc = a.find(_q(FCS, "Scenario"))
+                if sc is not None:
+                    algorithm = sc.get("algorithm", "gauss-seidel")
+                    try:
+                        extras = json.loads(sc.text or "{}")
+                    except ValueError:
+                        raise SystemStructureError(
+                            f"{where} line {sc.sourceline}: scenario annotation is not JSON"
+                        ) from None
+    # components
+    components: dict[str, Component] = {}
+    connectors: dict[str, dict[str, tuple[str, str, str | None]]] = {}
+    elements = sysel.find(_q(SSD, "Elements"))
+    for el in (elements if elements is not None else []):
+        if not isinstance(el.tag, str):
+            continue
+        if _local(el) != "Component":
+            raise _unsupported(el, where)
+        name = str(el.get("name"))
+        ctype = el.get("type", FMU_TYPE)
+        if ctype != FMU_TYPE:
+            raise SystemStructureError(f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported")
+        source = str(el.get("source"))
+        src_path = Path(source)
+        if not src_path.is_absolute():
+            src_path = (base / source).resolve()
+        params: dict[str, float] = {}
+        decimation = 1
+        conn_map: dict[str, tuple[str, str, str | None]] = {}
+        for child in el:
+            if not isinstance(child.tag, str):
+                continue
+            tag = _local(child)
+            if tag == "Connectors":
+                for c in child.findall(_q(SSD, "Connector")):
+                    typed = [t for t in c if isinstance(t.tag, str) and etree.QName(t).namespace == SSC]
+                    ctype_ = _local(typed[0]) if typed else "Real"
+                    unit = typed[0].get("unit") if typed else None
+                    conn_map[str(c.get("name"))] = (str(c.get("kind")), ctype_, unit)
+            elif tag == "ParameterBindings":
+                for pb in child.findall(_q(SSD, "ParameterBinding")):
+                    if pb.get("prefix"):
+                        raise SystemStructureError(
+                            f"{where} line {pb.sourceline}: ParameterBinding prefix is not supported"
+                        )
+                    if pb.find(_q(SSD, "ParameterMapping")) is not None:
+                        raise _unsupported(pb.find(_q(SSD, "ParameterMapping")), where)
+                    if pb.get("source"):
+                        params.update(_read_ssv((base / pb.get("source")).resolve(),
+                                                f"{where} line {pb.sourceline}"))
+                    else:
+                        pv = pb.find(_q(SSD, "ParameterValues"))
+                        if pv is None:
+                            raise SystemStructureError(
+                                f"{where} line {pb.sourceline}: ParameterBinding has no source and no values"
+                            )
+                        params.update(_parameter_values(pv, where))
+            elif tag == "Annotations":
+                for a in child.iter(_q(SSC, "Annotation")):
+                    if a.get("type") == "com.opensimulationplatform":
+                        hint = a.find(_q(OSP, "StepSizeHint"))
+                        if hint is not None and step:
+                            ratio = float(hint.get("value")) / step
+                            decimation = max(1, round(ratio))
+                            if abs(ratio - decimation) > 1e-9 * max(1.0, ratio):
+                                raise SystemStructureError(
+                                    f"{where} line {hint.sourceline}: step size hint of {name} is not a "
+                                    "multiple of the base step"
+                                )
+            else:
+                raise _unsupported(child, where)
+        components[name] = Component(name, str(src_path), params, decimation)
+        connectors[name] = conn_map
+    # connections
+    connections: list[Connection] = []
+    cs = sysel.find(_q(SSD, "Connections"))
+    for c in (cs if cs is not None else []):
+        if not isinstance(c.tag, str):
+            continue
+        line = c.sourceline
+        keys = ("startElement", "startConnector", "endElement", "endConnector")
+        s_el, s_c, e_el, e_c = (c.get(k) for k in keys)
+        if not s_el or not e_el:
+            raise SystemStructureError(
+                f"{where} line {line}: connections to the system's own connectors are not supported"
+            )
+        for el_name, cname in ((s_el, s_c), (e_el, e_c)):
+            if el_name not in components:
+                raise SystemStructureError(f"{where} line {line}: connection names unknown component {el_name!r}")
+            if connectors[el_name] and cname not in connectors[el_name]:
+                raise SystemStructureError(
+                    f"{where} line {line}: component {el_name} has no connector {cname!r}"
+                )
+        factor, offset, explicit = 1.0, 0.0, False
+        for t in c:
+            if not isinstance(t.tag, str):
+                continue
+            if _local(t) == "LinearTransformation":
+                factor = float(t.get("factor", "1"))
+                offset = float(t.get("offset", "0"))
+                explicit = True
+            else:
+                raise _unsupported(t, where)
+        s_info = connectors[s_el].get(str(s_c))
+        e_info = connectors[e_el].get(str(e_c))
+        if s_info and e_info:
+            if s_info[1] != e_info[1]:
+                raise SystemStructureError(
+                    f"{where} line {line}: connection {s_el}.{s_c} ({s_info[1]}) -> {e_el}.{e_c} "
+                    f"({e_info[1]}): mismatched types"
+                )
+            su, eu = s_info[2], e_info[2]
+            if su and eu and su != eu and not explicit:
+                f2, o2 = _unit_conversion(su, eu, units, f"{where} line {line}")
+                factor, offset = f2, o2
+        connections.append(Connection(f"{s_el}.{s_c}", f"{e_el}.{e_c}", factor, offset, explicit))
+    system = SystemStructure(
+        name=str(root.get("name") or sysel.get("name")),
+        description=str(extras.get("description") or sysel.get("description") or ""),
+        components=components,
+        connections=connections,
+        stop_time=stop if stop is not None else 1.0,
+        step_size=step if step is not None else 0.0,
+        algorithm=algorithm,
+        record=list(extras.get("record", ["*"])),
+        record_decimation=int(extras.get("record_decimation", 1)),
+        metrics=[MetricSpec(**m) for m in extras.get("metrics", [])],
+        plots=[PlotSpec(**p) for p in extras.get("plots", [])],
+        source=path,
+    )
+    system.validate()
+    return system
+
+
+def _unit_conversion(
+    src: str, dst: str, units: dict[str, tuple[dict[str, int], float, float]], where: str
+) -> tuple[float, float]:
+    """factor, offset with ``dst_value = factor * src_value + offset`` (SSP 1.0 §5.3.2)."""
+    if src not in units or dst not in units:
+        missing = [u for u in (src, dst) if u not in units]
+        raise SystemStructureError(f"{where}: units {missing} are not defined in ssd:Units; no conversion")
+    (es, fs, os_), (ed, fd, od) = units[src], units[dst]
+    # the radian is dimensionless in the SI: rad/s and 1/s are compatible with factor 1
+    es = {k: v for k, v in es.items() if k != "rad"}
+    ed = {k: v for k, v in ed.items() if k != "rad"}
+    if es != ed:
+        raise SystemStructureError(
+            f"{where}: units {src!r} and {dst!r} have different dimensions and no conversion"
+        )
+    # SI value = factor * value + offset for each unit
+    return fs / fd, (os_ - od) / fd
+
+
+def read_ssp(path: Path, workdir: Path) -> SystemStructure:
+    """Extract an ``.ssp`` safely into ``workdir`` and read its ``SystemStructure.ssd``."""
+    target = safe_extract(path, workdir)
+    ssd = target / "SystemStructure.ssd"
+    if not ssd.exists():
+        raise SystemStructureError(f"{path}: no SystemStructure.ssd in the archive")
+    system = read_ssd(ssd)
+    system.source = path
+    return system
