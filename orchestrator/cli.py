@@ -282,6 +282,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .plan import explain_schedule
+
+    system = load_system(args.system)
+    build_dir = Path(args.build_dir)
+    ensure_built(build_dir / "fmus")
+    print(explain_schedule(system, build_dir / "fmus", algorithm=args.algorithm,
+                           step_size=args.step, stop_time=args.stop))
+    return 0
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     for name in available_systems():
         s = load_system(name)
@@ -315,6 +326,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--build-dir", default=str(ROOT / "build"))
     r.set_defaults(func=_cmd_run)
+    pl = sub.add_parser("plan", help="explain the schedule: order, delays, decimation")
+    pl.add_argument("system")
+    pl.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    pl.add_argument("--step", type=float)
+    pl.add_argument("--stop", type=float)
+    pl.add_argument("--build-dir", default=str(ROOT / "build"))
+    pl.set_defaults(func=_cmd_plan)
     ls = sub.add_parser("list", help="list the scenarios")
     ls.set_defaults(func=_cmd_list)
     return p

@@ -36,7 +36,7 @@ from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStru
 from .fmu import FmuImage, FmuInstance, RealPort, load_image
 from .structure import SystemStructure
 
-__all__ = ["Execution", "Observer", "RunResult", "NS", "to_ns", "schedule_order"]
+__all__ = ["Execution", "Observer", "RunResult", "SystemState", "NS", "to_ns", "schedule_order"]
 
 logger = logging.getLogger(__name__)
 
@@ -85,6 +85,16 @@ class _Comp:
     src_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
     offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class SystemState:
+    """A saved state of a whole execution (opaque FMU states plus the master's clock)."""
+
+    fmu_states: dict[str, Any]
+    t_ns: int
+    step_index: int
+    values: np.ndarray
 
 
 @dataclass
@@ -417,6 +427,28 @@ class Execution:
         if isinstance(error, KeyboardInterrupt):
             raise error
         return result
+
+    # ------------------------------------------------------------------ whole-system state
+    def save_state(self) -> SystemState:
+        """Save every component's FMU state (``fmi2GetFMUstate``) and the master's clock."""
+        if not self._started:
+            raise ConfigurationError("initialize() must be called before save_state()")
+        states = {n: c.inst.get_state() for n, c in self._comps.items()}
+        return SystemState(states, self.t_ns, self.step_index, self.values.copy())
+
+    def restore_state(self, state: SystemState) -> None:
+        """Restore a saved state (``fmi2SetFMUstate`` on every component); it stays valid."""
+        for n, c in self._comps.items():
+            c.inst.set_state(state.fmu_states[n])
+        self.t_ns = state.t_ns
+        self.step_index = state.step_index
+        self.values[:] = state.values
+
+    def free_state(self, state: SystemState) -> None:
+        """Release a saved state (``fmi2FreeFMUstate``)."""
+        for n, c in self._comps.items():
+            c.inst.free_state(state.fmu_states[n])
+        state.fmu_states.clear()
 
     # ------------------------------------------------------------------ access
     def get(self, ref: str) -> float:

@@ -431,7 +431,9 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         name = str(el.get("name"))
         ctype = el.get("type", FMU_TYPE)
         if ctype != FMU_TYPE:
-            raise SystemStructureError(f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported")
+            raise SystemStructureError(
+                f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported"
+            )
         source = str(el.get("source"))
         src_path = Path(source)
         if not src_path.is_absolute():
