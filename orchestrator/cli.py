@@ -107,6 +107,8 @@ def run_system(
     sets: dict[str, float] | None = None,
     progress: bool = True,
     build_dir: Path | None = None,
+    scenario: Path | None = None,
+    realtime: float | None = None,
 ) -> dict[str, Any]:
     """Build if needed, design if needed, run a system, write results; return ``run.json``.
 
@@ -135,6 +137,19 @@ def run_system(
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = Recorder(system.record, system.record_decimation, out_dir / "results.csv")
     execution.add_observer(recorder)
+    scenario_info = None
+    if scenario is not None:
+        from .scenario import ScenarioRunner, load_scenario
+
+        sc = load_scenario(Path(scenario))
+        execution.add_manipulator(ScenarioRunner(sc))
+        scenario_info = sc.to_dict()
+    pacer = None
+    if realtime is not None:
+        from .observer import RealTimePacer
+
+        pacer = RealTimePacer(realtime)
+        execution.add_observer(pacer)
     execution.add_observer(ProgressObserver(system.name, enabled=progress))
     info: dict[str, Any] = {
         "system": system.name,
@@ -144,6 +159,7 @@ def run_system(
         "versions": _versions(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "design": design_record,
+        "scenario": scenario_info,
     }
     t0 = time.perf_counter()
     error: BaseException | None = None
@@ -157,6 +173,9 @@ def run_system(
     info["simulated_time_s"] = execution.time
     info["real_time_factor"] = execution.time / wall if wall > 0 else None
     info["steps"] = execution.step_index
+    if pacer is not None:
+        info["realtime_target"] = realtime
+        info["realtime_achieved"] = pacer.achieved
     info["results"] = "results.csv"
     if error is None:
         info["status"] = "ok"
@@ -184,7 +203,8 @@ def run_system(
                 if not _same_experiment(other_info, info):
                     logger.info("running %s for the comparison plot", other)
                     run_system(other, out_dir=other_dir, stop=stop, step=step,
-                               algorithm=algorithm, progress=progress, build_dir=build_dir)
+                               algorithm=algorithm, progress=progress, build_dir=build_dir,
+                               scenario=scenario)
                 compare[other] = read_results_csv(other_dir / "results.csv")
         info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
                                                    system.name, compare)]
@@ -256,7 +276,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    for what, v in (("--stop", args.stop), ("--step", args.step)):
+    for what, v in (("--stop", args.stop), ("--step", args.step), ("--realtime", args.realtime)):
         if v is not None and not (v > 0 and math.isfinite(v)):
             raise ConfigurationError(f"{what} must be a finite number > 0, got {v!r}")
     info = run_system(
@@ -269,13 +289,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sets=_parse_sets(args.set or []),
         progress=not args.no_progress,
         build_dir=Path(args.build_dir),
+        scenario=Path(args.scenario) if args.scenario else None,
+        realtime=args.realtime,
     )
     out = Path(args.out) if args.out else ROOT / "runs" / info["system"]
     print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
           f"({info['algorithm']}), wall time {info['wall_time_s']:.2f} s, "
-          f"real-time factor {info['real_time_factor']:.2f}")
+          f"real-time factor {info['real_time_factor']:.2f}"
+          + (f" (target {args.realtime:g})" if args.realtime else ""))
     for k, m in info["metrics"].items():
-        print(f"  {k:24s} {m['value']:.6g} {m['unit']}")
+        shown = f"{m['value']:.6g} {m['unit']}" if m["value"] is not None else f"n/a ({m['note']})"
+        print(f"  {k:24s} {shown}")
     print(f"  results: {out / 'results.csv'}")
     for p in info.get("plots", []):
         print(f"  plot: {out / p}")
@@ -323,6 +347,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", action="store_true", help="write the scenario's PNG figures")
     r.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
                    help="override a parameter (repeatable)")
+    r.add_argument("--scenario", help="timed events (YAML/JSON, libcosim's scenario format)")
+    r.add_argument("--realtime", type=float, metavar="FACTOR",
+                   help="pace the run at FACTOR x real time (1 = wall clock)")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--build-dir", default=str(ROOT / "build"))
     r.set_defaults(func=_cmd_run)

@@ -85,6 +85,10 @@ class _Comp:
     src_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
     offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    manipulated: bool = False
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    override: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    override_mask: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 @dataclass
@@ -243,6 +247,7 @@ class Execution:
         self.t_ns = 0
         self.step_index = 0
         self.observers: list[Observer] = []
+        self.manipulators: list[Any] = []
         self._images: dict[str, FmuImage] = {}
         self._comps: dict[str, _Comp] = {}
         self.order: list[str] = []
@@ -259,6 +264,10 @@ class Execution:
                 p = self.system.source.parent / p
             return p
         return self.fmu_dir / f"{fmu}.fmu"
+
+    def add_manipulator(self, manipulator: Any) -> None:
+        """Attach a manipulator (``start(execution)``, ``before_step(execution)``), e.g. a scenario."""
+        self.manipulators.append(manipulator)
 
     def add_observer(self, observer: Observer) -> None:
         """Attach an observer (recording, progress) before :meth:`initialize`."""
@@ -351,6 +360,8 @@ class Execution:
         for name in init_order:
             self._read_outputs(self._comps[name])
         self._started = True
+        for m in self.manipulators:
+            m.start(self)
         for obs in self.observers:
             obs.start(self)
         for obs in self.observers:
@@ -359,8 +370,66 @@ class Execution:
     # ------------------------------------------------------------------ stepping
     def _write_inputs(self, c: _Comp, source: np.ndarray) -> None:
         if c.inputs is not None and c.inputs.n:
-            c.inputs.values[:] = source[c.src_idx] * c.factors + c.offsets
+            v = source[c.src_idx] * c.factors + c.offsets
+            if c.manipulated:
+                v = np.where(c.override_mask, c.override, v) + c.bias
+            c.inputs.values[:] = v
             c.inputs.write()
+
+    # ------------------------------------------------------------------ manipulation
+    def _input_slot(self, ref: str) -> tuple[_Comp, int]:
+        inst, _, var = ref.partition(".")
+        if inst not in self._comps:
+            raise SystemStructureError(f"scenario: unknown component {inst!r} (known: {sorted(self._comps)})")
+        c = self._comps[inst]
+        v = c.inst.image.variable(var, f"scenario event on {ref}")
+        if v.causality != "input" or v.type != "Real":
+            raise SystemStructureError(f"scenario event on {ref}: only Real inputs can be manipulated")
+        names = c.inputs.names if c.inputs is not None else []
+        if var not in names:
+            # an unconnected input: give it a constant source so that it can be manipulated
+            start = float(v.start) if v.start is not None else 0.0
+            self._extend_inputs(c, var, start)
+            names = c.inputs.names
+        return c, names.index(var)
+
+    def _extend_inputs(self, c: _Comp, var: str, start: float) -> None:
+        names = [*(c.inputs.names if c.inputs else []), var]
+        c.inputs = c.inst.make_real_port(names, f"component {c.name}")
+        # a constant source: slot -1 of an extended value vector is not available, so the
+        # input is fed by factor 0 and offset = its start value
+        c.src_idx = np.append(c.src_idx, 0).astype(int)
+        c.factors = np.append(c.factors, 0.0)
+        c.offsets = np.append(c.offsets, start)
+        for arr in ("bias", "override"):
+            setattr(c, arr, np.append(getattr(c, arr), 0.0) if getattr(c, arr).size else np.zeros(len(names)))
+        c.override_mask = (np.append(c.override_mask, False) if c.override_mask.size
+                           else np.zeros(len(names), dtype=bool))
+
+    def check_manipulable(self, ref: str) -> None:
+        """Raise SystemStructureError unless ``ref`` is a Real input of a component."""
+        self._input_slot(ref)
+
+    def manipulate(self, ref: str, action: str, value: float = 0.0) -> None:
+        """Apply ``override``/``bias``/``reset`` to an input from the next step on."""
+        c, j = self._input_slot(ref)
+        n = c.inputs.n
+        if c.bias.size != n:
+            c.bias = np.zeros(n)
+            c.override = np.zeros(n)
+            c.override_mask = np.zeros(n, dtype=bool)
+        if action == "override":
+            c.override[j] = value
+            c.override_mask[j] = True
+        elif action == "bias":
+            c.bias[j] = value
+        elif action == "reset":
+            c.bias[j] = 0.0
+            c.override_mask[j] = False
+        else:
+            raise SystemStructureError(f"unknown manipulation {action!r}")
+        c.manipulated = bool(np.any(c.override_mask) or np.any(c.bias))
+        logger.info("t = %.9g s: %s %s %g", self.time, action, ref, value)
 
     def _read_outputs(self, c: _Comp) -> None:
         if c.outputs is not None and c.outputs.n:
@@ -372,6 +441,8 @@ class Execution:
             raise ConfigurationError("initialize() must be called before step()")
         if self.step_index >= self.n_steps:
             raise ConfigurationError("the run has reached its stop time")
+        for m in self.manipulators:
+            m.before_step(self)
         n = self.step_index
         t = self.t_ns / NS
         due = [self._comps[name] for name in self.order if n % self._comps[name].decimation == 0]

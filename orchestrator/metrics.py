@@ -52,13 +52,24 @@ def compute_metric(spec: MetricSpec, time: np.ndarray, values: np.ndarray) -> fl
 def compute_metrics(
     specs: list[MetricSpec], series: dict[str, np.ndarray]
 ) -> dict[str, dict[str, float | str]]:
-    """All metrics of a scenario: ``{name: {"value": v, "unit": u, "description": d}}``."""
-    out: dict[str, dict[str, float | str]] = {}
+    """All metrics of a scenario: ``{name: {"value": v, "unit": u, "description": d}}``.
+
+    A metric whose window starts after the end of the run (a shortened run) gets
+    ``value: None`` and a note instead of failing the run.
+    """
+    out: dict[str, dict[str, float | str | None]] = {}
     for s in specs:
         if s.variable not in series:
             raise SystemStructureError(f"metric {s.name}: variable {s.variable!r} was not recorded")
+        t = series["time"]
+        lo = -np.inf if s.start is None else s.start
+        if t.size == 0 or lo > t[-1] + 1e-12:
+            out[s.name] = {"value": None, "unit": s.unit, "kind": s.kind, "variable": s.variable,
+                           "window": [s.start, s.end], "description": s.description,
+                           "note": "the metric's window lies beyond the end of the run"}
+            continue
         out[s.name] = {
-            "value": compute_metric(s, series["time"], series[s.variable]),
+            "value": compute_metric(s, t, series[s.variable]),
             "unit": s.unit,
             "kind": s.kind,
             "variable": s.variable,

@@ -19,7 +19,7 @@ from .errors import SystemStructureError
 if TYPE_CHECKING:
     from .execution import Execution
 
-__all__ = ["Recorder", "ProgressObserver", "select_variables"]
+__all__ = ["Recorder", "ProgressObserver", "RealTimePacer", "select_variables"]
 
 logger = logging.getLogger(__name__)
 
@@ -173,3 +173,37 @@ class ProgressObserver:
             self._bar.update(execution.step_index - self._last)
             self._bar.close()
             self._bar = None
+
+
+class RealTimePacer:
+    """Sleep so that simulated time advances at ``factor`` x wall-clock time.
+
+    For hardware-in-the-loop-style runs. If the models are slower than the target, the
+    run simply goes as fast as it can; :attr:`achieved` reports the factor reached.
+    """
+
+    def __init__(self, factor: float) -> None:
+        if not (factor > 0):
+            raise SystemStructureError(f"real-time factor must be > 0, got {factor!r}")
+        self.factor = factor
+        self._t0 = 0.0
+        self.achieved: float | None = None
+
+    def start(self, execution: Execution) -> None:
+        import time
+
+        self._t0 = time.perf_counter()
+
+    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:
+        import time
+
+        target = self._t0 + (t_ns / 1e9) / self.factor
+        delay = target - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+
+    def finish(self, execution: Execution, error: BaseException | None) -> None:
+        import time
+
+        wall = time.perf_counter() - self._t0
+        self.achieved = execution.time / wall if wall > 0 else None
