@@ -20,7 +20,9 @@ import numpy as np
 __all__ = ["run_libcosim", "run_libcosim_subprocess"]
 
 
-def run_libcosim(ssp: Path, stop: float, variables: list[str]) -> dict[str, np.ndarray]:
+def run_libcosim(
+    ssp: Path, stop: float, variables: list[str], scenario: Path | None = None
+) -> dict[str, np.ndarray]:
     """Run in this process; return ``{"time": ..., var: ...}`` sampled after every base step."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
@@ -35,6 +37,13 @@ def run_libcosim(ssp: Path, stop: float, variables: list[str]) -> dict[str, np.n
     ex = CosimExecution.from_ssp_file(str(work))
     obs = CosimObserver.create_last_value()
     ex.add_observer(observer=obs)
+    if scenario is not None:
+        from libcosimpy.CosimManipulator import CosimManipulator
+
+        manip = CosimManipulator.create_scenario_manager()
+        ex.add_manipulator(manipulator=manip)
+        if not ex.load_scenario(manip, str(scenario)):
+            raise RuntimeError(f"libcosim could not load scenario {scenario}")
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
     refs: list[tuple[int, int]] = []
     for v in variables:
@@ -69,7 +78,7 @@ def run_libcosim(ssp: Path, stop: float, variables: list[str]) -> dict[str, np.n
 
 
 def run_libcosim_subprocess(
-    ssp: Path, stop: float, variables: list[str], timeout: float = 600.0
+    ssp: Path, stop: float, variables: list[str], timeout: float = 600.0, scenario: Path | None = None
 ) -> dict[str, np.ndarray]:
     """Run :func:`run_libcosim` in a child process and load its results."""
     with tempfile.TemporaryDirectory() as d:
@@ -77,6 +86,8 @@ def run_libcosim_subprocess(
         cmd = [sys.executable, "-m", "benchmarks.libcosim_run", str(ssp), str(out), "--stop", repr(stop)]
         for v in variables:
             cmd += ["--var", v]
+        if scenario is not None:
+            cmd += ["--scenario", str(scenario)]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
                               cwd=str(Path(__file__).resolve().parent.parent))
         if proc.returncode != 0:
@@ -91,8 +102,9 @@ def main() -> None:
     p.add_argument("out")
     p.add_argument("--stop", type=float, required=True)
     p.add_argument("--var", action="append", required=True)
+    p.add_argument("--scenario")
     a = p.parse_args()
-    res = run_libcosim(Path(a.ssp), a.stop, a.var)
+    res = run_libcosim(Path(a.ssp), a.stop, a.var, Path(a.scenario) if a.scenario else None)
     np.savez(a.out, **res)
 
 

@@ -11,7 +11,8 @@ The file format follows libcosim's scenario files, so one file drives both maste
         action: bias               # override | bias | reset
         value: 0.5
 
-``override`` replaces the value the input receives, ``bias`` adds to it (on top of
+A ``defaults`` mapping (model, variable, action) fills what an event leaves out, as in
+libcosim. ``override`` replaces the value the input receives, ``bias`` adds to it (on top of
 the connection and its linear transformation), ``reset`` removes both. An event takes
 effect from the first base step whose start time is at or after its time (events are
 rounded to the base-step grid, like libcosim's scenario manager).
@@ -77,11 +78,15 @@ def _parse(data: Any, where: str) -> Scenario:
     raw = data.get("events")
     if not isinstance(raw, list):
         raise SystemStructureError(f"{where}: 'events' must be a list")
+    defaults = data.get("defaults") or {}
+    if not isinstance(defaults, Mapping):
+        raise SystemStructureError(f"{where}: 'defaults' must be a mapping")
     events = []
     for i, e in enumerate(raw):
         ew = f"{where}: event {i + 1}"
         if not isinstance(e, Mapping):
             raise SystemStructureError(f"{ew}: must be a mapping")
+        e = {**{k: defaults[k] for k in ("model", "variable", "action") if k in defaults}, **e}
         for key in ("time", "model", "variable", "action"):
             if key not in e:
                 raise SystemStructureError(f"{ew}: missing {key!r}")
