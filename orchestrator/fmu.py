@@ -12,6 +12,7 @@ import hashlib
 import logging
 import shutil
 import tempfile
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,6 +68,7 @@ class FmuImage:
 
 
 _IMAGES: dict[tuple[str, str], FmuImage] = {}
+_LIVE: weakref.WeakValueDictionary[str, FmuInstance] = weakref.WeakValueDictionary()
 
 
 @atexit.register
@@ -146,9 +148,13 @@ class FmuInstance:
     def _on_log(self, component, instance_name, status, category, message) -> None:  # noqa: ANN001
         text = message.decode("utf-8", "replace") if message else ""
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-        self.log.append(f"[{label}] {text}")
+        # pythonfmu FMUs share one wrapper library whose logger is the callback of the
+        # instance created last: route the message by the instance name it carries
+        name = instance_name.decode("utf-8", "replace") if instance_name else self.name
+        target = _LIVE.get(name, self)
+        target.log.append(f"[{label}] {text}")
         level = logging.WARNING if status >= 1 else logging.DEBUG
-        logger.log(level, "%s: [%s] %s", self.name, label, text)
+        logger.log(level, "%s: [%s] %s", target.name, label, text)
 
     def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
         try:
@@ -174,6 +180,7 @@ class FmuInstance:
         if not f.component:
             raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log)
         self._instantiated = True
+        _LIVE[self.name] = self
 
     def setup_experiment(self, start: float, stop: float | None) -> None:
         self.time = start

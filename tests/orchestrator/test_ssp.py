@@ -1,0 +1,329 @@
+"""SSP 1.0 both ways, cross-tool identity with libcosim, and bad SSD input."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from benchmarks.libcosim_run import run_libcosim_subprocess
+from orchestrator.cli import pack_systems
+from orchestrator.errors import AlgebraicLoopError, FMUError, SystemStructureError
+from orchestrator.execution import Execution
+from orchestrator.observer import Recorder
+from orchestrator.plan import connection_delays
+from orchestrator.scenario import ScenarioRunner, load_scenario
+from orchestrator.ssp import read_ssd, read_ssp, safe_extract, validate_xml
+from orchestrator.structure import available_systems, load_system
+
+ROOT = Path(__file__).resolve().parents[2]
+SIGNALS = ["plant.angle", "plant.angular_velocity", "controller.u[1]", "reference.y[1]"]
+
+
+@pytest.fixture(scope="module")
+def ssps(fmu_dir: Path) -> dict[str, Path]:
+    """Every scenario packed as an .ssp by the build (with its designed gains)."""
+    paths = pack_systems(fmu_dir.parent)
+    return {p.stem: p for p in paths}
+
+
+def test_every_scenario_has_a_schema_valid_ssp(ssps: dict[str, Path], tmp_path: Path) -> None:
+    assert set(ssps) == set(available_systems())
+    for name, path in ssps.items():
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+            assert "SystemStructure.ssd" in names
+            root = etree.fromstring(zf.read("SystemStructure.ssd"))
+            validate_xml(root, "SystemStructureDescription.xsd", name)
+            for n in names:
+                if n.endswith(".ssv"):
+                    validate_xml(etree.fromstring(zf.read(n)), "SystemStructureParameterValues.xsd", n)
+            assert any(n.endswith(".fmu") for n in names)
+
+
+@pytest.mark.parametrize("name", ["pendulum-ffb", "pendulum-fb"])
+def test_ssp_round_trip(name: str, ssps: dict[str, Path], tmp_path: Path) -> None:
+    """Reading back what we wrote gives the same components, connections and parameters."""
+    original = load_system(name)
+    back = read_ssp(ssps[name], tmp_path / "x")
+    assert list(back.components) == list(original.components)
+    assert [(c.source, c.target, c.factor, c.offset) for c in back.connections] == [
+        (c.source, c.target, c.factor, c.offset) for c in original.connections
+    ]
+    for comp, orig in original.components.items():
+        for k, v in orig.parameters.items():
+            assert back.components[comp].parameters[k] == v
+    assert "K[1,1]" in back.components["controller"].parameters  # the designed gain travels
+    assert back.step_size == original.step_size and back.stop_time == original.stop_time
+    assert back.algorithm == original.algorithm
+    assert [m.name for m in back.metrics] == [m.name for m in original.metrics]
+
+
+def test_ssp_run_equals_yaml_run(ssps: dict[str, Path], fmu_dir: Path) -> None:
+    """The packed .ssp and the YAML scenario (plus its design) give identical trajectories."""
+    from orchestrator.cli import ensure_design
+
+    yaml_sys = load_system("pendulum-ffb")
+    rec = ensure_design(yaml_sys, fmu_dir.parent)
+    overrides = {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    runs = []
+    for system, ov in ((yaml_sys, overrides), (load_system(ssps["pendulum-ffb"]), {})):
+        ex = Execution(system, fmu_dir, stop_time=1.0, parameter_overrides=ov)
+        r = Recorder(SIGNALS)
+        ex.add_observer(r)
+        ex.run()
+        runs.append(r.data)
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.fixture(scope="module")
+def libcosim_run(ssps: dict[str, Path]) -> dict[str, np.ndarray]:
+    return run_libcosim_subprocess(ssps["pendulum-ffb"], 2.0, SIGNALS)
+
+
+def _ours(ssp: Path, fmu_dir: Path, algorithm: str, stop: float = 2.0,
+          scenario: Path | None = None) -> Recorder:
+    ex = Execution(load_system(ssp), fmu_dir, stop_time=stop, algorithm=algorithm)
+    r = Recorder(SIGNALS)
+    ex.add_observer(r)
+    if scenario is not None:
+        ex.add_manipulator(ScenarioRunner(load_scenario(scenario)))
+    ex.run()
+    return r
+
+
+@pytest.mark.slow
+def test_libcosim_matches_our_jacobi(libcosim_run: dict, ssps: dict[str, Path], fmu_dir: Path) -> None:
+    """Same .ssp, same step: libcosim and our Jacobi agree to 1e-9 on every signal (2 s)."""
+    ours = _ours(ssps["pendulum-ffb"], fmu_dir, "jacobi")
+    assert libcosim_run["time"].shape == (2000,)
+    for sig in SIGNALS:
+        d = np.max(np.abs(ours.series(sig)[1:] - libcosim_run[sig]))
+        assert d <= 1e-9, (sig, d)
+
+
+@pytest.mark.slow
+def test_gauss_seidel_differs_by_one_step_on_feedthrough_connections(
+    libcosim_run: dict, ssps: dict[str, Path], fmu_dir: Path
+) -> None:
+    """Gauss-Seidel removes the one-step delay of libcosim's (Jacobi) schedule on the
+    connections into the controller (plant and reference outputs, which feed through to
+    u); the controller-to-plant connection is a zero-order hold in both."""
+    system = load_system(ssps["pendulum-ffb"])
+    order = ["plant", "reference", "disturbance", "controller"]
+    gs = {(s, t): cur for s, t, cur in connection_delays(system, order, "gauss-seidel")}
+    jac = {(s, t): cur for s, t, cur in connection_delays(system, order, "jacobi")}
+    assert gs[("plant.angle", "controller.x[1]")] and gs[("reference.y[1]", "controller.xd[1]")]
+    assert not gs[("controller.u[1]", "plant.force")]
+    assert not any(jac.values())
+    ours = _ours(ssps["pendulum-ffb"], fmu_dir, "gauss-seidel")
+    d = np.max(np.abs(ours.series("controller.u[1]")[1:] - libcosim_run["controller.u[1]"]))
+    assert d > 1e-4  # measured 1.2e-2 N: the delay matters for the control signal
+    # the reference is an open-loop source: identical in both schedules
+    assert np.max(np.abs(ours.series("reference.y[1]")[1:] - libcosim_run["reference.y[1]"])) < 1e-15
+
+
+@pytest.mark.slow
+def test_scenario_file_runs_identically_in_libcosim(ssps: dict[str, Path], fmu_dir: Path,
+                                                    tmp_path: Path) -> None:
+    """A bias on a connected input, an override on a feedthrough input and resets."""
+    sc = tmp_path / "events.yaml"
+    sc.write_text(
+        "events:\n"
+        "  - {time: 0.5, model: plant, variable: disturbance, action: bias, value: 2.0}\n"
+        "  - {time: 1.2, model: plant, variable: disturbance, action: reset}\n"
+        "  - {time: 0.8, model: controller, variable: 'x[1]', action: override, value: 0.01}\n"
+        "  - {time: 1.0, model: controller, variable: 'x[1]', action: reset}\n"
+    )
+    lc = run_libcosim_subprocess(ssps["pendulum-ffb"], 2.0, SIGNALS, scenario=sc)
+    ours = _ours(ssps["pendulum-ffb"], fmu_dir, "jacobi", scenario=sc)
+    for sig in SIGNALS:
+        assert np.max(np.abs(ours.series(sig)[1:] - lc[sig])) <= 1e-9, sig
+
+
+def test_step_disturbance_scenario(fmu_dir: Path) -> None:
+    """The step disturbance of systems/scenarios changes nothing before 5 s and moves the
+    angle after it; the reset at 12 s removes the bias."""
+    path = ROOT / "systems" / "scenarios" / "pendulum-step-disturbance.yaml"
+    base = _ours(Path("pendulum-ffb"), fmu_dir, "gauss-seidel", stop=8.0)
+    step = _ours(Path("pendulum-ffb"), fmu_dir, "gauss-seidel", stop=8.0, scenario=path)
+    t = base.time
+    before = t <= 5.0
+    np.testing.assert_array_equal(base.series("plant.angle")[before], step.series("plant.angle")[before])
+    after = t >= 5.5
+    assert np.max(np.abs(base.series("plant.angle")[after] - step.series("plant.angle")[after])) > 1e-3
+
+
+# ---------------------------------------------------------------------- bad input
+GOOD_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription name="foreign" version="1.0"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">
+  <ssd:System name="foreign">
+    <ssd:Elements>
+      <ssd:Component name="plant" source="{fmus}/InvertedPendulum.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="angle" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
+          <ssd:Connector name="force" kind="input"><ssc:Real unit="N"/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="p">
+                <ssv:Parameters>
+                  <ssv:Parameter name="angle0"><ssv:Real value="0.02"/></ssv:Parameter>
+                  <ssv:Parameter name="n_substeps"><ssv:Integer value="2"/></ssv:Parameter>
+                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="gen" source="{fmus}/ReferenceGenerator.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="y[1]" kind="output"><ssc:Real unit="kN"/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="gen" startConnector="y[1]" endElement="plant" endConnector="force"/>
+      {extra_connection}
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="N"><ssc:BaseUnit kg="1" m="1" s="-2"/></ssc:Unit>
+    <ssc:Unit name="kN"><ssc:BaseUnit kg="1" m="1" s="-2" factor="1000"/></ssc:Unit>
+    <ssc:Unit name="rad"><ssc:BaseUnit rad="1"/></ssc:Unit>
+  </ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.01">
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.001"/></osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+
+
+def _ssd(tmp_path: Path, fmu_dir: Path, text: str | None = None, **subs: str) -> Path:
+    body = (text or GOOD_SSD).replace("{fmus}", str(fmu_dir)).replace(
+        "{extra_connection}", subs.get("extra_connection", "")
+    )
+    p = tmp_path / "SystemStructure.ssd"
+    p.write_text(body)
+    return p
+
+
+def test_foreign_ssd_inline_parameters_and_unit_conversion(tmp_path: Path, fmu_dir: Path) -> None:
+    """A hand-written SSD (inline ParameterValues, kN -> N unit conversion) reads and runs."""
+    system = read_ssd(_ssd(tmp_path, fmu_dir))
+    assert system.components["plant"].parameters == {"angle0": 0.02, "n_substeps": 2.0}
+    (conn,) = system.connections
+    assert conn.factor == pytest.approx(1000.0) and conn.offset == 0.0
+    ex = Execution(system, fmu_dir, parameter_overrides={"gen.amplitude[1]": 0.001})
+    r = Recorder(["plant.angle", "gen.y[1]"])
+    ex.add_observer(r)
+    ex.run()
+    assert r.time[-1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize(
+    ("mutation", "message"),
+    [
+        (lambda s: s.replace("<ssd:Units>", "<ssd:SignalDictionaries/><ssd:Units>"),
+         "SignalDictionaries"),
+        (lambda s: s.replace('endConnector="force"', 'endConnector="torque"'), "no connector 'torque'"),
+        (lambda s: s.replace('<ssc:Real unit="kN"/>', "<ssc:Integer/>"), "mismatched types"),
+        (lambda s: s.replace('m="1" s="-2" factor="1000"', 'm="1" s="-1" factor="1000"'),
+         "different dimensions"),
+        (lambda s: s.replace("</ssd:System>", "<ssd:Elements/></ssd:System>"), "conform"),
+        (lambda s: s.replace("<ssd:Connections>", "<ssd:Connections"), "malformed XML"),
+        (lambda s: s.replace('startElement="gen"', 'startElement="ghost"'), "unknown component 'ghost'"),
+    ],
+)
+def test_bad_ssd_is_one_clear_error(tmp_path: Path, fmu_dir: Path, mutation, message: str) -> None:
+    path = _ssd(tmp_path, fmu_dir, mutation(GOOD_SSD))
+    with pytest.raises(SystemStructureError) as info:
+        read_ssd(path)
+    text = str(info.value)
+    assert message in text, text
+    assert "\n" not in text or "line" in text
+
+
+def test_unsupported_element_names_element_and_line(tmp_path: Path, fmu_dir: Path) -> None:
+    nested = ('<ssd:System name="sub"><ssd:Elements><ssd:Component name="inner" source="x.fmu"/>'
+              "</ssd:Elements></ssd:System>\n      ")
+    text = GOOD_SSD.replace('<ssd:Component name="gen"', nested + '<ssd:Component name="gen"')
+    with pytest.raises(SystemStructureError, match=r"line \d+: element <System> is not supported"):
+        read_ssd(_ssd(tmp_path, fmu_dir, text))
+
+
+def test_binding_to_unknown_variable_and_cycle(tmp_path: Path, fmu_dir: Path) -> None:
+    """A parameter binding to a variable the FMU lacks fails at initialization, naming it."""
+    text = GOOD_SSD.replace('name="angle0"', 'name="angle_zero"')
+    system = read_ssd(_ssd(tmp_path, fmu_dir, text))
+    with pytest.raises(SystemStructureError, match="angle_zero"):
+        Execution(system, fmu_dir).run()
+
+
+def test_algebraic_loop_through_ssd(tmp_path: Path, fmu_dir: Path) -> None:
+    """Two controllers feeding each other through direct-feedthrough inputs: a cycle."""
+    text = f"""<?xml version="1.0"?>
+<ssd:SystemStructureDescription name="loop" version="1.0"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon">
+  <ssd:System name="loop"><ssd:Elements>
+    <ssd:Component name="a" source="{fmu_dir}/FFBController.fmu"/>
+    <ssd:Component name="b" source="{fmu_dir}/FFBController.fmu"/>
+  </ssd:Elements><ssd:Connections>
+    <ssd:Connection startElement="a" startConnector="u[1]" endElement="b" endConnector="x[1]"/>
+    <ssd:Connection startElement="b" startConnector="u[1]" endElement="a" endConnector="x[1]"/>
+  </ssd:Connections></ssd:System>
+</ssd:SystemStructureDescription>"""
+    p = tmp_path / "loop.ssd"
+    p.write_text(text)
+    system = read_ssd(p)
+    with pytest.raises(AlgebraicLoopError) as info:
+        Execution(system, fmu_dir, step_size=1e-3, stop_time=0.01).run()
+    assert {"a.u[1]", "b.x[1]", "b.u[1]", "a.x[1]"} <= set(info.value.variables)
+
+
+def _crafted_zip(path: Path, entry: str) -> None:
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("SystemStructure.ssd", "<x/>")
+        zf.writestr(entry, "owned")
+
+
+@pytest.mark.parametrize("entry", ["../evil.txt", "/tmp/evil_abs.txt", "resources/../../evil.txt"])
+def test_archive_entries_outside_target_are_refused(tmp_path: Path, entry: str) -> None:
+    archive = tmp_path / "crafted.ssp"
+    _crafted_zip(archive, entry)
+    target = tmp_path / "out" / "inner"
+    with pytest.raises(SystemStructureError, match="refusing archive entry"):
+        safe_extract(archive, target)
+    assert not (tmp_path / "out" / "evil.txt").exists()
+    assert not (tmp_path / "evil.txt").exists()
+    assert not list(target.glob("*")) if target.exists() else True
+
+
+def test_fmu_error_mid_run_names_instance_function_time(fmu_dir: Path, tmp_path: Path) -> None:
+    """A plant leaving its region mid-run: FMUError with instance, function, status, time, log."""
+    system = load_system("pendulum-ffb")
+    ex = Execution(system, fmu_dir, stop_time=5.0,
+                   parameter_overrides={"disturbance.amplitude[1]": 200.0})
+    rec = Recorder(["plant.angle"], csv_path=tmp_path / "results.csv")
+    ex.add_observer(rec)
+    with pytest.raises(FMUError) as info:
+        ex.run()
+    err = info.value
+    assert err.instance == "plant" and err.function == "fmi2DoStep" and err.status == 2
+    assert err.time is not None and 0 < err.time < 5.0
+    assert any("left its region" in line for line in err.log)
+    rows = (tmp_path / "results.csv").read_text().splitlines()
+    assert len(rows) > 10 and rows[0].startswith("time,")
