@@ -109,6 +109,7 @@ def run_system(
     build_dir: Path | None = None,
     scenario: Path | None = None,
     realtime: float | None = None,
+    init_tolerance: float | None = None,
 ) -> dict[str, Any]:
     """Build if needed, design if needed, run a system, write results; return ``run.json``.
 
@@ -132,7 +133,7 @@ def run_system(
     overrides.update(sets or {})
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
-        parameter_overrides=overrides,
+        parameter_overrides=overrides, init_tolerance=init_tolerance,
     )
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = Recorder(system.record, system.record_decimation, out_dir / "results.csv")
@@ -291,6 +292,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         build_dir=Path(args.build_dir),
         scenario=Path(args.scenario) if args.scenario else None,
         realtime=args.realtime,
+        init_tolerance=args.init_tolerance,
     )
     out = Path(args.out) if args.out else ROOT / "runs" / info["system"]
     print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
@@ -350,6 +352,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--scenario", help="timed events (YAML/JSON, libcosim's scenario format)")
     r.add_argument("--realtime", type=float, metavar="FACTOR",
                    help="pace the run at FACTOR x real time (1 = wall clock)")
+    r.add_argument("--init-tolerance", type=float, metavar="TOL",
+                   help="solve algebraic loops at initialization by fixed-point iteration")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--build-dir", default=str(ROOT / "build"))
     r.set_defaults(func=_cmd_run)

@@ -58,7 +58,12 @@ class FMUError(OrchestratorError):
         self.time = time
         self.log = list(log)
         where = f" at t = {time:.9g} s" if time is not None else ""
-        last = f": {self.log[-1]}" if self.log else ""
+        # the FMU's own error lines say why; pythonfmu's generic "Fatal py exception"
+        # line after them does not
+        errors = [m for m in self.log if m.startswith("[ERROR]")]
+        chosen = errors[-1] if errors else (self.log[-1] if self.log else "")
+        chosen = " ".join(chosen.split())
+        last = f": {chosen}" if chosen else ""
         super().__init__(
             f"{instance}: {function} returned {self.STATUS.get(status, status)}{where}{last}"
         )
@@ -73,6 +78,8 @@ class AlgebraicLoopError(OrchestratorError):
         The ``instance.variable`` names around the loop.
     """
 
-    def __init__(self, variables: Sequence[str]) -> None:
+    def __init__(self, variables: Sequence[str], hint: str = "") -> None:
         self.variables = list(variables)
-        super().__init__("algebraic loop through " + " -> ".join(self.variables))
+        self.hint = hint
+        msg = "algebraic loop through " + " -> ".join(self.variables)
+        super().__init__(msg + (f"; {hint}" if hint else ""))

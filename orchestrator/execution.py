@@ -130,14 +130,22 @@ def _feedthrough_inputs(image: FmuImage) -> dict[str, set[str]]:
 
 
 def schedule_order(
-    system: SystemStructure, images: dict[str, FmuImage]
+    system: SystemStructure, images: dict[str, FmuImage], *, break_loops: bool = False
 ) -> tuple[list[str], dict[str, bool]]:
     """Gauss-Seidel order of the components and, per component, whether it has feedthrough.
+
+    Parameters
+    ----------
+    break_loops : bool
+        If the feedthrough connections form a cycle, break it at the first declared
+        component of the cycle (its inputs from the cycle then read the previous step's
+        values) instead of raising.
 
     Raises
     ------
     AlgebraicLoopError
-        If feedthrough connections form a cycle; lists the variables on it.
+        If feedthrough connections form a cycle (and ``break_loops`` is false); lists
+        the variables on it.
     """
     ft_inputs: dict[str, set[str]] = {}
     for name in system.components:
@@ -158,16 +166,23 @@ def schedule_order(
     declared = list(system.components)
     order: list[str] = []
     ready = [n for n in declared if indeg[n] == 0]
-    while ready:
+    while len(order) < len(declared):
+        if not ready:
+            remaining = [n for n in declared if n not in order]
+            if not break_loops:
+                raise AlgebraicLoopError(_find_cycle(edges, remaining))
+            ready = [remaining[0]]
+            logger.warning("algebraic loop broken at %s: its inputs from the loop read the "
+                           "previous step", remaining[0])
         ready.sort(key=lambda n: (feed[n], not has_inputs[n], declared.index(n)))
         n = ready.pop(0)
+        if n in order:
+            continue
         order.append(n)
         for dst, _, _ in edges[n]:
             indeg[dst] -= 1
-            if indeg[dst] == 0:
+            if indeg[dst] == 0 and dst not in order:
                 ready.append(dst)
-    if len(order) < len(declared):
-        raise AlgebraicLoopError(_find_cycle(edges, [n for n in declared if n not in order]))
     return order, feed
 
 
@@ -217,8 +232,13 @@ class Execution:
         stop_time: float | None = None,
         algorithm: str | None = None,
         parameter_overrides: dict[str, float] | None = None,
+        init_tolerance: float | None = None,
+        max_init_iterations: int = 100,
     ) -> None:
         self.system = system
+        self.init_tolerance = init_tolerance
+        self.max_init_iterations = max_init_iterations
+        self.init_iterations = 0
         self.algorithm = algorithm or system.algorithm
         if self.algorithm not in ("gauss-seidel", "jacobi"):
             raise ConfigurationError(
@@ -307,7 +327,17 @@ class Execution:
                 raise SystemStructureError(f"{where}: {c.target} is not an input")
             if sv.type != "Real" or tv.type != "Real":
                 raise SystemStructureError(f"{where}: only Real connections are supported")
-        self.order, feed = schedule_order(sys_, images)
+        loops = self.init_tolerance is not None
+        self._loop_vars: list[str] = []
+        try:
+            self.order, feed = schedule_order(sys_, images)
+        except AlgebraicLoopError as exc:
+            self._loop_vars = exc.variables
+            if not loops:
+                raise AlgebraicLoopError(exc.variables, hint=(
+                    "solve it iteratively at initialization with an initialization tolerance "
+                    "(--init-tolerance); the run then breaks it with one step of delay")) from None
+            self.order, feed = schedule_order(sys_, images, break_loops=True)
         if self.algorithm == "jacobi":
             self.order = list(sys_.components)
         # slots: every output of every component
@@ -349,12 +379,26 @@ class Execution:
                     f"(known: {sorted(self._comps)})"
                 )
             self._comps[inst].inst.set_start(var, value, f"parameter override {ref}")
-        # initial outputs in dependency order (the Gauss-Seidel order is one)
-        init_order, _ = schedule_order(sys_, images)
-        for name in init_order:
-            c = self._comps[name]
-            self._write_inputs(c, self.values)
-            self._read_outputs(c)
+        # initial outputs in dependency order (the Gauss-Seidel order is one); with an
+        # algebraic loop, Gauss-Seidel sweeps until the outputs change by <= tolerance
+        init_order, _ = schedule_order(sys_, images, break_loops=loops)
+        for it in range(self.max_init_iterations if loops else 1):
+            before = self.values.copy()
+            for name in init_order:
+                c = self._comps[name]
+                self._write_inputs(c, self.values)
+                self._read_outputs(c)
+            self.init_iterations = it + 1
+            if loops and it > 0 and np.max(np.abs(self.values - before), initial=0.0) <= self.init_tolerance:
+                break
+        else:
+            if loops:
+                change = float(np.max(np.abs(self.values - before), initial=0.0))
+                raise AlgebraicLoopError(
+                    self._loop_vars or list(self.slot_names),
+                    hint=f"initialization did not converge in {self.max_init_iterations} "
+                    f"iterations (last change {change:.3g} > tolerance {self.init_tolerance:g})",
+                )
         for name in init_order:
             self._comps[name].inst.exit_initialization_mode()
         for name in init_order:
@@ -571,6 +615,8 @@ class Execution:
                 for n in self._comps
             } if self._images else {},
             "parameter_overrides": self.overrides,
+            "init_iterations": self.init_iterations,
+            "init_tolerance": self.init_tolerance,
         }
 
 

@@ -108,6 +108,45 @@ def load_image(path: Path) -> FmuImage:
     return img
 
 
+def _on_log(component, instance_name, status, category, message) -> None:  # noqa: ANN001
+    """The one FMI logger of the process; routes each message by its instance name."""
+    text = message.decode("utf-8", "replace") if message else ""
+    label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+    name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+    target = _LIVE.get(name)
+    if target is not None:
+        target.log.append(f"[{label}] {text}")
+    # the messages travel in FMUError to the user; the log shows them with -v
+    level = logging.INFO if status >= 1 else logging.DEBUG
+    logger.log(level, "%s: [%s] %s", name, label, text)
+
+
+_CALLBACKS: list[fmi2CallbackFunctions] = []
+
+
+def _callbacks() -> fmi2CallbackFunctions:
+    """The process-wide callback structure, created once and never freed.
+
+    pythonfmu FMUs share one wrapper library, whose logger is the callback structure of
+    the instance created last; a per-instance structure freed with its instance would
+    leave the library calling freed memory. One immortal structure avoids that, and the
+    messages are routed by the instance name they carry.
+    """
+    if not _CALLBACKS:
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(_on_log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
+            logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+        _CALLBACKS.append(cb)
+    return _CALLBACKS[0]
+
+
 class FmuInstance:
     """An instantiated FMU with status checking, log capture and fast real I/O.
 
@@ -131,37 +170,23 @@ class FmuInstance:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
-            logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+        self._callbacks = _callbacks()
+        self.fatal = False
         self._instantiated = False
         self._terminated = False
 
-    # ------------------------------------------------------------------ logging
-    def _on_log(self, component, instance_name, status, category, message) -> None:  # noqa: ANN001
-        text = message.decode("utf-8", "replace") if message else ""
-        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-        # pythonfmu FMUs share one wrapper library whose logger is the callback of the
-        # instance created last: route the message by the instance name it carries
-        name = instance_name.decode("utf-8", "replace") if instance_name else self.name
-        target = _LIVE.get(name, self)
-        target.log.append(f"[{label}] {text}")
-        level = logging.WARNING if status >= 1 else logging.DEBUG
-        logger.log(level, "%s: [%s] %s", target.name, label, text)
-
     def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
+        if self.fatal:
+            raise FMUError(self.name, function, 4, self.time,
+                           [*self.log, "[FATAL] the instance is unusable after an earlier fatal status"])
         try:
             return fn(*args)
         except FMICallException as exc:
+            if exc.status >= 4:
+                self.fatal = True  # FMI 2.0: no further call but freeing is allowed
             raise FMUError(self.name, function, exc.status, self.time, self.log) from None
         except OSError as exc:  # an access violation inside the FMU
+            self.fatal = True
             raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
 
     # ------------------------------------------------------------------ lifecycle
@@ -197,12 +222,20 @@ class FmuInstance:
         self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1)
 
     def terminate(self) -> None:
-        if self._instantiated and not self._terminated:
+        if self._instantiated and not self._terminated and not self.fatal:
             self._terminated = True
             self._call("fmi2Terminate", self._fmu.terminate)
 
     def free(self) -> None:
-        """``fmi2FreeInstance``; the library stays loaded (see :func:`load_image`)."""
+        """``fmi2FreeInstance``; the library stays loaded (see :func:`load_image`).
+
+        An instance that reported ``fmi2Fatal`` is not freed: pythonfmu's wrapper corrupts
+        the heap when an instance whose Python side raised is freed, so it is leaked.
+        """
+        if self._instantiated and self.fatal:
+            logger.debug("%s: not freed after a fatal status (leaked on purpose)", self.name)
+            self._instantiated = False
+            return
         if self._instantiated:
             self._instantiated = False
             self._fmu.fmi2FreeInstance(self._fmu.component)

@@ -18,6 +18,7 @@ SSP 1.0 schemas that fmpy ships.
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -300,6 +301,23 @@ _SUPPORTED_SYSTEM_CHILDREN = {"Elements", "Connections", "Connectors", "Annotati
 _SUPPORTED_ROOT_CHILDREN = {"System", "Units", "DefaultExperiment", "Annotations", "Enumerations"}
 
 
+def _num(el: etree._Element, attr: str, where: str, default: str | None = None,
+         kind: type = float) -> Any:
+    """A numeric attribute, or a SystemStructureError naming the element, attribute and line."""
+    raw = el.get(attr, default)
+    try:
+        value = kind(raw)
+    except (TypeError, ValueError):
+        raise SystemStructureError(
+            f"{where} line {el.sourceline}: attribute {attr}={raw!r} of <{_local(el)}> is not a number"
+        ) from None
+    if kind is float and not math.isfinite(value):
+        raise SystemStructureError(
+            f"{where} line {el.sourceline}: attribute {attr}={raw!r} of <{_local(el)}> is not finite"
+        )
+    return value
+
+
 def _local(el: etree._Element) -> str:
     return etree.QName(el).localname
 
@@ -363,8 +381,8 @@ def _units(root: etree._Element, where: str) -> dict[str, tuple[dict[str, int], 
         b = u.find(_q(SSC, "BaseUnit"))
         if b is None:
             raise SystemStructureError(f"{where} line {u.sourceline}: unit {u.get('name')} has no BaseUnit")
-        exps = {k: int(b.get(k, "0")) for k in keys if int(b.get(k, "0"))}
-        out[str(u.get("name"))] = (exps, float(b.get("factor", "1")), float(b.get("offset", "0")))
+        exps = {k: _num(b, k, where, "0", int) for k in keys if _num(b, k, where, "0", int)}
+        out[str(u.get("name"))] = (exps, _num(b, "factor", where, "1"), _num(b, "offset", where, "0"))
     return out
 
 
@@ -403,18 +421,20 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     stop, step, algorithm, extras = None, None, "jacobi", {}
     de = root.find(_q(SSD, "DefaultExperiment"))
     if de is not None:
-        stop = float(de.get("stopTime")) if de.get("stopTime") else None
+        stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
         for a in de.iter(_q(SSC, "Annotation")):
             if a.get("type") == "com.opensimulationplatform":
                 fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
                 if fs is not None:
-                    step = float(fs.get("baseStepSize"))
+                    step = _num(fs, "baseStepSize", where)
             elif a.get("type") == "org.fuzzycosim.scenario":
                 sc = a.find(_q(FCS, "Scenario"))
                 if sc is not None:
                     algorithm = sc.get("algorithm", "gauss-seidel")
                     try:
                         extras = json.loads(sc.text or "{}")
+                        if not isinstance(extras, dict):
+                            raise ValueError("not an object")
                     except ValueError:
                         raise SystemStructureError(
                             f"{where} line {sc.sourceline}: scenario annotation is not JSON"
@@ -474,7 +494,7 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                     if a.get("type") == "com.opensimulationplatform":
                         hint = a.find(_q(OSP, "StepSizeHint"))
                         if hint is not None and step:
-                            ratio = float(hint.get("value")) / step
+                            ratio = _num(hint, "value", where) / step
                             decimation = max(1, round(ratio))
                             if abs(ratio - decimation) > 1e-9 * max(1.0, ratio):
                                 raise SystemStructureError(
@@ -510,8 +530,8 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
             if not isinstance(t.tag, str):
                 continue
             if _local(t) == "LinearTransformation":
-                factor = float(t.get("factor", "1"))
-                offset = float(t.get("offset", "0"))
+                factor = _num(t, "factor", where, "1")
+                offset = _num(t, "offset", where, "0")
                 explicit = True
             else:
                 raise _unsupported(t, where)
@@ -528,6 +548,13 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                 f2, o2 = _unit_conversion(su, eu, units, f"{where} line {line}")
                 factor, offset = f2, o2
         connections.append(Connection(f"{s_el}.{s_c}", f"{e_el}.{e_c}", factor, offset, explicit))
+    try:
+        metrics = [MetricSpec(**m) for m in extras.get("metrics", [])]
+        plots = [PlotSpec(**p) for p in extras.get("plots", [])]
+        record = [str(r) for r in extras.get("record", ["*"])]
+        record_decimation = int(extras.get("record_decimation", 1))
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.scenario annotation ({exc})") from None
     system = SystemStructure(
         name=str(root.get("name") or sysel.get("name")),
         description=str(extras.get("description") or sysel.get("description") or ""),
@@ -536,10 +563,10 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         stop_time=stop if stop is not None else 1.0,
         step_size=step if step is not None else 0.0,
         algorithm=algorithm,
-        record=list(extras.get("record", ["*"])),
-        record_decimation=int(extras.get("record_decimation", 1)),
-        metrics=[MetricSpec(**m) for m in extras.get("metrics", [])],
-        plots=[PlotSpec(**p) for p in extras.get("plots", [])],
+        record=record,
+        record_decimation=record_decimation,
+        metrics=metrics,
+        plots=plots,
         source=path,
     )
     system.validate()

@@ -48,7 +48,7 @@ _BINOPS = {
     ast.Div: operator.truediv,
     ast.Pow: operator.pow,
 }
-_NAMES = {"pi": math.pi, "e": math.e, "inf": math.inf}
+_NAMES = {"pi": math.pi, "e": math.e, "inf": math.inf, "nan": math.nan}
 _FUNCS = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "exp": math.exp}
 
 

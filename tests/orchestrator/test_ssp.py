@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from lxml import etree
+from ssd_samples import GOOD_SSD
 
 from benchmarks.libcosim_run import run_libcosim_subprocess
 from orchestrator.cli import pack_systems
@@ -158,57 +159,6 @@ def test_step_disturbance_scenario(fmu_dir: Path) -> None:
 
 
 # ---------------------------------------------------------------------- bad input
-GOOD_SSD = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription name="foreign" version="1.0"
-    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">
-  <ssd:System name="foreign">
-    <ssd:Elements>
-      <ssd:Component name="plant" source="{fmus}/InvertedPendulum.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="angle" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
-          <ssd:Connector name="force" kind="input"><ssc:Real unit="N"/></ssd:Connector>
-        </ssd:Connectors>
-        <ssd:ParameterBindings>
-          <ssd:ParameterBinding>
-            <ssd:ParameterValues>
-              <ssv:ParameterSet version="1.0" name="p">
-                <ssv:Parameters>
-                  <ssv:Parameter name="angle0"><ssv:Real value="0.02"/></ssv:Parameter>
-                  <ssv:Parameter name="n_substeps"><ssv:Integer value="2"/></ssv:Parameter>
-                </ssv:Parameters>
-              </ssv:ParameterSet>
-            </ssd:ParameterValues>
-          </ssd:ParameterBinding>
-        </ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="gen" source="{fmus}/ReferenceGenerator.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="y[1]" kind="output"><ssc:Real unit="kN"/></ssd:Connector>
-        </ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-    <ssd:Connections>
-      <ssd:Connection startElement="gen" startConnector="y[1]" endElement="plant" endConnector="force"/>
-      {extra_connection}
-    </ssd:Connections>
-  </ssd:System>
-  <ssd:Units>
-    <ssc:Unit name="N"><ssc:BaseUnit kg="1" m="1" s="-2"/></ssc:Unit>
-    <ssc:Unit name="kN"><ssc:BaseUnit kg="1" m="1" s="-2" factor="1000"/></ssc:Unit>
-    <ssc:Unit name="rad"><ssc:BaseUnit rad="1"/></ssc:Unit>
-  </ssd:Units>
-  <ssd:DefaultExperiment startTime="0" stopTime="0.01">
-    <ssd:Annotations>
-      <ssc:Annotation type="com.opensimulationplatform">
-        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.001"/></osp:Algorithm>
-      </ssc:Annotation>
-    </ssd:Annotations>
-  </ssd:DefaultExperiment>
-</ssd:SystemStructureDescription>
-"""
 
 
 def _ssd(tmp_path: Path, fmu_dir: Path, text: str | None = None, **subs: str) -> Path:
@@ -327,3 +277,39 @@ def test_fmu_error_mid_run_names_instance_function_time(fmu_dir: Path, tmp_path:
     assert any("left its region" in line for line in err.log)
     rows = (tmp_path / "results.csv").read_text().splitlines()
     assert len(rows) > 10 and rows[0].startswith("time,")
+
+
+def test_initialization_loop_solved_iteratively(tmp_path: Path, fmu_dir: Path) -> None:
+    """With a tolerance, an algebraic loop through initial unknowns is solved by fixed-point
+    iteration (loop gain 1e-3 * K * Lam < 1 converges), and the run breaks it with one step
+    of delay; without a tolerance the same system is an AlgebraicLoopError with a hint."""
+    text = f"""<?xml version="1.0"?>
+<ssd:SystemStructureDescription name="loop" version="1.0"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon">
+  <ssd:System name="loop"><ssd:Elements>
+    <ssd:Component name="a" source="{fmu_dir}/FFBController.fmu"/>
+    <ssd:Component name="b" source="{fmu_dir}/FFBController.fmu"/>
+  </ssd:Elements><ssd:Connections>
+    <ssd:Connection startElement="a" startConnector="u[1]" endElement="b" endConnector="x[1]">
+      <ssc:LinearTransformation factor="0.001" offset="0.01"/></ssd:Connection>
+    <ssd:Connection startElement="b" startConnector="u[1]" endElement="a" endConnector="x[1]">
+      <ssc:LinearTransformation factor="0.001" offset="0.02"/></ssd:Connection>
+  </ssd:Connections></ssd:System>
+</ssd:SystemStructureDescription>"""
+    p = tmp_path / "loop.ssd"
+    p.write_text(text)
+    system = read_ssd(p)
+    with pytest.raises(AlgebraicLoopError, match="init-tolerance"):
+        Execution(system, fmu_dir, step_size=1e-3, stop_time=0.01).run()
+    ex = Execution(system, fmu_dir, step_size=1e-3, stop_time=0.01, init_tolerance=1e-12)
+    ex.initialize()
+    ua, ub = ex.get("a.u[1]"), ex.get("b.u[1]")
+    xa, xb = 0.001 * ub + 0.02, 0.001 * ua + 0.01
+    # the fixed point: each controller's error e = xd - x = -x matches the input computed
+    # from the other controller's output through the transformation
+    assert abs(ex.get("a.e[1]") + xa) < 1e-12 and abs(ex.get("b.e[1]") + xb) < 1e-12
+    assert 2 <= ex.init_iterations < 20
+    assert ua != 0.0
+    ex.step_until(0.01)
+    ex.close()
