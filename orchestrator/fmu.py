@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -102,7 +102,9 @@ def load_image(path: Path) -> FmuImage:
         raise SystemStructureError(f"{path}: cannot read the model description ({exc})") from None
     if md.fmiVersion != "2.0" or md.coSimulation is None:
         raise SystemStructureError(f"{path}: not an FMI 2.0 co-simulation FMU")
-    unzip = Path(extract(str(path), tempfile.mkdtemp(prefix=f"fcs_{md.modelName}_")))
+    from .ssp import safe_extract
+
+    unzip = safe_extract(path, Path(tempfile.mkdtemp(prefix=f"fcs_{md.modelName}_")))
     img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables})
     _IMAGES[key] = img
     return img

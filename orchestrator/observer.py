@@ -91,7 +91,9 @@ class Recorder:
             self._rows = np.full((capacity, 1 + len(self.names)), np.nan)
         if self.csv_path is not None:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.csv_path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
+            # line-buffered: every row reaches the file when it is taken, so even a crash of
+            # the process loses nothing already stepped
+            self._fh = open(self.csv_path, "w", encoding="utf-8", newline="\n", buffering=1)  # noqa: SIM115
             self._fh.write(",".join(["time", *self.names]) + "\n")
 
     def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:

@@ -313,3 +313,109 @@ def test_initialization_loop_solved_iteratively(tmp_path: Path, fmu_dir: Path) -
     assert ua != 0.0
     ex.step_until(0.01)
     ex.close()
+
+
+FMPY_SSP = """
+import sys
+import numpy as np
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import Parameter, ParameterSet
+from orchestrator.structure import load_system
+ssp = sys.argv[1]
+system = load_system(ssp)
+ps = ParameterSet(name="all")
+for cname, c in system.components.items():
+    for k, v in c.parameters.items():
+        p = Parameter(name=f"{cname}.{k}")
+        p.type, p.value = "Real", v
+        ps.parameters.append(p)
+r = simulate_ssp(ssp, stop_time=1.0, step_size=0.001, parameter_set=ps)
+np.save(sys.argv[2], np.stack([r["time"], r["plant.angle"], r["controller.u[1]"]], axis=1))
+"""
+
+
+@pytest.mark.slow
+def test_fmpy_ssp_runner_agrees_with_our_jacobi(ssps: dict[str, Path], fmu_dir: Path,
+                                                 tmp_path: Path) -> None:
+    """fmpy's own SSP runner (fmpy.ssp.simulation.simulate_ssp) on the same .ssp.
+
+    It ignores components' ParameterBindings (parameters must be passed as one parameter
+    set with ``component.variable`` names) and labels the outputs after each step with
+    the step's start time; with both accounted for it matches our Jacobi schedule.
+    """
+    import subprocess
+    import sys
+
+    out = tmp_path / "fmpy.npy"
+    proc = subprocess.run([sys.executable, "-c", FMPY_SSP, str(ssps["pendulum-ffb"]), str(out)],
+                          capture_output=True, text=True, timeout=300, cwd=str(ROOT), check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    theirs = np.load(out)
+    ours = _ours(ssps["pendulum-ffb"], fmu_dir, "jacobi", stop=1.0)
+    n = min(len(theirs), len(ours.time)) - 1
+    for j, sig in ((1, "plant.angle"), (2, "controller.u[1]")):
+        d = np.max(np.abs(ours.series(sig)[1:n + 1] - theirs[:n, j]))
+        assert d <= 1e-9, (sig, d)
+
+
+def test_crafted_fmu_is_refused(tmp_path: Path) -> None:
+    """An .fmu whose archive would write outside its folder is refused before extraction."""
+    from orchestrator.fmu import load_image
+
+    fmu = tmp_path / "Evil.fmu"
+    with zipfile.ZipFile(ROOT / "build" / "fmus" / "InvertedPendulum.fmu") as src, \
+            zipfile.ZipFile(fmu, "w") as dst:
+        for info in src.infolist():
+            dst.writestr(info, src.read(info))
+        dst.writestr("../../escaped.txt", "owned")
+    with pytest.raises(SystemStructureError, match="refusing archive entry"):
+        load_image(fmu)
+    assert not (tmp_path.parent / "escaped.txt").exists()
+
+
+def test_plan_explains_delays(capsys: pytest.CaptureFixture, fmu_dir: Path) -> None:
+    """`fuzzycosim plan`: order, same-step vs previous-step per connection, decimation."""
+    from orchestrator.cli import main
+
+    assert main(["plan", "pendulum-ffb"]) == 0
+    gs = capsys.readouterr().out
+    assert "1. plant" in gs and "4. controller" in gs
+    line = next(l for l in gs.splitlines() if l.strip().startswith("plant.angle -> controller.x[1]"))
+    assert "same step" in line
+    line = next(l for l in gs.splitlines() if l.strip().startswith("controller.u[1] -> plant.force"))
+    assert "zero-order hold" in line
+    assert main(["plan", "pendulum-ffb", "--algorithm", "jacobi"]) == 0
+    jac = capsys.readouterr().out
+    line = next(l for l in jac.splitlines() if l.strip().startswith("plant.angle -> controller.x[1]"))
+    assert "ONE STEP OF DELAY" in line
+    assert "in parallel" in jac
+
+
+def test_whole_system_state_round_trip(fmu_dir: Path) -> None:
+    """save, run N steps, restore, run N steps again: bit-identical, twice from one state."""
+    ex = Execution(load_system("pendulum-ffb"), fmu_dir, stop_time=2.0)
+    ex.initialize()
+    ex.step_until(0.5)
+    saved = ex.save_state()
+    runs = []
+    for _ in range(3):
+        rows = []
+        for _ in range(300):
+            ex.step()
+            rows.append(ex.values.copy())
+        runs.append(np.array(rows))
+        ex.restore_state(saved)
+        assert ex.time == 0.5
+    np.testing.assert_array_equal(runs[0], runs[1])
+    np.testing.assert_array_equal(runs[0], runs[2])
+    ex.free_state(saved)
+    ex.close()
+
+
+def test_realtime_pacing(tmp_path: Path, fmu_dir: Path) -> None:
+    """--realtime 0.5 on 0.2 s of simulated time takes at least 0.4 s of wall time."""
+    from orchestrator.cli import run_system
+
+    info = run_system("pendulum-ffb", out_dir=tmp_path, stop=0.2, progress=False, realtime=0.5)
+    assert info["realtime_achieved"] <= 0.5 * 1.02
+    assert info["wall_time_s"] >= 0.4
