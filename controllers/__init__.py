@@ -15,6 +15,8 @@ lmi
     H-infinity gain LMI (structure of seed 000 (15) / seed 001 (27), reconstructed).
 adaptive_fuzzy
     FFB adaptive fuzzy controller of seed 001 and its FB baseline.
+ts_ffa
+    TS feed-forward fuzzy approximator controllers of seed 000, Theorems 1-3.
 """
 
 from .adaptive_fuzzy import AdaptiveFuzzyConfig, AdaptiveFuzzyController, ControlOutput
@@ -41,6 +43,7 @@ from .projection import (
     projected_euler_step,
     smooth_projection,
 )
+from .ts_ffa import TSFFAConfig, TSFFAController, TSFFAOutput, chi_bar
 
 __all__ = [
     "AdaptiveFuzzyConfig",
@@ -65,4 +68,8 @@ __all__ = [
     "rule_table",
     "sample_mismatch_jacobians",
     "smooth_projection",
+    "TSFFAConfig",
+    "TSFFAController",
+    "TSFFAOutput",
+    "chi_bar",
 ]

@@ -104,6 +104,10 @@ class AdaptiveFuzzyConfig:
     G0 : ndarray, shape (m, m)
         Initial rule consequent ``Theta_g[l](0)`` (symmetric positive definite,
         ``lambda_min(G0) >= g_min``).
+    premises : {"default", "position"}
+        ``"default"``: ``[xd; xd']`` (FFB) or ``[x; x']`` (FB), 2m premises;
+        ``"position"``: ``xd`` (FFB) or ``x`` (FB) only, m premises (seed 001
+        Example 2: three rules over ``(qd1, qd2)``).
     """
 
     mode: Literal["ffb", "fb"]
@@ -120,6 +124,7 @@ class AdaptiveFuzzyConfig:
     eps_g: float
     g_min: float
     G0: np.ndarray
+    premises: str = "default"
 
     def validate(self, n_rules: int | None = None) -> None:
         """Check the configuration; raise :class:`ParameterError` naming the field.
@@ -229,11 +234,14 @@ class AdaptiveFuzzyController:
         for name in ("Lam", "K", "G0"):
             setattr(cfg, name, np.atleast_2d(np.asarray(getattr(cfg, name), dtype=float)))
         cfg.validate(n_rules=rule_base.n_rules)
-        if rule_base.n_premises != 2 * cfg.m:
+        if cfg.premises not in ("default", "position"):
+            raise ParameterError(f"premises must be 'default' or 'position', got {cfg.premises!r}")
+        n_prem = 2 * cfg.m if cfg.premises == "default" else cfg.m
+        if rule_base.n_premises != n_prem:
+            names = {("ffb", "default"): "[xd; xd_dot]", ("fb", "default"): "[x; x_dot]",
+                     ("ffb", "position"): "xd", ("fb", "position"): "x"}[(cfg.mode, cfg.premises)]
             raise ParameterError(
-                f"rule_base must have 2m={2 * cfg.m} premises "
-                f"({'[xd; xd_dot]' if cfg.mode == 'ffb' else '[x; x_dot]'}), "
-                f"got {rule_base.n_premises}"
+                f"rule_base must have {n_prem} premises ({names}), got {rule_base.n_premises}"
             )
         self._cfg = cfg
         self._rb = rule_base
@@ -332,7 +340,10 @@ class AdaptiveFuzzyController:
         e = xd_ - x_
         e_dot = xdd - xdot
         s = e_dot + self._Lam @ e
-        z = np.concatenate([xd_, xdd]) if cfg.mode == "ffb" else np.concatenate([x_, xdot])
+        if cfg.premises == "position":
+            z = xd_ if cfg.mode == "ffb" else x_
+        else:
+            z = np.concatenate([xd_, xdd]) if cfg.mode == "ffb" else np.concatenate([x_, xdot])
         xi = self._rb.basis(z)
         # Yd @ theta_f with Yd = block_regressor(xi, m), without forming Yd.
         f_hat = self._theta_f.reshape(self._m, self._r) @ xi

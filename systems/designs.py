@@ -19,6 +19,7 @@ import numpy as np
 
 from controllers import design_hinf_gain, estimate_mismatch_bound, sample_mismatch_jacobians
 from fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
+from fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
 
 __all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf"]
 
@@ -94,8 +95,63 @@ def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[
     }
 
 
+def arm_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, Any]:
+    """H-infinity gain of the two-link arm controllers (LMI of ``controllers.lmi``, m = 2).
+
+    Plant in M form, ``M(q) q'' + C q' + g = tau + w`` (friction counted in ``w``). The
+    mismatch ``Delta = M(q)(qd'' + Lam e') + C(q, q') q' + g(q) - [M(qd) qd'' + C(qd, qd') qd'
+    + g(qd)]`` is linearised in ``eo = [e; s]`` by finite differences at ``n_samples`` points
+    of the reference ``qd = A [sin(w t), cos(w t)]`` over one period; ``Psi_e`` is the
+    smallest-trace bound over the samples.
+
+    Parameters
+    ----------
+    spec : dict
+        ``Lam`` (scalar, ``Lam I``), ``rho1``, ``Q`` (scalar), ``amplitude``, ``omega``,
+        ``n_samples``, optional ``k_max``.
+    plant_params : dict
+        Nominal plant parameters (``p1`` .. ``p5``, ``g``).
+    """
+    d = ArmParams()
+    p = np.array([float(plant_params.get(f"p{i + 1}", d.p[i])) for i in range(5)])
+    a = ArmParams(p=p, g=float(plant_params.get("g", d.g)))
+    lam = float(spec.get("Lam", 5.0))
+    rho1 = float(spec.get("rho1", 0.5))
+    q = float(spec.get("Q", 0.1))
+    amp = float(spec.get("amplitude", 1.0))
+    om = float(spec.get("omega", 1.0))
+    n = int(spec.get("n_samples", 48))
+    k_max = spec.get("k_max")
+    Lam = lam * np.eye(2)
+
+    def delta(x, xdot, xd, xd_dot, xd_ddot):  # noqa: ANN001, ANN202
+        edot = xd_dot - xdot
+        act = mass_matrix(x, a) @ (xd_ddot + Lam @ edot) + coriolis(x, xdot, a) @ xdot + gravity(x, a)
+        ref = mass_matrix(xd, a) @ xd_ddot + coriolis(xd, xd_dot, a) @ xd_dot + gravity(xd, a)
+        return act - ref
+
+    t = np.linspace(0.0, 2 * np.pi / om, n, endpoint=False)
+    qd = amp * np.stack([np.sin(om * t), np.cos(om * t)], axis=1)
+    qd1 = amp * om * np.stack([np.cos(om * t), -np.sin(om * t)], axis=1)
+    qd2 = -om * om * qd
+    samples = np.stack([qd, qd1, qd2], axis=1)
+    jac = sample_mismatch_jacobians(delta, Lam, samples)
+    psi_e = estimate_mismatch_bound(jac)
+    des = design_hinf_gain(Lam, rho1, q * np.eye(4), psi_e, k_max=None if k_max is None else float(k_max))
+    K = 0.5 * (des.K + des.K.T)
+    params = {f"K[{i + 1},{j + 1}]": float(K[i, j]) for i in range(2) for j in range(2)}
+    params.update({"Lam[1,1]": lam, "Lam[1,2]": 0.0, "Lam[2,1]": 0.0, "Lam[2,2]": lam})
+    return {
+        "parameters": params,
+        "report": {"recipe": "arm_hinf", "K": K.tolist(), "P": des.P.tolist(), "Psi_e": psi_e.tolist(),
+                   "rho1": rho1, "c_rho": des.c_rho, "Q": (q * np.eye(4)).tolist(), "Lam": Lam.tolist(),
+                   "max_eig_lmi": des.max_eig},
+    }
+
+
 RECIPES: dict[str, Callable[[dict[str, Any], dict[str, float]], dict[str, Any]]] = {
     "pendulum_hinf": pendulum_hinf,
+    "arm_hinf": arm_hinf,
 }
 
 

@@ -18,6 +18,7 @@ from controllers import (
     AdaptiveFuzzyConfig,
     AdaptiveFuzzyController,
     ControllerError,
+    DiagonalRuleBase,
     GaussianPartition,
     ParameterError,
     ProductRuleBase,
@@ -56,6 +57,8 @@ class AdaptiveFuzzySlave(FuzzySlave):
     X_UNIT: ClassVar[str] = "rad"
     U_UNIT: ClassVar[str] = "N"
     DEFAULTS: ClassVar[dict[str, Any]] = {}
+    RULES: ClassVar[str] = "product"  # or "diagonal": rule i = set i on every premise
+    PREMISES: ClassVar[str] = "default"  # or "position": xd (FFB) / x (FB) only
 
     def declare(self) -> None:
         m = self.M
@@ -93,10 +96,12 @@ class AdaptiveFuzzySlave(FuzzySlave):
         self.parameter("eps_g", d["eps_g"], "1", "smooth-projection band of theta_g", check=positive)
         self.parameter("g_min", d["g_min"], "1", "lower bound on lambda_min(G_hat)", check=positive)
         self.parameter("G0", d["G0"], "1", "initial estimate of the input matrix G_hat(0)")
-        premise = "xd" if self.MODE == "ffb" else "x"
+        base = ["xd", "xd_dot"] if self.MODE == "ffb" else ["x", "x_dot"]
+        names = [f"{b}[{j + 1}]" for b in (base[:1] if self.PREMISES == "position" else base)
+                 for j in range(m)]
         for i, (centers, sigma) in enumerate(self.PARTITIONS):
             self.parameter(f"z{i + 1}_centers", np.array(centers, dtype=float), "1",
-                           f"centres of the fuzzy sets on premise z{i + 1} ({premise}-based)")
+                           f"centres of the fuzzy sets on premise z{i + 1} = {names[i]}")
             self.parameter(f"z{i + 1}_sigma", float(sigma), "1",
                            f"width of the Gaussian sets on premise z{i + 1}", check=positive)
         inputs = [("xd", xu, "desired command xd"),
@@ -127,16 +132,16 @@ class AdaptiveFuzzySlave(FuzzySlave):
             mode=self.MODE, m=self.M, Lam=np.array(self.Lam), K=np.array(self.K),
             psi=self.psi, rho2=self.rho2, gamma_f=self.gamma_f, gamma_g=self.gamma_g,
             theta_bar_f=self.theta_bar_f, eps_f=self.eps_f, theta_bar_g=self.theta_bar_g,
-            eps_g=self.eps_g, g_min=self.g_min, G0=np.array(self.G0),
+            eps_g=self.eps_g, g_min=self.g_min, G0=np.array(self.G0), premises=self.PREMISES,
         )
 
-    def _rule_base(self) -> ProductRuleBase:
+    def _rule_base(self) -> ProductRuleBase | DiagonalRuleBase:
         parts = [
             GaussianPartition(tuple(float(c) for c in getattr(self, f"z{i + 1}_centers")),
                               float(getattr(self, f"z{i + 1}_sigma")), name=f"z{i + 1}")
             for i in range(len(self.PARTITIONS))
         ]
-        return ProductRuleBase(parts)
+        return DiagonalRuleBase(parts) if self.RULES == "diagonal" else ProductRuleBase(parts)
 
     def validate(self) -> list[str]:
         problems = []

@@ -1,0 +1,139 @@
+"""TSFFAController FMU: seed 000's TS feed-forward fuzzy approximator controller.
+
+Sized for the two-link arm (M = 2): 3 rules over (qd1, qd2), basis
+chi_bar = [1; qd; qd'; qd''] (7 entries), Theta of 6 x 7; control law of Theorem 1,
+2 or 3 selected by the parameter ``theorem``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from controllers import (
+    ControllerError,
+    DiagonalRuleBase,
+    GaussianPartition,
+    ParameterError,
+    TSFFAConfig,
+    TSFFAController,
+)
+from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+
+__all__ = ["TSFFAControllerSlave"]
+
+SETS = ((-1.0, 0.0, 1.0), 0.5)
+
+
+def _spd(a: np.ndarray) -> bool:
+    return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
+
+
+class TSFFAControllerSlave(FuzzySlave):
+    """TS FFA controller (seed 000 §3) for M = 2 outputs."""
+
+    fmu_name = "TSFFAController"
+    fmu_description = (
+        "TS feed-forward fuzzy approximator controller (seed 000 Theorems 1-3): "
+        "u = Yd Theta chi_bar + K s + damper (+ Theorem 2 or 3 term), update law (10)"
+    )
+    default_stop = 20.0
+    default_step = 1e-3
+    M = 2
+
+    def declare(self) -> None:
+        m = self.M
+        self.parameter("theorem", 1, None, "control law: 1 = (9) H-infinity, 2 = (18), 3 = (20)",
+                       kind="Integer", check=integer_range(1, 3))
+        self.parameter("Lam", 5.0 * np.eye(m), "1/s", "error-surface slope Lambda")
+        self.parameter("K", 20.0 * np.eye(m), "N.m.s/rad", "H-infinity gain K (LMI (15) design)")
+        self.parameter("psi", 1.0, "1", "nonlinear damping gain psi", check=nonnegative)
+        self.parameter("rho2", 0.5, "1", "Theorem 2 attenuation level rho2", check=nonnegative)
+        self.parameter("eta", 2.0, "N.m", "Theorem 3 gain eta >= sup |wa_i|", check=nonnegative)
+        self.parameter("phi", 0.0, "rad/s", "Theorem 3 boundary layer (0: sign(s))",
+                       check=nonnegative)
+        self.parameter("gamma", 20.0, "1", "adaptation gain gamma0 of update law (10)",
+                       check=nonnegative)
+        self.parameter("theta_bar", 1e4, "1", "projection bound on tr(Theta^T Theta)", check=positive)
+        self.parameter("eps", 1e3, "1", "smooth-projection band", check=positive)
+        for i, (centers, sigma) in enumerate((SETS, SETS)):
+            self.parameter(f"z{i + 1}_centers", np.array(centers), "1",
+                           f"centres of the fuzzy sets on premise z{i + 1} = xd[{i + 1}]")
+            self.parameter(f"z{i + 1}_sigma", sigma, "1", f"width of the sets on z{i + 1}",
+                           check=positive)
+        ins = [("xd", "rad", "desired command xd"), ("xd_dot", "rad/s", "desired rate"),
+               ("xd_ddot", "rad/s2", "desired acceleration"), ("x", "rad", "measured output"),
+               ("x_dot", "rad/s", "measured rate")]
+        for name, unit, desc in ins:
+            self.input(name, np.zeros(m), unit, desc)
+        deps = tuple(n for name, _, _ in ins for n in self.input_names(name))
+        for name, unit, desc in [("u", "N.m", "control u"),
+                                 ("u_ff", "N.m", "TS FFA feed-forward Yd Theta chi_bar"),
+                                 ("u_hinf", "N.m", "H-infinity term K s"),
+                                 ("u_damp", "N.m", "nonlinear damper psi |eo|^2 s"),
+                                 ("u_robust", "N.m", "Theorem 2 or 3 term"),
+                                 ("e", "rad", "tracking error xd - x"),
+                                 ("s", "rad/s", "auxiliary error e' + Lambda e")]:
+            self.output(name, np.zeros(m), unit, desc, depends_on=deps)
+        self.output("theta_norm", 0.0, "1", "sqrt tr(Theta^T Theta)", depends_on=deps)
+        self.ctrl: TSFFAController | None = None
+
+    def _make(self) -> TSFFAController:
+        cfg = TSFFAConfig(m=self.M, Lam=np.array(self.Lam), K=np.array(self.K), theorem=int(self.theorem),
+                          psi=self.psi, rho2=self.rho2, eta=self.eta, phi=self.phi, gamma=self.gamma,
+                          theta_bar=self.theta_bar, eps=self.eps)
+        rb = DiagonalRuleBase([
+            GaussianPartition(tuple(float(c) for c in getattr(self, f"z{i + 1}_centers")),
+                              float(getattr(self, f"z{i + 1}_sigma")), name=f"z{i + 1}")
+            for i in range(self.M)
+        ])
+        return TSFFAController(cfg, rb)
+
+    def validate(self) -> list[str]:
+        for name in ("Lam", "K"):
+            if not _spd(np.array(getattr(self, name))):
+                return [f"parameter {name} must be symmetric positive definite"]
+        try:
+            self._make()
+        except (ParameterError, ControllerError) as exc:
+            return [str(exc)]
+        return []
+
+    def setup(self) -> None:
+        try:
+            self.ctrl = self._make()
+        except (ParameterError, ControllerError) as exc:
+            raise FmuParameterError(str(exc)) from exc
+
+    def compute_outputs(self) -> None:
+        if self.ctrl is None:
+            self.setup()
+        try:
+            out = self.ctrl.control(self.xd, self.xd_dot, self.xd_ddot, self.x, self.x_dot)
+        except ControllerError as exc:
+            raise FmuStepError(str(exc)) from exc
+        for name in ("u", "u_ff", "u_hinf", "u_damp", "u_robust", "e", "s"):
+            getattr(self, name)[:] = getattr(out, name)
+        self.theta_norm = float(np.sqrt(out.theta_norm_sq))
+
+    def step(self, t: float, h: float) -> None:
+        assert self.ctrl is not None
+        saved = self.ctrl.get_state()
+        try:
+            self.ctrl.adapt(h)
+            self.compute_outputs()
+        except (ControllerError, FmuStepError) as exc:
+            self.ctrl.set_state(saved)
+            raise FmuStepError(str(exc)) from exc
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"ctrl": self.ctrl.get_state() if self.ctrl is not None else None}
+
+    def set_internal_state(self, state: dict[str, Any]) -> None:
+        if state["ctrl"] is None:
+            self.ctrl = None
+            return
+        if self.ctrl is None:
+            self.setup()
+        self.ctrl.set_state(state["ctrl"])
