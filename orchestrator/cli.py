@@ -319,6 +319,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_table(args: argparse.Namespace) -> int:
+    from systems.tables import TABLES, format_table
+
+    if args.paper not in TABLES:
+        raise CliError(f"unknown table {args.paper!r}; available: {', '.join(sorted(TABLES))}")
+    title, rows = TABLES[args.paper]
+    print(title)
+    print(format_table(rows()))
+    return 0
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     for name in available_systems():
         s = load_system(name)
@@ -364,6 +375,9 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--stop", type=float)
     pl.add_argument("--build-dir", default=str(ROOT / "build"))
     pl.set_defaults(func=_cmd_plan)
+    tb = sub.add_parser("table", help="print a paper's table computed from the implemented rule bases")
+    tb.add_argument("paper", help="seed001 (or seed000)")
+    tb.set_defaults(func=_cmd_table)
     ls = sub.add_parser("list", help="list the scenarios")
     ls.set_defaults(func=_cmd_list)
     return p

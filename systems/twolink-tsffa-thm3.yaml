@@ -1,6 +1,6 @@
 name: twolink-tsffa-thm3
 description: >
-  Seed 000 Theorem 3 on the two-link arm: TS feed-forward fuzzy approximator (3 rules over qd, chi_bar = [1; qd; qd'; qd''], Theta 6 x 7) with the sign term of (20) (no boundary layer).
+  Seed 000 Theorem 3 on the two-link arm: TS feed-forward fuzzy approximator (3 rules over qd, chi_bar = [1; qd; qd'; qd''], Theta 6 x 7) with the sign term of (20), eta = 5 N m (no boundary layer).
 stop_time: 20.0
 step_size: 0.001
 algorithm: gauss-seidel
@@ -13,7 +13,7 @@ components:
     parameters: {"amplitude[1]": 1.0, "amplitude[2]": 1.0, "omega[1]": 1.0, "omega[2]": 1.0, "phase[2]": pi/2}
   controller:
     fmu: TSFFAController
-    parameters: {theorem: 3, phi: 0.0}
+    parameters: {theorem: 3, phi: 0.0, eta: 5.0}
 connections:
   - ["plant.q[1]", "controller.x[1]"]
   - ["plant.q[2]", "controller.x[2]"]

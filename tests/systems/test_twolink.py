@@ -1,0 +1,143 @@
+"""Seed 001 Example 2 and seed 000 Theorems 1-3 on the two-link arm: the papers' claims."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmus.two_link_arm.dynamics import ArmParams, mass_matrix
+from orchestrator.cli import run_system
+from orchestrator.plots import read_results_csv
+
+pytestmark = pytest.mark.slow
+
+NAMES = ["twolink-fb", "twolink-ffb", "twolink-tsffa-thm1", "twolink-tsffa-thm2", "twolink-tsffa-thm3"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> dict[str, dict]:
+    """The five scenarios, 20 s each, through the CLI's run function (FFB with its plots)."""
+    out = tmp_path_factory.mktemp("twolink")
+    info = {}
+    for name in NAMES:
+        info[name] = run_system(name, out_dir=out / name, progress=False, plot=(name == "twolink-ffb"))
+        info[name]["out"] = out / name
+        info[name]["series"] = read_results_csv(out / name / "results.csv")
+    return info
+
+
+def _m(info: dict, key: str) -> float:
+    return float(info["metrics"][key]["value"])
+
+
+def test_ffb_tracks_better_than_fb_on_both_links(runs: dict) -> None:
+    """Seed 001 Fig. 9: the FB baseline (81 rules) leaves larger errors than FFB (3 rules).
+
+    Metric: RMS of e_i over [10 s, 20 s]. Measured: FFB 6.7e-3 / 2.5e-2 rad, FB 2.7e-2 /
+    3.6e-2 rad (ratios 0.25 and 0.70). The runs are deterministic (seeded noise), so
+    the threshold 0.9 only needs a margin against "equal": 10 % below parity.
+    """
+    for link in (1, 2):
+        ffb = _m(runs["twolink-ffb"], f"rms_error_q{link}")
+        fb = _m(runs["twolink-fb"], f"rms_error_q{link}")
+        assert ffb < 0.9 * fb, (link, ffb, fb)
+
+
+@pytest.mark.parametrize("name", ["twolink-ffb", "twolink-fb"])
+def test_g_hat_stays_positive_and_parameters_bounded(name: str, runs: dict) -> None:
+    """Seed 001 Fig. 7b: lambda_min(G_hat(t)) > 0 for the whole run (and >= g_min = 0.1);
+    tr(theta^T theta) stays inside the projection bounds (theta_bar_f = theta_bar_g = 1e4)."""
+    s = runs[name]["series"]
+    assert np.all(s["controller.g_hat_min_eig"] >= 0.1 - 1e-12)
+    assert np.all(s["controller.theta_f_norm"] ** 2 <= 1e4)
+    assert np.all(s["controller.theta_g_norm"] ** 2 <= 1e4)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bounded(name: str, runs: dict) -> None:
+    """Every loop stays bounded: |q - qd| < 1 rad after the 1 s transient, |tau| < 200 N m."""
+    s = runs[name]["series"]
+    t = s["time"]
+    for i in (1, 2):
+        assert np.max(np.abs(s[f"controller.e[{i}]"][t >= 1.0])) < 1.0
+        assert np.max(np.abs(s[f"controller.u[{i}]"])) < 200.0
+    if name.startswith("twolink-tsffa"):
+        assert np.all(s["controller.theta_norm"] ** 2 <= 1e4)
+
+
+def test_theorem3_final_error_below_theorem1(runs: dict) -> None:
+    """Seed 000 Theorem 3 (sign term, eta = 5 N m) drives the error lower than Theorem 1.
+
+    Metric: RMS of e_i over the last 2 s. Measured: Theorem 1 2.0e-2 / 5.6e-3 rad,
+    Theorem 3 1.75e-2 / 2.1e-3 rad. Threshold: Theorem 3 at least 5 % below Theorem 1 on
+    each link (deterministic runs).
+    """
+    for link in (1, 2):
+        t1 = _m(runs["twolink-tsffa-thm1"], f"final_rms_error_q{link}")
+        t3 = _m(runs["twolink-tsffa-thm3"], f"final_rms_error_q{link}")
+        assert t3 < 0.95 * t1, (link, t1, t3)
+
+
+@pytest.mark.parametrize("name", ["twolink-ffb", "twolink-tsffa-thm1"])
+def test_hinf_criterion_along_the_run(name: str, runs: dict) -> None:
+    """The H-infinity criterion (seed 001 (28), seed 000 (16)) from the recorded signals:
+
+        V(T) + int_0^T eo^T Q eo dt <= V(0) + (rho1^2 / 2) int_0^T ||w||^2 dt,
+
+    with the true errors e = qd - q, s = e' + Lam e, V = 1/2 e^T P e + 1/2 s^T M(q) s
+    (P, K, Lam, Q, rho1 of the stored LMI design) and w = M s' + 1/2 M' s + K s, the whole
+    residual the gain K must reject (fuzzy approximation error, mismatch, friction,
+    damper, noise). It follows from the design LMI, which implies
+    [[-P Lam, P/2], [P/2, -K + I/(2 rho1^2)]] + Q <= 0.
+    """
+    info = runs[name]
+    rep = info["design"]["report"]
+    P, K, Lam, Q = (np.array(rep[k]) for k in ("P", "K", "Lam", "Q"))
+    rho1 = float(rep["rho1"])
+    s = info["series"]
+    t = s["time"]
+    q = np.stack([s["plant.q_true[1]"], s["plant.q_true[2]"]], axis=1)
+    qdot = np.stack([s["plant.q_dot_true[1]"], s["plant.q_dot_true[2]"]], axis=1)
+    qd = np.stack([s["reference.y[1]"], s["reference.y[2]"]], axis=1)
+    qd_dot = np.stack([s["reference.dy[1]"], s["reference.dy[2]"]], axis=1)
+    e = qd - q
+    sv = (qd_dot - qdot) + e @ Lam.T
+    a = ArmParams()
+    M = np.array([mass_matrix(qq, a) for qq in q])
+    s_dot = np.gradient(sv, t, axis=0)
+    M_dot = np.gradient(M, t, axis=0)
+    w = np.einsum("nij,nj->ni", M, s_dot) + 0.5 * np.einsum("nij,nj->ni", M_dot, sv) + sv @ K.T
+    V = 0.5 * np.einsum("ni,ij,nj->n", e, P, e) + 0.5 * np.einsum("ni,nij,nj->n", sv, M, sv)
+    eo = np.concatenate([e, sv], axis=1)
+    lhs = V[-1] + np.trapezoid(np.einsum("ni,ij,nj->n", eo, Q, eo), t)
+    rhs = V[0] + 0.5 * rho1 ** 2 * np.trapezoid(np.sum(w * w, axis=1), t)
+    assert lhs <= rhs, (lhs, rhs)
+    assert V[0] > 0 and lhs > 0
+
+
+def test_plots_written(runs: dict) -> None:
+    """Figs. 5-9 style PNGs of the FFB run (Fig. 9 overlays the FB errors)."""
+    out = runs["twolink-ffb"]["out"]
+    for f in ("fig5_positions.png", "fig6_velocities.png", "fig7_torques_gmin.png",
+              "fig8_control_split.png", "fig9_ffb_vs_fb.png"):
+        assert (out / f).stat().st_size > 10_000, f
+
+
+def test_robustness_pm15_percent(tmp_path: Path) -> None:
+    """20 runs of the FFB loop with p1..p5, Fv, Fc, Fs drawn within +-15 % (10 s each):
+    all succeed and stay bounded; the spread of the RMS error is reported in
+    robustness.json (and printed with -s)."""
+    from systems.robustness import robustness_study
+
+    res = robustness_study("twolink-ffb", tmp_path, n_runs=20, stop=10.0)
+    assert res["succeeded"] == 20, [r.get("error") for r in res["runs"] if r["status"] != "ok"]
+    for r in res["runs"]:
+        assert r["metrics"]["max_abs_tau1"] < 200.0 and r["metrics"]["max_abs_tau2"] < 200.0
+    spread = res["summary"]
+    keys = ("rms_error_q1_second_half", "rms_error_q2_second_half")
+    print("robustness (RMS over [5, 10] s, rad):", {k: spread[k] for k in keys})
+    for k in keys:
+        assert spread[k]["max"] < 0.2  # bounded tracking: far below the 1 rad amplitude
+    assert (tmp_path / "robustness.json").exists()
