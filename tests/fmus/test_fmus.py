@@ -39,11 +39,14 @@ from fmus.inverted_pendulum.dynamics import PendulumParams, rhs
 from orchestrator.errors import FMUError
 from orchestrator.fmu import FmuInstance, load_image
 
-FMU_NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController"]
+FMU_NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
+             "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController"]
 CONTROLLERS = ["FFBController", "FBController"]
 CONTROLLER_INPUTS = ["xd[1]", "xd_dot[1]", "xd_ddot[1]", "x[1]", "x_dot[1]"]
 # one input per FMU that has inputs
-NUMERIC_INPUT = {"InvertedPendulum": "force", "FFBController": "x[1]", "FBController": "x[1]"}
+NUMERIC_INPUT = {"InvertedPendulum": "force", "FFBController": "x[1]", "FBController": "x[1]",
+                 "TwoLinkArm": "tau[1]", "ArmFFBController": "x[2]", "ArmFBController": "x_dot[1]",
+                 "TSFFAController": "xd[1]"}
 H = 1e-3
 
 # Keep every instance (and hence its logger callback) alive for the whole session:
@@ -422,7 +425,12 @@ def _run(inst: FmuInstance, k0: int, n: int, record: bool = True) -> np.ndarray:
     rows = []
     for k in range(k0, k0 + n):
         if inp is not None:
-            inp.write(drive(k) if inp.n == 5 else [0.5 * math.sin(k), 0.1 * math.cos(k)])
+            if inp.n == 5:
+                inp.write(drive(k))
+            elif inp.n == 2:
+                inp.write([0.5 * math.sin(k), 0.1 * math.cos(k)])
+            else:  # two-link arm (4 inputs) and its controllers (10 inputs)
+                inp.write([0.05 * math.sin(0.01 * k + j) for j in range(inp.n)])
         inst.do_step(k * H, H)
         if record:
             rows.append(out.read().copy())
