@@ -396,7 +396,22 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fuzzycosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a reader that closed (| head)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+
+
+def console_main() -> None:
+    """The ``fuzzycosim`` console script: :func:`main`, then exit without interpreter
+    finalization when FMUs were loaded (see ``orchestrator.fmu.exit_without_finalization``)."""
+    from .fmu import exit_without_finalization
+
+    status = main()
+    exit_without_finalization(status)
+    sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

@@ -30,7 +30,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from .errors import FMUError, SystemStructureError
 
-__all__ = ["FmuInstance", "FmuImage", "load_image"]
+__all__ = ["FmuInstance", "FmuImage", "load_image", "exit_without_finalization"]
 
 logger = logging.getLogger(__name__)
 
@@ -75,6 +75,30 @@ _LIVE: weakref.WeakValueDictionary[str, FmuInstance] = weakref.WeakValueDictiona
 def _remove_images() -> None:
     for img in _IMAGES.values():
         shutil.rmtree(img.unzip_dir, ignore_errors=True)
+
+
+def exit_without_finalization(status: int) -> None:
+    """Exit the process at once (``os._exit``) if pythonfmu FMUs were loaded in it.
+
+    pythonfmu 0.7's wrapper library, shared by every FMU of the process and never
+    unloaded, can abort the process during interpreter finalization ("corrupted
+    double-linked list") after all work is done. Callers flush and close their outputs
+    first; this skips the finalization. Without loaded FMUs it returns and the caller
+    exits normally.
+    """
+    if not _IMAGES:
+        return
+    import os
+    import sys
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    _remove_images()
+    os._exit(status)
 
 
 def load_image(path: Path) -> FmuImage:
