@@ -77,6 +77,23 @@ def run_libcosim(
     return res
 
 
+def time_libcosim(ssp: Path, stop: float) -> float:
+    """Wall time of ``simulate_until(stop)`` in libcosim (no observation from Python), s."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    from orchestrator.ssp import safe_extract
+
+    log_output_level(CosimLogLevel.ERROR)
+    work = Path(tempfile.mkdtemp(prefix="fcs_libcosim_"))
+    safe_extract(ssp, work)
+    ex = CosimExecution.from_ssp_file(str(work))
+    t0 = time.perf_counter()
+    if not ex.simulate_until(target_time=round(stop * 1e9)):
+        raise RuntimeError(f"libcosim failed: {ex.status()}")
+    return time.perf_counter() - t0
+
+
 def run_libcosim_subprocess(
     ssp: Path, stop: float, variables: list[str], timeout: float = 600.0, scenario: Path | None = None
 ) -> dict[str, np.ndarray]:
@@ -101,9 +118,13 @@ def main() -> None:
     p.add_argument("ssp")
     p.add_argument("out")
     p.add_argument("--stop", type=float, required=True)
-    p.add_argument("--var", action="append", required=True)
+    p.add_argument("--var", action="append", default=[])
     p.add_argument("--scenario")
+    p.add_argument("--time-only", action="store_true", help="only time simulate_until")
     a = p.parse_args()
+    if a.time_only:
+        np.savez(a.out, wall_time=np.array(time_libcosim(Path(a.ssp), a.stop)))
+        return
     res = run_libcosim(Path(a.ssp), a.stop, a.var, Path(a.scenario) if a.scenario else None)
     np.savez(a.out, **res)
 
