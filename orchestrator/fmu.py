@@ -80,10 +80,11 @@ def _remove_images() -> None:
 def exit_without_finalization(status: int) -> None:
     """Exit the process at once (``os._exit``) if pythonfmu FMUs were loaded in it.
 
-    pythonfmu 0.7's wrapper library, shared by every FMU of the process and never
-    unloaded, can abort the process during interpreter finalization ("corrupted
+    pythonfmu 0.7's wrapper library, shared by every FMU of the process, destroys its
+    static interpreter state twice at exit (a C++ static destructor, then the library
+    destructor ``finalizePythonInterpreter``), which can abort the process ("corrupted
     double-linked list") after all work is done. Callers flush and close their outputs
-    first; this skips the finalization. Without loaded FMUs it returns and the caller
+    first; this skips the exit handlers. Without loaded FMUs it returns and the caller
     exits normally.
     """
     if not _IMAGES:

@@ -38,11 +38,11 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
 def pytest_unconfigure(config: pytest.Config) -> None:
     """End the test process without interpreter finalization once FMUs were loaded.
 
-    pythonfmu 0.7's wrapper, shared by every FMU loaded in the process, leaves state that
-    interpreter finalization can trip over: about one full test session in six aborted
-    *after* all tests had passed and the summary was printed ("corrupted double-linked
-    list", exit code 134); no run-time symptom was ever observed, with or without
-    MALLOC_CHECK_=3. The same guard ends ``fuzzycosim`` (``orchestrator.cli.main``).
+    pythonfmu 0.7's wrapper destroys its static interpreter state twice at process exit
+    (a C++ static destructor, then its library destructor; valgrind shows the use after
+    free): about one test session in six aborted *after* all tests had passed and the
+    summary was printed ("corrupted double-linked list", exit code 134). The same guard
+    ends ``fuzzycosim`` (``orchestrator.cli.console_main``).
     """
     from orchestrator.fmu import exit_without_finalization
 
