@@ -41,6 +41,7 @@ __all__ = [
     "VariableMeta",
     "FmuParameterError",
     "FmuStepError",
+    "FmuCallError",
     "positive",
     "nonnegative",
     "at_least",
@@ -49,6 +50,9 @@ __all__ = [
 
 Check = Callable[[float], "str | None"]
 
+#: Largest magnitude any parameter may take; beyond it the value is taken as an error.
+PARAMETER_BOUND = 1e12
+
 
 class FmuParameterError(ValueError):
     """A parameter is invalid; raised at the end of initialization."""
@@ -56,6 +60,10 @@ class FmuParameterError(ValueError):
 
 class FmuStepError(RuntimeError):
     """A step cannot be taken (bad input, numerical failure); reported as fmi2Discard."""
+
+
+class FmuCallError(RuntimeError):
+    """An FMI function called out of order or with invalid arguments (reported fatal)."""
 
 
 def positive(v: float) -> str | None:
@@ -185,6 +193,7 @@ class FuzzySlave(Fmi2Slave):
         self._inputs: list[VariableMeta] = []
         self._initializing = False
         self._initialized = False
+        self._terminated = False
         self._dirty = True
         self.start_time = 0.0
         self.declare()
@@ -388,12 +397,20 @@ class FuzzySlave(Fmi2Slave):
     def _error(self, msg: str) -> None:
         self.log(f"{self.fmu_name} '{self.instance_name}': {msg}", Fmi2Status.error)
 
+    def _refuse(self, msg: str) -> None:
+        """Log an out-of-order or invalid call and fail it."""
+        self._error(msg)
+        raise FmuCallError(msg)
+
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
         self.start_time = float(start_time)
 
     def enter_initialization_mode(self) -> None:
+        if self._initializing or self._initialized or self._terminated:
+            self._refuse("fmi2EnterInitializationMode called out of order (only once, after "
+                         "fmi2Instantiate/fmi2SetupExperiment)")
         self._initializing = True
         self._dirty = True
 
@@ -406,6 +423,9 @@ class FuzzySlave(Fmi2Slave):
             if not math.isfinite(v):
                 problems.append(f"parameter {m.name} = {v!r} is not finite")
                 continue
+            if abs(v) > PARAMETER_BOUND:
+                problems.append(f"parameter {m.name} = {v:g} is out of range (|value| <= {PARAMETER_BOUND:g})")
+                continue
             if m.check is not None:
                 reason = m.check(v)
                 if reason:
@@ -415,6 +435,8 @@ class FuzzySlave(Fmi2Slave):
         return problems
 
     def exit_initialization_mode(self) -> None:
+        if not self._initializing:
+            self._refuse("fmi2ExitInitializationMode called without fmi2EnterInitializationMode")
         problems = self._check_parameters()
         if problems:
             for p in problems:
@@ -444,6 +466,9 @@ class FuzzySlave(Fmi2Slave):
         return None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._terminated:
+            self._error("fmi2DoStep called after fmi2Terminate")
+            return False
         if not self._initialized:
             self._error("fmi2DoStep called before initialization ended")
             return False
@@ -461,7 +486,17 @@ class FuzzySlave(Fmi2Slave):
             return False
         return True
 
+    def terminate(self) -> None:
+        self._terminated = True
+
+    def _check_vrs(self, vrs: list[int], function: str) -> None:
+        n = len(self.meta)
+        for vr in vrs:
+            if not 0 <= vr < n:
+                self._refuse(f"{function}: value reference {vr} does not exist (0..{n - 1})")
+
     def get_real(self, vrs: list[int]) -> list[float]:
+        self._check_vrs(vrs, "fmi2GetReal")
         if self._initializing and self._dirty:
             try:
                 self.setup()
@@ -473,16 +508,20 @@ class FuzzySlave(Fmi2Slave):
         return [float(g[vr]()) for vr in vrs]
 
     def get_integer(self, vrs: list[int]) -> list[int]:
+        self._check_vrs(vrs, "fmi2GetInteger")
         g = self._getters
         return [int(g[vr]()) for vr in vrs]
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._check_vrs(vrs, "fmi2SetReal")
         s = self._setters
         for vr, v in zip(vrs, values, strict=False):
             setter = s[vr]
+            m = self.meta[vr]
             if setter is None:
-                self._error(f"variable {self.meta[vr].name} cannot be set")
-                raise FmuParameterError(f"variable {self.meta[vr].name} cannot be set")
+                self._refuse(f"variable {m.name} ({m.causality}) cannot be set")
+            if m.causality == "parameter" and m.variability == "fixed" and (self._initialized or self._terminated):
+                self._refuse(f"parameter {m.name} is fixed: it can only be set before the end of initialization")
             setter(v)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:

@@ -1,0 +1,192 @@
+"""Hostile-input harness: every FMU fed NaN, infinities, absurd magnitudes, invalid
+parameters, zero and negative steps, and calls out of order.
+
+Each case must end in a non-OK FMI status and a log message naming the cause; the host
+process must neither crash nor hang (each FMU's cases run in a child process with a
+timeout). Run ``python -m benchmarks.hostile [FMU_DIR]``; it prints one line per FMU and
+``N cases, N passed``; the exit status is 0 only if all passed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["cases_for", "main", "run_fmu_cases"]
+
+ROOT = Path(__file__).resolve().parent.parent
+
+Case = tuple[str, Callable[..., None], str]  # (name, action(inst), word the log must contain)
+
+
+def _fresh(img, tag: str):  # noqa: ANN001, ANN202
+    from orchestrator.fmu import FmuInstance
+
+    inst = FmuInstance(f"hostile_{tag}", img)
+    inst.instantiate()
+    inst.setup_experiment(0.0, None)
+    return inst
+
+
+def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
+    """The cases for one FMU image (fmpy model description inside)."""
+    md = img.md
+    ins = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+    params = [v for v in md.modelVariables if v.causality == "parameter"]
+    outs = [v for v in md.modelVariables if v.causality == "output"]
+    cases: list[tuple[str, Callable, str]] = []
+
+    def bad_input(var: str, value: float) -> Callable:
+        def act(inst) -> None:  # noqa: ANN001
+            inst.enter_initialization_mode()
+            inst.exit_initialization_mode()
+            inst.do_step(0.0, 1e-3)  # a valid step first
+            inst.make_real_port([var], "hostile").write([value])
+            inst.do_step(1e-3, 1e-3)
+        return act
+
+    for v in ins:
+        for value in (math.nan, math.inf, -math.inf, 1e300):
+            cases.append((f"input {v.name} = {value!r}", bad_input(v.name, value), v.name))
+
+    def bad_param(var: str, value: float) -> Callable:
+        def act(inst) -> None:  # noqa: ANN001
+            inst.enter_initialization_mode()
+            inst.set_start(var, value, "hostile")
+            inst.exit_initialization_mode()
+        return act
+
+    for v in params:
+        values = (math.nan, math.inf, 1e300) if v.type == "Real" else (-1, 2**31 - 1 + 1e9)
+        for value in values:
+            if v.type == "Integer" and not float(value).is_integer():
+                continue
+            cases.append((f"parameter {v.name} = {value!r}", bad_param(v.name, value), v.name))
+
+    def bad_step(h: float) -> Callable:
+        def act(inst) -> None:  # noqa: ANN001
+            inst.enter_initialization_mode()
+            inst.exit_initialization_mode()
+            inst.do_step(0.0, h)
+        return act
+
+    for h in (0.0, -1e-3, math.nan):
+        cases.append((f"step size {h!r}", bad_step(h), "invalid step"))
+
+    def step_before_init(inst) -> None:  # noqa: ANN001
+        inst.do_step(0.0, 1e-3)
+
+    def exit_without_enter(inst) -> None:  # noqa: ANN001
+        inst.exit_initialization_mode()
+
+    def enter_twice(inst) -> None:  # noqa: ANN001
+        inst.enter_initialization_mode()
+        inst.enter_initialization_mode()
+
+    def set_output(inst) -> None:  # noqa: ANN001
+        inst.enter_initialization_mode()
+        inst.make_real_port([outs[0].name], "hostile").write([1.0])
+
+    def unknown_vr(inst) -> None:  # noqa: ANN001
+        import ctypes
+
+        f = inst._fmu
+        vr = (ctypes.c_uint * 1)(len(md.modelVariables) + 10)
+        buf = (ctypes.c_double * 1)()
+        inst._call("fmi2GetReal", f.fmi2GetReal, f.component, vr, 1, buf)
+
+    def fixed_after_init(inst) -> None:  # noqa: ANN001
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+        real = next(p for p in params if p.type == "Real")
+        inst.set_start(real.name, float(real.start), "hostile")
+
+    def step_after_terminate(inst) -> None:  # noqa: ANN001
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+        inst._call("fmi2Terminate", inst._fmu.terminate)
+        inst.do_step(0.0, 1e-3)
+
+    cases += [
+        ("fmi2DoStep before initialization", step_before_init, "before initialization"),
+        ("fmi2ExitInitializationMode without enter", exit_without_enter, "without fmi2Enter"),
+        ("fmi2EnterInitializationMode twice", enter_twice, "out of order"),
+        ("fmi2SetReal on an output", set_output, "cannot be set"),
+        ("fmi2GetReal of an unknown value reference", unknown_vr, "does not exist"),
+        ("fmi2SetReal of a fixed parameter after initialization", fixed_after_init, "fixed"),
+        ("fmi2DoStep after fmi2Terminate", step_after_terminate, "after fmi2Terminate"),
+    ]
+    return cases
+
+
+def run_fmu_cases(fmu: Path) -> dict:
+    """Run every case of one FMU in this process; return counts and failures."""
+    from orchestrator.errors import FMUError
+    from orchestrator.fmu import load_image
+
+    img = load_image(fmu)
+    results = {"fmu": img.md.modelName, "tried": 0, "passed": 0, "failures": []}
+    for i, (name, act, word) in enumerate(cases_for(img)):
+        results["tried"] += 1
+        inst = _fresh(img, f"{img.md.modelName}_{i}")
+        ok, why = False, "the call succeeded"
+        try:
+            act(inst)
+        except FMUError as exc:
+            logged = " ".join(inst.log)
+            ok = exc.status >= 2 and word in logged
+            why = f"status {exc.status}, log {'names' if word in logged else 'does not name'} {word!r}"
+        if ok:
+            results["passed"] += 1
+        else:
+            results["failures"].append(f"{name}: {why}")
+        try:
+            inst.terminate()
+        except FMUError:
+            pass
+        inst.free()
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if args and args[0] == "--one":
+        print(json.dumps(run_fmu_cases(Path(args[1]))))
+        from orchestrator.fmu import exit_without_finalization
+
+        sys.stdout.flush()
+        exit_without_finalization(0)
+        return 0
+    fmu_dir = Path(args[0]) if args else ROOT / "build" / "fmus"
+    tried = passed = 0
+    bad = []
+    for fmu in sorted(fmu_dir.glob("*.fmu")):
+        try:
+            proc = subprocess.run([sys.executable, "-m", "benchmarks.hostile", "--one", str(fmu)],
+                                  capture_output=True, text=True, timeout=300, cwd=str(ROOT), check=False)
+        except subprocess.TimeoutExpired:
+            print(f"{fmu.stem:22s} HANG (no answer in 300 s)")
+            bad.append(fmu.stem)
+            continue
+        if proc.returncode != 0 or not proc.stdout.strip():
+            print(f"{fmu.stem:22s} CRASH (exit status {proc.returncode}): {proc.stderr.strip()[-300:]}")
+            bad.append(fmu.stem)
+            continue
+        res = json.loads(proc.stdout.strip().splitlines()[-1])
+        tried += res["tried"]
+        passed += res["passed"]
+        print(f"{fmu.stem:22s} {res['passed']}/{res['tried']} cases passed")
+        for f in res["failures"]:
+            print(f"    FAILED {f}")
+        if res["failures"]:
+            bad.append(fmu.stem)
+    print(f"{tried} cases, {passed} passed")
+    return 0 if not bad and tried == passed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
