@@ -248,6 +248,11 @@ class FmuInstance:
         self.time = t
         self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1)
 
+    def reset(self) -> None:
+        """``fmi2Reset``: back to the state after instantiation."""
+        self._call("fmi2Reset", self._fmu.reset)
+        self._terminated = False
+
     def terminate(self) -> None:
         if self._instantiated and not self._terminated and not self.fatal:
             self._terminated = True
