@@ -319,6 +319,22 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_crosscheck(args: argparse.Namespace) -> int:
+    from .crosscheck import write_crosscheck
+
+    build_dir = Path(args.build_dir)
+    ensure_built(build_dir / "fmus")
+    reports = write_crosscheck(build_dir / "fmus", Path(args.out))
+    bad = 0
+    for r in reports:
+        bad += bool(r["problems"])
+        print(f"{r['fmu']:22s} {r['dir']}  validate_test_fmu: "
+              f"{'no problem' if not r['problems'] else '; '.join(r['problems'])}")
+    if bad:
+        raise CliError(f"{bad} cross-check folder(s) failed fmpy's validate_test_fmu")
+    return 0
+
+
 def _cmd_table(args: argparse.Namespace) -> int:
     from systems.tables import TABLES, format_table
 
@@ -375,6 +391,10 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--stop", type=float)
     pl.add_argument("--build-dir", default=str(ROOT / "build"))
     pl.set_defaults(func=_cmd_plan)
+    cc = sub.add_parser("crosscheck", help="write FMI cross-check deliverables for every FMU")
+    cc.add_argument("--out", default=str(ROOT / "build" / "cross-check"))
+    cc.add_argument("--build-dir", default=str(ROOT / "build"))
+    cc.set_defaults(func=_cmd_crosscheck)
     tb = sub.add_parser("table", help="print a paper's table computed from the implemented rule bases")
     tb.add_argument("paper", help="seed001 (or seed000)")
     tb.set_defaults(func=_cmd_table)
