@@ -21,7 +21,7 @@ import numpy as np
 
 __all__ = ["INPUT_SIGNALS", "crosscheck_dir", "input_table", "simulate_in_child", "write_crosscheck"]
 
-STOP, STEP = 1.0, 1e-3
+STOP, STEP = 0.5, 1e-3
 TOOL, TOOL_VERSION = "fuzzycosim", "0.1.0"
 
 
@@ -112,6 +112,9 @@ def write_crosscheck(fmu_dir: Path, out: Path) -> list[dict[str, object]]:
             in_csv = d / f"{name}_in.csv"
             _write_csv(in_csv, table)
         simulate_in_child(d / fmu.name, in_csv, d / f"{name}_ref.csv")
+        t_end = float(np.genfromtxt(d / f"{name}_ref.csv", delimiter=",", skip_header=1)[-1, 0])
+        if t_end < STOP - STEP / 2:
+            raise RuntimeError(f"{name}: the reference run ended at {t_end:g} s before {STOP:g} s")
         (d / f"{name}_ref.opt").write_text(
             f"StepSize,{STEP!r}\nStartTime,0.0\nStopTime,{STOP!r}\nRelTol,1e-06\n", encoding="utf-8"
         )

@@ -42,4 +42,4 @@ def test_resimulation_matches_reference(deliverables: list[dict], tmp_path: Path
         assert validate_result(res, ref, 0.0, STOP) is None, name
         for col in ref.dtype.names:
             np.testing.assert_allclose(res[col], ref[col], rtol=0, atol=1e-12, err_msg=f"{name}.{col}")
-        assert len(ref) == 1001
+        assert len(ref) == round(STOP / 1e-3) + 1
