@@ -62,7 +62,7 @@ logger = logging.getLogger(__name__)
 
 FMUS_DIR = Path(__file__).resolve().parent
 ROOT = FMUS_DIR.parent
-BUILDER_VERSION = "2"
+BUILDER_VERSION = "3"
 REQUIREMENTS = ["numpy", "scipy"]
 
 
@@ -72,10 +72,16 @@ class BuildError(RuntimeError):
 
 @dataclass(frozen=True)
 class FmuSource:
-    """One FMU source folder ``fmus/<folder>/`` and its slave class."""
+    """One FMU source folder (``fmus/<folder>/`` or a generated one) and its slave class.
+
+    The class may declare ``EXTRA_PACKAGES`` (top-level project packages to vendor
+    besides ``controllers`` and ``fmus``, e.g. ``orchestrator`` for an exported loop)
+    and ``RESOURCE_FILES`` (``{archive name: path}`` copied into ``resources/``).
+    """
 
     folder: str
     cls: type[FuzzySlave]
+    source_dir: Path | None = None
 
     @property
     def name(self) -> str:
@@ -83,7 +89,15 @@ class FmuSource:
 
     @property
     def path(self) -> Path:
-        return FMUS_DIR / self.folder
+        return self.source_dir if self.source_dir is not None else FMUS_DIR / self.folder
+
+    @property
+    def extra_packages(self) -> tuple[str, ...]:
+        return tuple(getattr(self.cls, "EXTRA_PACKAGES", ()))
+
+    @property
+    def resource_files(self) -> dict[str, Path]:
+        return {k: Path(v) for k, v in getattr(self.cls, "RESOURCE_FILES", {}).items()}
 
 
 @dataclass(frozen=True)
@@ -175,11 +189,10 @@ def discover_sources() -> list[FmuSource]:
 def _code_files(src: FmuSource) -> list[tuple[Path, str]]:
     """(file, archive path under the vendored package) of everything the FMU needs."""
     files: list[tuple[Path, str]] = []
-    for base, rel in (
-        (ROOT / "controllers", "controllers"),
-        (FMUS_DIR / "common", "fmus/common"),
-        (src.path, f"fmus/{src.folder}"),
-    ):
+    bases = [(ROOT / "controllers", "controllers"), (FMUS_DIR / "common", "fmus/common"),
+             (src.path, f"fmus/{src.folder}")]
+    bases += [(ROOT / pkg, pkg) for pkg in src.extra_packages]
+    for base, rel in bases:
         for f in sorted(base.rglob("*")):
             if f.is_file() and "__pycache__" not in f.parts and f.suffix in {".py", ".md", ".json"}:
                 files.append((f, f"{rel}/{f.relative_to(base).as_posix()}"))
@@ -193,6 +206,8 @@ def source_digest(src: FmuSource) -> str:
     h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(Path(__file__).read_bytes())
     for f, arc in _code_files(src):
+        h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
+    for arc, f in sorted(src.resource_files.items()):
         h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
@@ -236,8 +251,8 @@ def model_description_xml(src: FmuSource, digest: str) -> bytes:
             "canInterpolateInputs": "false",
             "canBeInstantiatedOnlyOncePerProcess": "false",
             "canNotUseMemoryManagementFunctions": "true",
-            "canGetAndSetFMUstate": "true",
-            "canSerializeFMUstate": "true",
+            "canGetAndSetFMUstate": "true" if getattr(src.cls, "CAN_SAVE_STATE", True) else "false",
+            "canSerializeFMUstate": "true" if getattr(src.cls, "CAN_SAVE_STATE", True) else "false",
             "providesDirectionalDerivative": "false",
         },
     )
@@ -322,7 +337,7 @@ import sys
 ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
 
 _ROOT = str(pathlib.Path(__file__).resolve().parent / "{pkg}")
-_OWN = ("controllers", "fmus")
+_OWN = {own!r}
 
 
 def _load():
@@ -393,7 +408,7 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildRes
     xml = model_description_xml(src, digest)
     entry = ENTRY_TEMPLATE.format(
         name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__,
-        description=src.cls.fmu_description,
+        description=src.cls.fmu_description, own=("controllers", "fmus", *src.extra_packages),
     )
     runtime = Path(pythonfmu.__file__).resolve().parent
     binaries = runtime / "resources" / "binaries"
@@ -408,9 +423,12 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildRes
         _write(zf, f"resources/{pkg}.py", entry.encode())
         for f, arc in _code_files(src):
             _write(zf, f"resources/{pkg}/{arc}", f.read_bytes())
+        for arc, f in sorted(src.resource_files.items()):
+            _write(zf, f"resources/{arc}", f.read_bytes())
         for f in sorted(runtime.glob("*.py")):
             _write(zf, f"resources/pythonfmu/{f.name}", f.read_bytes())
-        _write(zf, "resources/requirements.txt", ("\n".join(REQUIREMENTS) + "\n").encode())
+        reqs = [*REQUIREMENTS, *getattr(src.cls, "EXTRA_REQUIREMENTS", ())]
+        _write(zf, "resources/requirements.txt", ("\n".join(reqs) + "\n").encode())
         _write(zf, "resources/build-hash.txt", digest.encode())
         _write(zf, "documentation/index.html", _documentation(src))
     tmp.replace(target)

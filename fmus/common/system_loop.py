@@ -1,0 +1,91 @@
+"""A whole co-simulation system as one FMU (``fuzzycosim export``).
+
+The FMU carries the system's ``.ssp`` (its component FMUs inside) and a vendored copy of
+the orchestrator; each ``do_step(t, h)`` advances the inner fixed-step execution by
+``h / base_step`` base steps, in the system's own algorithm (Gauss-Seidel for the
+paper scenarios). Its outputs are the system's chosen signals, named
+``instance.variable``. The trajectory therefore equals the orchestrated run at the
+same base step, whatever communication step the host uses (a multiple of the base
+step). The inner FMUs are loaded in the host process through fmpy, so the host's
+Python environment needs fmpy, lxml and PyYAML besides numpy and scipy.
+
+Limitations: no inputs and no FMU state (``canGetAndSetFMUstate="false"``); the
+communication step must be a multiple of the system's base step; the inner FMUs'
+log messages go to Python logging, not to the host's logger.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+from typing import Any, ClassVar
+
+from fmus.common.slave import FmuStepError, FuzzySlave
+
+__all__ = ["SystemLoopSlave"]
+
+
+class SystemLoopSlave(FuzzySlave):
+    """Base of exported loops; subclasses set the class attributes below.
+
+    Attributes
+    ----------
+    SYSTEM_SSP : str
+        Name of the system archive inside ``resources/``.
+    OUTPUTS : tuple of (name, unit, description)
+        The system's outputs exposed by the FMU.
+    BASE_STEP : float
+        The system's base step, s.
+    """
+
+    SYSTEM_SSP: ClassVar[str] = "system.ssp"
+    OUTPUTS: ClassVar[tuple[tuple[str, str, str], ...]] = ()
+    BASE_STEP: ClassVar[float] = 1e-3
+    CAN_SAVE_STATE: ClassVar[bool] = False
+    EXTRA_PACKAGES: ClassVar[tuple[str, ...]] = ("orchestrator",)
+    EXTRA_REQUIREMENTS: ClassVar[tuple[str, ...]] = ("fmpy", "lxml", "pyyaml")
+
+    def declare(self) -> None:
+        for name, unit, desc in self.OUTPUTS:
+            self.output(name, 0.0, unit, desc)
+        self.execution: Any = None
+
+    def setup(self) -> None:
+        if self.execution is not None:
+            return
+        from orchestrator.execution import Execution
+        from orchestrator.ssp import read_ssp
+
+        if self.resources is None:
+            raise FmuStepError("the FMU was instantiated without a resource location")
+        work = Path(tempfile.mkdtemp(prefix="fcs_loop_"))
+        system = read_ssp(Path(self.resources) / self.SYSTEM_SSP, work)
+        self.execution = Execution(system, work, stop_time=1e9 * system.step_size)
+        self.execution.initialize()
+
+    def compute_outputs(self) -> None:
+        if self.execution is None:
+            self.setup()
+        for name, _, _ in self.OUTPUTS:
+            setattr(self, name, self.execution.get(name))
+
+    def step(self, t: float, h: float) -> None:
+        n = round(h / self.BASE_STEP)
+        if n < 1 or not math.isclose(n * self.BASE_STEP, h, rel_tol=1e-9, abs_tol=1e-15):
+            raise FmuStepError(
+                f"communication step {h!r} s is not a multiple of the system's base step {self.BASE_STEP!r} s"
+            )
+        from orchestrator.errors import OrchestratorError
+
+        try:
+            for _ in range(n):
+                self.execution.step()
+        except OrchestratorError as exc:
+            raise FmuStepError(f"inner system failed: {exc}") from exc
+        self.compute_outputs()
+
+    def terminate(self) -> None:
+        super().terminate()
+        if self.execution is not None:
+            self.execution.close()
