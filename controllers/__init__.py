@@ -32,10 +32,22 @@ from .fuzzy import (
 )
 from .lmi import (
     HinfDesign,
+    MotionForceDesign,
     design_hinf_gain,
+    design_motion_force_gains,
     estimate_mismatch_bound,
+    lmi39_matrix,
     lmi_matrix,
     sample_mismatch_jacobians,
+)
+from .motion_force import (
+    MotionForceConfig,
+    MotionForceController,
+    MotionForceOutput,
+    chi_vector,
+    constraint_jacobians,
+    premise_basis,
+    torque_distribution,
 )
 from .projection import (
     clip_to_ball,
@@ -72,4 +84,14 @@ __all__ = [
     "TSFFAController",
     "TSFFAOutput",
     "chi_bar",
+    "MotionForceDesign",
+    "design_motion_force_gains",
+    "lmi39_matrix",
+    "MotionForceConfig",
+    "MotionForceController",
+    "MotionForceOutput",
+    "chi_vector",
+    "constraint_jacobians",
+    "premise_basis",
+    "torque_distribution",
 ]

@@ -58,6 +58,9 @@ import numpy as np
 from .errors import DesignError, ParameterError
 
 __all__ = [
+    "MotionForceDesign",
+    "design_motion_force_gains",
+    "lmi39_matrix",
     "HinfDesign",
     "design_hinf_gain",
     "estimate_mismatch_bound",
@@ -458,3 +461,101 @@ def sample_mismatch_jacobians(
     if not np.all(np.isfinite(out)):
         raise ParameterError("delta_fn produced non-finite Jacobian entries")
     return out
+
+
+@dataclass(frozen=True)
+class MotionForceDesign:
+    """Result of :func:`design_motion_force_gains` (LMI (39) of seed 000, reconstructed)."""
+
+    K: np.ndarray
+    Pm: np.ndarray
+    kappa: float
+    min_eig: float
+    kappas_tried: tuple[float, ...]
+    traces: tuple[float | None, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"K": self.K.tolist(), "Pm": self.Pm.tolist(), "kappa": self.kappa, "min_eig": self.min_eig,
+                "kappas_tried": list(self.kappas_tried), "traces": list(self.traces)}
+
+
+def lmi39_matrix(K: np.ndarray, Pm: np.ndarray, Lam: np.ndarray, rho: float, kappa: float, Q: np.ndarray,
+                 Psi_e: np.ndarray, Psi_s: np.ndarray, Psi_J: np.ndarray) -> np.ndarray:
+    """Numeric left-hand side of LMI (39) (9 x 9 for m = 3); it must be positive semidefinite."""
+    m = K.shape[0]
+    eye = np.eye(m)
+    Ka = K - (rho ** 2 / 4 + 1 / (2 * kappa ** 2)) * eye - Psi_s
+    Kp = Lam.T @ Ka @ Lam + Lam.T @ Pm + Pm @ Lam - Psi_e
+    w, v = np.linalg.eigh(0.5 * (Psi_J + Psi_J.T))
+    sq = v @ np.diag(np.sqrt(np.clip(w, 0, None))) @ v.T
+    Q11, Q21, Q22 = Q[:m, :m], Q[m:, :m], Q[m:, m:]
+    top = np.hstack([Kp - Q11, Lam.T @ Ka - Q21.T, kappa * sq / math.sqrt(2)])
+    mid = np.hstack([Ka @ Lam - Q21, Ka - Q22, np.zeros((m, m))])
+    bot = np.hstack([(kappa * sq / math.sqrt(2)).T, np.zeros((m, m)), eye])
+    return np.vstack([top, mid, bot])
+
+
+def design_motion_force_gains(
+    Lam: np.ndarray,
+    rho: float,
+    Q: np.ndarray,
+    Psi_e: np.ndarray,
+    Psi_s: np.ndarray,
+    Psi_J: np.ndarray,
+    kappas: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+    *,
+    eps: float = 1e-6,
+) -> MotionForceDesign:
+    """Solve LMI (39) of seed 000 for ``K, Pm >> 0`` over a grid of ``kappa`` (cvxpy).
+
+    For fixed ``kappa`` the LMI is linear in ``(K, Pm)`` (``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I
+    - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``); among the feasible ``kappa``
+    the one with the smallest ``trace(K)`` is kept (``trace(K) + 1e-3 trace(Pm)`` minimised).
+
+    Raises
+    ------
+    DesignError
+        If no ``kappa`` of the grid is feasible.
+    """
+    cp = _cvxpy()
+    Lam = np.asarray(Lam, dtype=float)
+    m = Lam.shape[0]
+    eye = np.eye(m)
+    w, v = np.linalg.eigh(0.5 * (Psi_J + Psi_J.T))
+    sq = v @ np.diag(np.sqrt(np.clip(w, 0, None))) @ v.T
+    best = None
+    traces: list[float | None] = []
+    for kappa in kappas:
+        K = cp.Variable((m, m), symmetric=True)
+        Pm = cp.Variable((m, m), symmetric=True)
+        Ka = K - (rho ** 2 / 4 + 1 / (2 * kappa ** 2)) * eye - Psi_s
+        Kp = Lam.T @ Ka @ Lam + Lam.T @ Pm + Pm @ Lam - Psi_e
+        Q11, Q21, Q22 = Q[:m, :m], Q[m:, :m], Q[m:, m:]
+        big = cp.bmat([[Kp - Q11, Lam.T @ Ka - Q21.T, kappa * sq / math.sqrt(2)],
+                       [Ka @ Lam - Q21, Ka - Q22, np.zeros((m, m))],
+                       [(kappa * sq / math.sqrt(2)).T, np.zeros((m, m)), eye]])
+        cons = [0.5 * (big + big.T) >> eps * np.eye(3 * m), K >> eps * eye, Pm >> eps * eye]
+        prob = cp.Problem(cp.Minimize(cp.trace(K) + 1e-3 * cp.trace(Pm)), cons)
+        status = "error"
+        for solver in _solver_candidates(None):
+            try:
+                prob.solve(solver=solver)
+                status = prob.status
+                break
+            except cp.error.SolverError:
+                continue
+        if status not in _OK_STATUSES or K.value is None:
+            traces.append(None)
+            continue
+        Kv, Pv = 0.5 * (K.value + K.value.T), 0.5 * (Pm.value + Pm.value.T)
+        tr = float(np.trace(Kv))
+        traces.append(tr)
+        if best is None or tr < best[0]:
+            best = (tr, Kv, Pv, kappa)
+    if best is None:
+        raise DesignError(f"LMI (39) infeasible for every kappa in {kappas} (rho={rho})")
+    _, Kv, Pv, kappa = best
+    lhs = lmi39_matrix(Kv, Pv, Lam, rho, kappa, Q, Psi_e, Psi_s, Psi_J)
+    min_eig = float(np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min())
+    logger.info("LMI (39): kappa=%g, trace K=%g, min eig %.3g", kappa, np.trace(Kv), min_eig)
+    return MotionForceDesign(Kv, Pv, kappa, min_eig, tuple(kappas), tuple(traces))

@@ -149,9 +149,60 @@ def arm_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, 
     }
 
 
+def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, Any]:
+    """Gains K, Pm of seed 000 Theorem 4 from LMI (39) with a search over kappa.
+
+    The Psi bounds are estimated by sampling the plant model: along one period of the
+    reference ``q1d = [1 + 0.25 cos t, 1 + 0.25 sin t, 0.25]`` (``n_samples`` points) the
+    reduced-coordinate mismatch ``Delta = Mbar(q1)(q1d'' + Lam em') + Cbar(q1, q1') q1' + gbar(q1)
+    - [Mbar(q1d) q1d'' + Cbar(q1d, q1d') q1d' + gbar(q1d)]`` (``Mbar = J^T M J``,
+    ``Cbar q1' = J^T(M Jdot q1' + C J q1')``, ``gbar = J^T g``) is linearised in
+    ``eo = [em; s]`` by finite differences, ``L = [Le, Ls]``; then ``Psi_e = max ||Le||^2 I``,
+    ``Psi_s = max ||Ls|| I`` and ``Psi_J = max ||Le|| ||Ls|| I`` (spectral norms, times
+    ``margin``). ``Q = q I`` sets the required decay and hence the size of ``K``.
+    """
+    from controllers import design_motion_force_gains
+    from fmus.cooperative_robots.dynamics import CoopParams, state_of
+
+    p = CoopParams()
+    lam = float(spec.get("Lam", 5.0))
+    rho = float(spec.get("rho", 1.0))
+    q = float(spec.get("Q", 10.0))
+    n = int(spec.get("n_samples", 24))
+    margin = float(spec.get("margin", 1.1))
+    Lam = lam * np.eye(3)
+
+    def reduced(x, xdot, acc):  # noqa: ANN001, ANN202
+        cfg = state_of(x, xdot, p)
+        J = cfg.J
+        return J.T @ (cfg.M @ (J @ acc + cfg.Jdot_q1d) + cfg.C @ (J @ xdot) + cfg.gv)
+
+    def delta(x, xdot, xd, xd_dot, xd_ddot):  # noqa: ANN001, ANN202
+        return reduced(x, xdot, xd_ddot + Lam @ (xd_dot - xdot)) - reduced(xd, xd_dot, xd_ddot)
+
+    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    qd = np.stack([1 + 0.25 * np.cos(t), 1 + 0.25 * np.sin(t), 0.25 + 0 * t], axis=1)
+    qd1 = np.stack([-0.25 * np.sin(t), 0.25 * np.cos(t), 0 * t], axis=1)
+    qd2 = np.stack([-0.25 * np.cos(t), -0.25 * np.sin(t), 0 * t], axis=1)
+    jac = sample_mismatch_jacobians(delta, Lam, np.stack([qd, qd1, qd2], axis=1))
+    ne = max(float(np.linalg.norm(L[:, :3], 2)) for L in jac)
+    ns = max(float(np.linalg.norm(L[:, 3:], 2)) for L in jac)
+    Psi_e, Psi_s, Psi_J = (margin * ne ** 2) * np.eye(3), (margin * ns) * np.eye(3), (margin * ne * ns) * np.eye(3)
+    des = design_motion_force_gains(Lam, rho, q * np.eye(6), Psi_e, Psi_s, Psi_J)
+    params = {}
+    for name, mat in (("K", des.K), ("Pm", des.Pm), ("Lam", Lam)):
+        params.update({f"{name}[{i + 1},{j + 1}]": float(mat[i, j]) for i in range(3) for j in range(3)})
+    params.update({f"Psi_se[{i + 1},{j + 1}]": float(Psi_s[i, j]) for i in range(3) for j in range(3)})
+    return {"parameters": params,
+            "report": {"recipe": "coop_motion_force", **des.to_dict(), "Psi_e": Psi_e.tolist(),
+                       "Psi_s": Psi_s.tolist(), "Psi_J": Psi_J.tolist(), "Q": (q * np.eye(6)).tolist(),
+                       "rho": rho, "Lam": Lam.tolist()}}
+
+
 RECIPES: dict[str, Callable[[dict[str, Any], dict[str, float]], dict[str, Any]]] = {
     "pendulum_hinf": pendulum_hinf,
     "arm_hinf": arm_hinf,
+    "coop_motion_force": coop_motion_force,
 }
 
 
