@@ -69,4 +69,38 @@ def format_table(rows: list[dict[str, object]]) -> str:
     return "\n".join([line, sep, *body])
 
 
-TABLES = {"seed001": ("Seed 001 Table I: structures of the FFB and FB controllers", seed001_rows)}
+def seed000_rows() -> list[dict[str, object]]:
+    """Seed 000 Table 1: Mamdani SFA, Mamdani FFA and TS FFA for the cooperative robots.
+
+    Computed from rule-base definitions: two fuzzy sets per premise variable, product
+    rules, m = 9 outputs (the generalised forces of q); Mamdani consequents are one
+    singleton per output and rule, TS consequents ``Theta_l chi`` with ``chi`` of 10
+    entries. The TS FFA row is the implemented controller (``MotionForceController``).
+    """
+    from controllers import GaussianPartition, MotionForceConfig, MotionForceController, ProductRuleBase
+
+    two = GaussianPartition((0.0, 1.0), 1.0)
+    m = 9
+    rows = []
+    for label, term, premises in (
+        ("Mamdani SFA", "f", ["q1 (3)", "q1' (3)", "q1d (3)", "q1d' (3)", "q1d'' (3)"]),
+        ("Mamdani FFA", "fd", ["q1d (3)", "q1d' (3)", "q1d'' (3)"]),
+    ):
+        n_prem = 3 * len(premises)
+        rb = ProductRuleBase([two] * n_prem)
+        rows.append({"approximator": label, "term": term, "premise variables": f"{', '.join(premises)} = {n_prem}",
+                     "rules": rb.n_rules, "tuning parameters": rb.n_rules * m,
+                     "approximation error": "assumed bounded" if label.endswith("SFA") else "always bounded"})
+    import numpy as np
+
+    ctrl = MotionForceController(MotionForceConfig(Lam=np.eye(3), K=np.eye(3), Pm=np.eye(3), Psi_se=np.eye(3)))
+    rows.append({"approximator": "TS FFA", "term": "fd", "premise variables": "q1d (3) = 3",
+                 "rules": ctrl.n_rules, "tuning parameters": ctrl.n_parameters,
+                 "approximation error": "always bounded"})
+    return rows
+
+
+TABLES = {
+    "seed001": ("Seed 001 Table I: structures of the FFB and FB controllers", seed001_rows),
+    "seed000": ("Seed 000 Table 1: fuzzy approximators for the cooperative robots (9 outputs)", seed000_rows),
+}

@@ -1,0 +1,99 @@
+"""CooperativeRobots: reduced dynamics against the full DAE, invariants, workspace limits."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmus.common.integrate import rk4_integrate
+from fmus.cooperative_robots.dynamics import (
+    CoopParams,
+    KinematicsError,
+    accelerations,
+    constraint_force,
+    constraint_residual,
+    dae_accelerations,
+    energy,
+    internal_force,
+    inverse_kinematics,
+    rhs,
+    state_of,
+)
+from orchestrator.errors import FMUError
+from orchestrator.fmu import FmuInstance, load_image
+
+P = CoopParams()
+
+
+def test_inverse_kinematics_matches_the_seed_values() -> None:
+    th = inverse_kinematics(np.array([1.25, 1.0, 0.25]), P)
+    np.testing.assert_allclose(th, [1.80, -1.90, 0.35, 0.85, 1.91, 0.63], atol=0.01)
+    assert constraint_residual(np.array([1.25, 1.0, 0.25]), th, P) < 1e-15
+
+
+def test_reduced_dynamics_agree_with_index1_dae() -> None:
+    """q'' and lambda of the reduced model equal the KKT solve of the 9-coordinate model."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q1 = np.array([1.0, 1.0, 0.25]) + rng.uniform(-0.2, 0.2, 3)
+        q1d = rng.normal(scale=0.5, size=3)
+        tau = rng.normal(scale=10.0, size=6)
+        cfg = state_of(q1, q1d, P)
+        a = accelerations(cfg, q1d, tau, np.zeros(9))
+        lam = constraint_force(cfg, q1d, a, tau, np.zeros(9))
+        qdd, lam_dae = dae_accelerations(q1, q1d, tau, P)
+        np.testing.assert_allclose(cfg.J @ a + cfg.Jdot_q1d, qdd, atol=1e-7)
+        np.testing.assert_allclose(lam, lam_dae, atol=1e-6 * (1 + np.abs(lam_dae).max()))
+        lam_i = internal_force(lam, cfg.A1)
+        np.testing.assert_allclose(cfg.A1.T @ lam_i, 0.0, atol=1e-9)  # internal: moves nothing
+
+
+def test_velocity_kinematics_by_finite_differences() -> None:
+    q1, q1d = np.array([1.1, 0.9, 0.3]), np.array([0.2, -0.1, 0.4])
+    cfg = state_of(q1, q1d, P)
+    h = 1e-7
+    fd = (inverse_kinematics(q1 + h * q1d, P) - inverse_kinematics(q1 - h * q1d, P)) / (2 * h)
+    np.testing.assert_allclose(cfg.thd, fd, atol=1e-7)
+
+
+def test_energy_conserved_without_gravity_and_torque() -> None:
+    p0 = dataclasses.replace(P, g=0.0)
+    x = np.array([1.25, 1.0, 0.25, 0.2, -0.3, 0.5])
+    e0 = energy(x, p0)
+    for k in range(1000):
+        x = rk4_integrate(lambda t, y, u: rhs(t, y, u, p0), k * 1e-3, x, np.zeros(15), 1e-3, 2)
+    assert abs(energy(x, p0) - e0) < 1e-9 * e0
+    assert constraint_residual(x[:3], inverse_kinematics(x[:3], P), P) < 1e-12
+
+
+def test_out_of_reach_is_an_error_not_nan(fmu_paths: dict[str, Path]) -> None:
+    """An object pose an arm cannot reach: KinematicsError in the model; through FMI the
+    initialization fails with a message naming the arm, and a run that drives the object
+    out of reach ends with fmi2Discard and the message, never NaN outputs."""
+    with pytest.raises(KinematicsError, match="arm 1"):
+        inverse_kinematics(np.array([-1.5, 1.0, 0.0]), P)
+    inst = FmuInstance("coop_reach", load_image(fmu_paths["CooperativeRobots"]))
+    inst.instantiate()
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.set_start("q1_0[1]", -1.5, "test")
+    with pytest.raises(FMUError) as info:
+        inst.exit_initialization_mode()
+    assert "cannot reach" in str(info.value)
+    inst2 = FmuInstance("coop_reach2", load_image(fmu_paths["CooperativeRobots"]))
+    inst2.instantiate()
+    inst2.setup_experiment(0.0, None)
+    inst2.enter_initialization_mode()
+    inst2.set_start("q1_dot0[2]", 3.0, "test")  # thrown upwards, no torque: leaves the workspace
+    inst2.exit_initialization_mode()
+    out = inst2.make_real_port(["q1[1]", "q1[2]", "residual"], "test")
+    with pytest.raises(FMUError) as info2:
+        for k in range(5000):
+            inst2.do_step(k * 1e-3, 1e-3)
+            assert np.all(np.isfinite(out.read()))
+    assert info2.value.status == 2 and "cannot reach" in " ".join(inst2.log)
+    inst2.terminate()
+    inst2.free()

@@ -1,0 +1,91 @@
+"""Seed 000 Theorem 4 on the cooperative robots: the paper's claims, and Table 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cli import run_system
+from orchestrator.plots import read_results_csv
+from systems.tables import seed000_rows
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> dict[str, dict]:
+    out = tmp_path_factory.mktemp("coop")
+    info = {}
+    for label, sets in (("kf1", {}), ("kf5", {"controller.kf": 5.0})):
+        info[label] = run_system("coop-robots", out_dir=out / label, progress=False, sets=sets, plot=(label == "kf1"))
+        info[label]["series"] = read_results_csv(out / label / "results.csv")
+        info[label]["out"] = out / label
+    return info
+
+
+def _m(info: dict, key: str) -> float:
+    return float(info["metrics"][key]["value"])
+
+
+def test_motion_error_ultimately_bounded(runs: dict) -> None:
+    """RMS of each pose error over the last half (5-10 s) is far below the initial error
+    (0.05 m / 0.05 rad): measured 3.5e-4 m, 1.1e-3 m, 4.3e-4 rad; threshold 10 % of it."""
+    e0 = _m(runs["kf1"], "initial_motion_error")
+    assert e0 == pytest.approx(0.05)
+    for key in ("rms_em_x_last_half", "rms_em_y_last_half", "rms_em_phi_last_half"):
+        assert _m(runs["kf1"], key) < 0.1 * e0, key
+
+
+def test_internal_force_error_bounded(runs: dict) -> None:
+    """After the transient (t >= 5 s) every internal-force error component stays below the
+    40 N command: the squeeze is held."""
+    s = runs["kf1"]["series"]
+    late = s["time"] >= 5.0
+    for i in range(1, 7):
+        assert np.max(np.abs(s[f"controller.force_error[{i}]"][late])) < 40.0
+
+
+def test_force_gain_lowers_residual_force_error_as_44_predicts(runs: dict) -> None:
+    """(44): residual ~ eta1 / (eta1 + kf eta2). With eta1 = eta2 = 10, kf 1 -> 5 predicts a
+    ratio of (10/60)/(10/20) = 1/3; measured 1.66 / 4.97 N = 0.334. Threshold: within 20 %."""
+    r = _m(runs["kf5"], "rms_force_error_last_half") / _m(runs["kf1"], "rms_force_error_last_half")
+    assert abs(r - 1.0 / 3.0) < 0.2 / 3.0, r
+
+
+def test_theta_inside_bound_and_constraints_hold(runs: dict) -> None:
+    s = runs["kf1"]["series"]
+    assert np.all(s["controller.theta_norm"] ** 2 <= 1e4)  # theta_bar
+    assert _m(runs["kf1"], "max_constraint_residual") <= 1e-9
+
+
+def test_torques_finite_and_continuous(runs: dict) -> None:
+    """Finite everywhere; after the first second no step-to-step jump above 5 N m (no
+    chattering: the control law is continuous)."""
+    s = runs["kf1"]["series"]
+    tau = np.stack([s[f"controller.tau[{i}]"] for i in range(1, 7)], axis=1)
+    assert np.all(np.isfinite(tau))
+    late = s["time"] >= 1.0
+    assert np.max(np.abs(np.diff(tau[late], axis=0))) < 5.0
+
+
+def test_plots(runs: dict) -> None:
+    for f in ("object_path.png", "internal_force.png", "torques_theta.png"):
+        assert (runs["kf1"]["out"] / f).stat().st_size > 10_000
+
+
+def test_design_report(runs: dict) -> None:
+    """LMI (39) was solved over the kappa grid; the chosen gains are positive definite."""
+    rep = runs["kf1"]["design"]["report"]
+    assert rep["kappa"] in rep["kappas_tried"]
+    assert np.linalg.eigvalsh(np.array(rep["K"])).min() > 0
+    assert np.linalg.eigvalsh(np.array(rep["Pm"])).min() > 0
+    assert rep["min_eig"] > 0
+
+
+def test_seed000_table() -> None:
+    rows = {r["approximator"]: r for r in seed000_rows()}
+    assert (rows["Mamdani SFA"]["rules"], rows["Mamdani SFA"]["tuning parameters"]) == (32768, 294912)
+    assert (rows["Mamdani FFA"]["rules"], rows["Mamdani FFA"]["tuning parameters"]) == (512, 4608)
+    assert (rows["TS FFA"]["rules"], rows["TS FFA"]["tuning parameters"]) == (8, 720)
