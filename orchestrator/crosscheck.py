@@ -31,6 +31,21 @@ def INPUT_SIGNALS(name: str, var: str, t: np.ndarray, j: int) -> np.ndarray:  # 
         return 0.5 * np.sin(2.0 * t) if var == "force" else 0.1 * np.sin(2.0 * t)
     if name == "TwoLinkArm":
         return (20.0 + 5.0 * np.sin(t)) if var == "tau[1]" else (5.0 * np.cos(t) if var == "tau[2]" else 0 * t)
+    if name == "CooperativeRobots":
+        # the static holding torques at the default pose, plus a small sinusoid
+        hold = (5.198979703, 13.432493359, -16.850184894, 9.375262412, -22.653272674, 15.059298429)
+        if var.startswith("tau["):
+            return hold[int(var[4:-1]) - 1] + 0.5 * np.sin(2.0 * t + j)
+        return 0 * t
+    if name == "MotionForceController":
+        starts = {"q1": (1.2, 0.95, 0.2), "q1d": (1.2, 0.95, 0.2),
+                  "theta": (1.85893952168, -1.967259064822, 0.308319543142, 0.866096344614, 1.983850705965,
+                            0.49164560301)}
+        stem, _, idx = var.partition("[")
+        if stem == "squeeze":
+            return 40.0 + 0 * t
+        k = int(idx.rstrip("]")) - 1
+        return starts[stem][k] + 0.001 * np.sin(t + j) if stem in starts else 0.01 * np.sin(t + j)
     # controllers: desired and measured signals of a tracking run
     base = {"xd": np.sin(t), "xd_dot": np.cos(t), "xd_ddot": -np.sin(t),
             "x": 0.9 * np.sin(t) + 0.05, "x_dot": 0.9 * np.cos(t)}

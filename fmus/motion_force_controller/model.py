@@ -17,6 +17,9 @@ from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, nonne
 
 __all__ = ["MotionForceControllerSlave"]
 
+Q1_START = (1.2, 0.95, 0.2)
+THETA_START = (1.85893952168, -1.967259064822, 0.308319543142, 0.866096344614, 1.983850705965, 0.49164560301)
+
 
 class MotionForceControllerSlave(FuzzySlave):
     """TS FFA with 8 rules, chi of 10 entries, Theta 72 x 10; control (32), update (33),
@@ -42,12 +45,15 @@ class MotionForceControllerSlave(FuzzySlave):
         self.parameter("kf", 1.0, "1", "force gain kf", check=nonnegative)
         self.parameter("eta1", 10.0, "1/s", "force filter eta1 of (28)", check=nonnegative)
         self.parameter("eta2", 10.0, "1/s", "force filter eta2 of (28)", check=nonnegative)
+        # start values: a consistent configuration (the plant's default initial pose and its
+        # inverse kinematics), so that the FMU also initializes alone, with no input set
+        starts = {"q1": Q1_START, "theta": THETA_START, "q1d": Q1_START}
         ins = [("q1", 3, "1", "object pose"), ("q1_dot", 3, "1/s", "object velocity"),
                ("theta", 6, "rad", "joint angles"), ("lambda_I", 6, "N", "measured internal force"),
                ("q1d", 3, "1", "desired pose"), ("q1d_dot", 3, "1/s", "desired velocity"),
                ("q1d_ddot", 3, "1/s2", "desired acceleration")]
         for name, n, unit, desc in ins:
-            self.input(name, np.zeros(n), unit, desc)
+            self.input(name, np.array(starts.get(name, np.zeros(n)), dtype=float), unit, desc)
         self.input("squeeze", 40.0, "N", "desired squeeze magnitude")
         deps = tuple(v for name, *_ in ins for v in self.input_names(name)) + ("squeeze",)
         for name, n, unit, desc in [("tau", 6, "N.m", "joint torques"), ("em", 3, "1", "motion error q1d - q1"),

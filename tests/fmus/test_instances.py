@@ -11,7 +11,8 @@ import pytest
 from orchestrator.fmu import FmuInstance, load_image
 
 NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
-         "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController"]
+         "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",
+         "CooperativeRobots", "ObjectReference", "MotionForceController"]
 N, H = 100, 1e-3
 _count = [0]
 
@@ -25,6 +26,8 @@ def _start(path: Path, scale: float) -> tuple[FmuInstance, object, object]:
     md = inst.image.md
     if md.modelName == "ReferenceGenerator":
         inst.set_start("amplitude[1]", scale, "test")
+    if md.modelName == "ObjectReference":
+        inst.set_start("radius", 0.1 * scale, "test")
     inst.exit_initialization_mode()
     ins = [v.name for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
     outs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
@@ -85,6 +88,8 @@ def test_reset_then_rerun_reproduces(fmu_paths: dict[str, Path], name: str) -> N
             inst.enter_initialization_mode()
             if inst.image.md.modelName == "ReferenceGenerator":
                 inst.set_start("amplitude[1]", 1.0, "test")
+            if inst.image.md.modelName == "ObjectReference":
+                inst.set_start("radius", 0.1, "test")
             inst.exit_initialization_mode()
     np.testing.assert_array_equal(runs[0], runs[1])
     inst.terminate()

@@ -3,11 +3,12 @@
  * master drives an FMU: dlopen the FMU's binary, instantiate, setup, initialize, run
  * N steps with inputs set, read outputs, terminate, free.
  *
- * usage: fmi_host LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS
+ * usage: fmi_host LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS [IN_OFFSETS]
  *   LIBPYTHON  shared libpython to preload with RTLD_GLOBAL (pythonfmu's wrapper embeds
  *              the interpreter but does not link libpython), or "-" to skip
  *   IN_VRS     comma-separated value references of Real inputs ("" for none); input k
- *              gets 0.01 * sin(0.001 * step + k)
+ *              gets IN_OFFSETS[k] + 0.01 * sin(0.001 * step + k)
+ *   IN_OFFSETS optional comma-separated constant parts of the inputs (default 0)
  *   OUT_VRS    comma-separated value references of Real outputs printed at the end
  * Prints "ok STEPS" and the final output values; exit status 0 only if every call
  * returned fmi2OK.
@@ -53,13 +54,14 @@ static int parse_vrs(const char *s, fmi2ValueReference *out, int max) {
         fmi2Status st_ = (call);                                 \
         if (st_ != fmi2OK) {                                     \
             fprintf(stderr, "%s returned %d\n", what, (int)st_); \
-            return 4;                                            \
+            fflush(NULL);                                        \
+            _exit(4);                                            \
         }                                                        \
     } while (0)
 
 int main(int argc, char **argv) {
-    if (argc != 9) {
-        fprintf(stderr, "usage: %s LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS\n", argv[0]);
+    if (argc != 9 && argc != 10) {
+        fprintf(stderr, "usage: %s LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS [IN_OFFSETS]\n", argv[0]);
         return 2;
     }
     if (strcmp(argv[1], "-") != 0 && !dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL)) {
@@ -88,7 +90,8 @@ int main(int argc, char **argv) {
     fmi2Component c = instantiate("host", fmi2CoSimulation, argv[4], resources, &cb, fmi2False, fmi2True);
     if (!c) {
         fprintf(stderr, "fmi2Instantiate failed\n");
-        return 4;
+        fflush(NULL);
+        _exit(4);
     }
     int n_steps = atoi(argv[5]);
     double h = atof(argv[6]);
@@ -96,11 +99,19 @@ int main(int argc, char **argv) {
     fmi2Real in_val[64], out_val[64];
     int n_in = parse_vrs(argv[7], in_vr, 64);
     int n_out = parse_vrs(argv[8], out_vr, 64);
+    double offset[64] = {0};
+    if (argc == 10) {
+        const char *p = argv[9];
+        for (int i = 0; i < 64 && *p; i++) {
+            offset[i] = strtod(p, (char **)&p);
+            if (*p == ',') p++;
+        }
+    }
     CHECK(setup(c, fmi2False, 0.0, 0.0, fmi2True, n_steps * h), "fmi2SetupExperiment");
     CHECK(enter(c), "fmi2EnterInitializationMode");
     CHECK(exit_init(c), "fmi2ExitInitializationMode");
     for (int k = 0; k < n_steps; k++) {
-        for (int i = 0; i < n_in; i++) in_val[i] = 0.01 * sin(0.001 * k + i);
+        for (int i = 0; i < n_in; i++) in_val[i] = offset[i] + 0.01 * sin(0.001 * k + i);
         if (n_in) CHECK(set_real(c, in_vr, (size_t)n_in, in_val), "fmi2SetReal");
         CHECK(do_step(c, k * h, h, fmi2True), "fmi2DoStep");
         if (n_out) CHECK(get_real(c, out_vr, (size_t)n_out, out_val), "fmi2GetReal");

@@ -27,6 +27,9 @@ from orchestrator.ssp import safe_extract
 
 HERE = Path(__file__).resolve().parent
 N_STEPS, H = 1000, 1e-3
+# constant parts of the inputs: the cooperative robots need their static holding torques
+OFFSETS = {"CooperativeRobots": [5.198979703, 13.432493359, -16.850184894, 9.375262412, -22.653272674,
+                                 15.059298429] + [0.0] * 9}
 
 
 def _libpython() -> Path | None:
@@ -56,7 +59,8 @@ def host_env() -> dict[str, str]:
 
 @pytest.mark.parametrize("name", ["InvertedPendulum", "ReferenceGenerator", "FFBController",
                                   "FBController", "TwoLinkArm", "ArmFFBController",
-                                  "ArmFBController", "TSFFAController"])
+                                  "ArmFBController", "TSFFAController", "CooperativeRobots",
+                                  "ObjectReference", "MotionForceController"])
 def test_c_host_runs_fmu(host: Path, fmu_paths: dict[str, Path], tmp_path: Path, name: str) -> None:
     libpython = _libpython()
     if libpython is None:
@@ -68,7 +72,8 @@ def test_c_host_runs_fmu(host: Path, fmu_paths: dict[str, Path], tmp_path: Path,
     proc = subprocess.run(
         [str(host), str(libpython), str(unzip), md.coSimulation.modelIdentifier, md.guid,
          str(N_STEPS), repr(H), ",".join(str(v.valueReference) for v in ins),
-         ",".join(str(v.valueReference) for v in outs)],
+         ",".join(str(v.valueReference) for v in outs),
+         ",".join(repr(x) for x in OFFSETS.get(name, [0.0] * len(ins)))],
         capture_output=True, text=True, timeout=300, env=host_env(), check=False,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -85,7 +90,8 @@ def test_c_host_runs_fmu(host: Path, fmu_paths: dict[str, Path], tmp_path: Path,
     out = inst.make_real_port([v.name for v in outs], "test")
     for k in range(N_STEPS):
         if ins:
-            inp.write([0.01 * math.sin(0.001 * k + i) for i in range(len(ins))])
+            off = OFFSETS.get(name, [0.0] * len(ins))
+            inp.write([off[i] + 0.01 * math.sin(0.001 * k + i) for i in range(len(ins))])
         inst.do_step(k * H, H)
     assert c_values == pytest.approx(list(out.read()), rel=0, abs=1e-12)
     inst.terminate()
