@@ -23,7 +23,8 @@ from controllers import (
     ParameterError,
     ProductRuleBase,
 )
-from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, nonnegative, positive
+from fmus.common.controller_slave import ControllerSlave
+from fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
 
 __all__ = ["AdaptiveFuzzySlave"]
 
@@ -33,7 +34,7 @@ def _spd(a: np.ndarray) -> bool:
     return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
 
 
-class AdaptiveFuzzySlave(FuzzySlave):
+class AdaptiveFuzzySlave(ControllerSlave):
     """Adaptive fuzzy controller FMU for ``x'' = f(x) + G(x) u + w``, ``x`` in R^M.
 
     Class attributes fix the structure (sizes cannot change after the build):
@@ -180,24 +181,3 @@ class AdaptiveFuzzySlave(FuzzySlave):
         self.theta_f_norm = float(np.sqrt(out.theta_norm_sq_f))
         self.theta_g_norm = float(np.sqrt(out.theta_norm_sq_g))
         self.g_hat_min_eig = float(out.g_hat_min_eig)
-
-    def step(self, t: float, h: float) -> None:
-        assert self.ctrl is not None
-        saved = self.ctrl.get_state()
-        try:
-            self.ctrl.adapt(h)
-            self.compute_outputs()
-        except (ControllerError, FmuStepError) as exc:
-            self.ctrl.set_state(saved)
-            raise FmuStepError(str(exc)) from exc
-
-    def internal_state(self) -> dict[str, Any]:
-        return {"ctrl": self.ctrl.get_state() if self.ctrl is not None else None}
-
-    def set_internal_state(self, state: dict[str, Any]) -> None:
-        if state["ctrl"] is None:
-            self.ctrl = None
-            return
-        if self.ctrl is None:
-            self.setup()
-        self.ctrl.set_state(state["ctrl"])

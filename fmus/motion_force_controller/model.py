@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from controllers import (
@@ -13,7 +11,8 @@ from controllers import (
     ParameterError,
     constraint_jacobians,
 )
-from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, nonnegative, positive
+from fmus.common.controller_slave import ControllerSlave
+from fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
 
 __all__ = ["MotionForceControllerSlave"]
 
@@ -21,7 +20,7 @@ Q1_START = (1.2, 0.95, 0.2)
 THETA_START = (1.85893952168, -1.967259064822, 0.308319543142, 0.866096344614, 1.983850705965, 0.49164560301)
 
 
-class MotionForceControllerSlave(FuzzySlave):
+class MotionForceControllerSlave(ControllerSlave):
     """TS FFA with 8 rules, chi of 10 entries, Theta 72 x 10; control (32), update (33),
     auxiliary input (38), force filter (28), torque distribution."""
 
@@ -101,24 +100,3 @@ class MotionForceControllerSlave(FuzzySlave):
         self.force_error[:] = out.force_error
         self.lambda_gd[:] = out.lam_gd
         self.theta_norm = float(np.sqrt(out.theta_norm_sq))
-
-    def step(self, t: float, h: float) -> None:
-        assert self.ctrl is not None
-        saved = self.ctrl.get_state()
-        try:
-            self.ctrl.adapt(h)
-            self.compute_outputs()
-        except (ControllerError, FmuStepError) as exc:
-            self.ctrl.set_state(saved)
-            raise FmuStepError(str(exc)) from exc
-
-    def internal_state(self) -> dict[str, Any]:
-        return {"ctrl": self.ctrl.get_state() if self.ctrl is not None else None}
-
-    def set_internal_state(self, state: dict[str, Any]) -> None:
-        if state["ctrl"] is None:
-            self.ctrl = None
-            return
-        if self.ctrl is None:
-            self.setup()
-        self.ctrl.set_state(state["ctrl"])

@@ -7,8 +7,6 @@ chi_bar = [1; qd; qd'; qd''] (7 entries), Theta of 6 x 7; control law of Theorem
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from controllers import (
@@ -19,7 +17,8 @@ from controllers import (
     TSFFAConfig,
     TSFFAController,
 )
-from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+from fmus.common.controller_slave import ControllerSlave
+from fmus.common.slave import FmuParameterError, FmuStepError, integer_range, nonnegative, positive
 
 __all__ = ["TSFFAControllerSlave"]
 
@@ -30,7 +29,7 @@ def _spd(a: np.ndarray) -> bool:
     return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
 
 
-class TSFFAControllerSlave(FuzzySlave):
+class TSFFAControllerSlave(ControllerSlave):
     """TS FFA controller (seed 000 §3) for M = 2 outputs."""
 
     fmu_name = "TSFFAController"
@@ -116,24 +115,3 @@ class TSFFAControllerSlave(FuzzySlave):
         for name in ("u", "u_ff", "u_hinf", "u_damp", "u_robust", "e", "s"):
             getattr(self, name)[:] = getattr(out, name)
         self.theta_norm = float(np.sqrt(out.theta_norm_sq))
-
-    def step(self, t: float, h: float) -> None:
-        assert self.ctrl is not None
-        saved = self.ctrl.get_state()
-        try:
-            self.ctrl.adapt(h)
-            self.compute_outputs()
-        except (ControllerError, FmuStepError) as exc:
-            self.ctrl.set_state(saved)
-            raise FmuStepError(str(exc)) from exc
-
-    def internal_state(self) -> dict[str, Any]:
-        return {"ctrl": self.ctrl.get_state() if self.ctrl is not None else None}
-
-    def set_internal_state(self, state: dict[str, Any]) -> None:
-        if state["ctrl"] is None:
-            self.ctrl = None
-            return
-        if self.ctrl is None:
-            self.setup()
-        self.ctrl.set_state(state["ctrl"])
