@@ -50,6 +50,8 @@ def INPUT_SIGNALS(name: str, var: str, t: np.ndarray, j: int) -> np.ndarray:  # 
     base = {"xd": np.sin(t), "xd_dot": np.cos(t), "xd_ddot": -np.sin(t),
             "x": 0.9 * np.sin(t) + 0.05, "x_dot": 0.9 * np.cos(t)}
     stem, _, idx = var.partition("[")
+    if stem not in base:  # any other input: a small sinusoid
+        return 0.01 * np.sin(t + j)
     k = int(idx.rstrip("]")) if idx else 1
     scale = 0.1 if name in ("FFBController", "FBController") else 1.0
     return scale * base[stem] * (1.0 if k == 1 else 0.5)

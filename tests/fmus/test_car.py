@@ -1,0 +1,67 @@
+"""Seed 002 car components: plant, sensors, EKF (noise-free reproduces the truth)."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+from controllers.car_ekf import measurement, measurement_jacobian, to_chained, transition
+from orchestrator.execution import Execution
+from orchestrator.observer import Recorder
+from orchestrator.structure import load_system
+
+
+def test_chained_form_and_jacobian() -> None:
+    q = np.array([1.0, -2.0, 0.7])
+    np.testing.assert_allclose(measurement(to_chained(q)), q, atol=1e-15)
+    xi = to_chained(q)
+    h = 1e-7
+    fd = np.array([(measurement(xi + h * e) - measurement(xi - h * e)) / (2 * h) for e in np.eye(3)]).T
+    np.testing.assert_allclose(measurement_jacobian(xi), fd, atol=1e-8)
+
+
+def test_exact_discretisation_matches_closed_form_unicycle() -> None:
+    q, u, w, T = np.array([0.5, 1.0, 0.3]), 1.2, 0.7, 0.05
+    A, chi = transition(u, w, T)
+    q2 = measurement(A @ to_chained(q) + chi)
+    exact = [q[0] + u / w * (math.sin(q[2] + w * T) - math.sin(q[2])),
+             q[1] - u / w * (math.cos(q[2] + w * T) - math.cos(q[2])), q[2] + w * T]
+    np.testing.assert_allclose(q2, exact, atol=1e-15)
+
+
+def test_noise_free_ekf_reproduces_the_true_pose(tmp_path: Path, fmu_dir: Path) -> None:
+    """Plant -> sensors (noise 0) -> EKF, open-loop torques: the estimate equals the truth
+    (to the Euler dead-reckoning-free exact transition: 1e-9 m over 1 s)."""
+    path = tmp_path / "car-ekf.yaml"
+    path.write_text(textwrap.dedent("""
+        name: car-ekf-noise-free
+        stop_time: 1.0
+        step_size: 0.0001
+        components:
+          plant: {fmu: DiffDriveCar, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+          sensors: {fmu: CarSensors, parameters: {encoder_std: 0.0, compass_std: 0.0, position_std: 0.0,
+                    "pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+          ekf: {fmu: CarEKF, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+        connections:
+          - ["plant.pose[1]", "sensors.pose[1]"]
+          - ["plant.pose[2]", "sensors.pose[2]"]
+          - ["plant.pose[3]", "sensors.pose[3]"]
+          - ["plant.eta[1]", "sensors.eta[1]"]
+          - ["plant.eta[2]", "sensors.eta[2]"]
+          - ["sensors.z[1]", "ekf.z[1]"]
+          - ["sensors.z[2]", "ekf.z[2]"]
+          - ["sensors.z[3]", "ekf.z[3]"]
+          - ["sensors.u_meas", "ekf.u_meas"]
+          - ["sensors.w_meas", "ekf.w_meas"]
+    """))
+    ex = Execution(load_system(path), fmu_dir, parameter_overrides={"plant.tau[1]": 2.0, "plant.tau[2]": 1.0})
+    rec = Recorder(["plant.pose*", "ekf.pose_hat*", "ekf.P_diag*"])
+    ex.add_observer(rec)
+    ex.run()
+    for i in (1, 2, 3):
+        np.testing.assert_allclose(rec.series(f"ekf.pose_hat[{i}]"), rec.series(f"plant.pose[{i}]"), atol=1e-6)
+    assert rec.series("plant.pose[1]")[-1] > 0.1  # the car moved
+    assert np.all(rec.series("ekf.P_diag[1]") > 0)
