@@ -41,14 +41,17 @@ from orchestrator.fmu import FmuInstance, load_image
 
 FMU_NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
              "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",
-             "CooperativeRobots", "ObjectReference", "MotionForceController"]
+             "CooperativeRobots", "ObjectReference", "MotionForceController",
+             "DiffDriveCar", "CarSensors", "CarEKF", "CarKinematicController", "CarTorqueController",
+             "UnicycleReference"]
 CONTROLLERS = ["FFBController", "FBController"]
 CONTROLLER_INPUTS = ["xd[1]", "xd_dot[1]", "xd_ddot[1]", "x[1]", "x_dot[1]"]
 # one input per FMU that has inputs
 NUMERIC_INPUT = {"InvertedPendulum": "force", "FFBController": "x[1]", "FBController": "x[1]",
                  "TwoLinkArm": "tau[1]", "ArmFFBController": "x[2]", "ArmFBController": "x_dot[1]",
                  "TSFFAController": "xd[1]", "CooperativeRobots": "tau[3]",
-                 "MotionForceController": "lambda_I[2]"}
+                 "MotionForceController": "lambda_I[2]", "DiffDriveCar": "tau[2]", "CarSensors": "eta[1]",
+                 "CarEKF": "z[3]", "CarKinematicController": "qr[2]", "CarTorqueController": "eta_c[1]"}
 H = 1e-3
 
 # Keep every instance (and hence its logger callback) alive for the whole session:

@@ -12,7 +12,9 @@ from orchestrator.fmu import FmuInstance, load_image
 
 NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
          "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",
-         "CooperativeRobots", "ObjectReference", "MotionForceController"]
+         "CooperativeRobots", "ObjectReference", "MotionForceController",
+         "DiffDriveCar", "CarSensors", "CarEKF", "CarKinematicController", "CarTorqueController",
+         "UnicycleReference"]
 N, H = 100, 1e-3
 _count = [0]
 
@@ -28,6 +30,8 @@ def _start(path: Path, scale: float) -> tuple[FmuInstance, object, object]:
         inst.set_start("amplitude[1]", scale, "test")
     if md.modelName == "ObjectReference":
         inst.set_start("radius", 0.1 * scale, "test")
+    if md.modelName == "UnicycleReference":
+        inst.set_start("ur", scale, "test")
     inst.exit_initialization_mode()
     ins = [v.name for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
     outs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
@@ -90,6 +94,8 @@ def test_reset_then_rerun_reproduces(fmu_paths: dict[str, Path], name: str) -> N
                 inst.set_start("amplitude[1]", 1.0, "test")
             if inst.image.md.modelName == "ObjectReference":
                 inst.set_start("radius", 0.1, "test")
+            if inst.image.md.modelName == "UnicycleReference":
+                inst.set_start("ur", 1.0, "test")
             inst.exit_initialization_mode()
     np.testing.assert_array_equal(runs[0], runs[1])
     inst.terminate()

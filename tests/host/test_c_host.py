@@ -60,7 +60,9 @@ def host_env() -> dict[str, str]:
 @pytest.mark.parametrize("name", ["InvertedPendulum", "ReferenceGenerator", "FFBController",
                                   "FBController", "TwoLinkArm", "ArmFFBController",
                                   "ArmFBController", "TSFFAController", "CooperativeRobots",
-                                  "ObjectReference", "MotionForceController"])
+                                  "ObjectReference", "MotionForceController", "DiffDriveCar",
+                                  "CarSensors", "CarEKF", "CarKinematicController",
+                                  "CarTorqueController", "UnicycleReference"])
 def test_c_host_runs_fmu(host: Path, fmu_paths: dict[str, Path], tmp_path: Path, name: str) -> None:
     libpython = _libpython()
     if libpython is None:
