@@ -7,7 +7,59 @@ import numpy as np
 from .errors import SystemStructureError
 from .structure import MetricSpec
 
-__all__ = ["compute_metric", "compute_metrics"]
+__all__ = ["compute_metric", "compute_metrics", "evaluate_signal"]
+
+_FUNCS = {"sin": np.sin, "cos": np.cos, "abs": np.abs, "sqrt": np.sqrt, "atan2": np.arctan2}
+
+
+def evaluate_signal(expr: str, series: dict[str, np.ndarray], where: str) -> np.ndarray:
+    """A recorded variable, or an arithmetic expression of recorded variables.
+
+    ``expr`` may combine ``instance.variable`` names (``plant.pose[1]``) with numbers,
+    ``+ - * / **``, unary minus and ``sin cos abs sqrt atan2``; e.g. the true
+    longitudinal error ``cos(plant.pose[3])*(reference.qr[1]-plant.pose[1]) +
+    sin(plant.pose[3])*(reference.qr[2]-plant.pose[2])``.
+
+    Raises
+    ------
+    SystemStructureError
+        Unknown variable or a construct outside that grammar.
+    """
+    import ast
+
+    if expr in series:
+        return series[expr]
+    names = sorted((n for n in series if n != "time"), key=len, reverse=True)
+    text, env = expr, {}
+    for i, n in enumerate(names):
+        if n in text:
+            key = f"_v{i}"
+            text = text.replace(n, key)
+            env[key] = series[n]
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError:
+        raise SystemStructureError(f"{where}: {expr!r} is neither a recorded variable nor an expression") from None
+
+    def ev(node: ast.AST) -> np.ndarray | float:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id in env:
+            return env[node.id]
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)):
+            a, b = ev(node.left), ev(node.right)
+            return {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.divide,
+                    ast.Pow: np.power}[type(node.op)](a, b)
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+            return -ev(node.operand)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS:
+            return _FUNCS[node.func.id](*(ev(a) for a in node.args))
+        raise SystemStructureError(f"{where}: {expr!r}: unsupported or unknown term {ast.unparse(node)!r}")
+
+    value = ev(tree)
+    return np.broadcast_to(np.asarray(value, dtype=float), series["time"].shape)
 
 
 def compute_metric(spec: MetricSpec, time: np.ndarray, values: np.ndarray) -> float:
@@ -59,8 +111,7 @@ def compute_metrics(
     """
     out: dict[str, dict[str, float | str | None]] = {}
     for s in specs:
-        if s.variable not in series:
-            raise SystemStructureError(f"metric {s.name}: variable {s.variable!r} was not recorded")
+        values = evaluate_signal(s.variable, series, f"metric {s.name}")
         t = series["time"]
         lo = -np.inf if s.start is None else s.start
         if t.size == 0 or lo > t[-1] + 1e-12:
@@ -69,7 +120,7 @@ def compute_metrics(
                            "note": "the metric's window lies beyond the end of the run"}
             continue
         out[s.name] = {
-            "value": compute_metric(s, t, series[s.variable]),
+            "value": compute_metric(s, t, values),
             "unit": s.unit,
             "kind": s.kind,
             "variable": s.variable,

@@ -92,6 +92,34 @@ metrics:
     variable: torque.tau[1]
     unit: N.m
     description: largest |tau_r|
+  true_rms_ex_0_8:
+    kind: rms
+    variable: "cos(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + sin(plant.pose[3])*(reference.qr[2]-plant.pose[2])"
+    start: 0.0
+    end: 8.0
+    unit: m
+    description: RMS of the true longitudinal error over [0, 8] s (plant pose against the reference, whatever pose is fed back)
+  true_rms_ey_0_8:
+    kind: rms
+    variable: "-sin(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + cos(plant.pose[3])*(reference.qr[2]-plant.pose[2])"
+    start: 0.0
+    end: 8.0
+    unit: m
+    description: RMS of the true lateral error over [0, 8] s (plant pose against the reference, whatever pose is fed back)
+  true_rms_ex_steady:
+    kind: rms
+    variable: "cos(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + sin(plant.pose[3])*(reference.qr[2]-plant.pose[2])"
+    start: 15.0
+    end: 20.0
+    unit: m
+    description: RMS of the true longitudinal error over [15, 20] s (plant pose against the reference, whatever pose is fed back)
+  true_rms_ey_steady:
+    kind: rms
+    variable: "-sin(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + cos(plant.pose[3])*(reference.qr[2]-plant.pose[2])"
+    start: 15.0
+    end: 20.0
+    unit: m
+    description: RMS of the true lateral error over [15, 20] s (plant pose against the reference, whatever pose is fed back)
 plots:
   - file: fig4_path.png
     title: "Seed 002 Fig. 4: path of the car and of the reference"

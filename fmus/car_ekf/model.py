@@ -34,6 +34,8 @@ class CarEKFSlave(FuzzySlave):
         deps = tuple(self.input_names("z") + ["u_meas", "w_meas"])
         self.output("pose_hat", np.zeros(3), "1", "estimated pose", depends_on=deps)
         self.output("P_diag", np.zeros(3), "1", "diagonal of the covariance (chained form)", depends_on=deps)
+        self.output("P", np.zeros((3, 3)), "1", "covariance of the chained-form estimate", depends_on=deps)
+        self.output("xi_hat", np.zeros(3), "1", "chained-form estimate xi", depends_on=deps)
 
     def setup(self) -> None:
         self.ekf = CarEKF(np.array(self.pose0), np.diag(np.array(self.F0)), self.q_noise * np.eye(3),
@@ -43,6 +45,8 @@ class CarEKFSlave(FuzzySlave):
     def compute_outputs(self) -> None:
         self.pose_hat[:] = self.ekf.pose()
         self.P_diag[:] = np.diag(self.ekf.kf.P)
+        self.P[:] = self.ekf.kf.P
+        self.xi_hat[:] = self.ekf.kf.x.ravel()
 
     def step(self, t: float, h: float) -> None:
         try:

@@ -65,3 +65,44 @@ def test_noise_free_ekf_reproduces_the_true_pose(tmp_path: Path, fmu_dir: Path) 
         np.testing.assert_allclose(rec.series(f"ekf.pose_hat[{i}]"), rec.series(f"plant.pose[{i}]"), atol=1e-6)
     assert rec.series("plant.pose[1]")[-1] > 0.1  # the car moved
     assert np.all(rec.series("ekf.P_diag[1]") > 0)
+
+
+def test_ekf_nees_consistent_on_a_noisy_run(tmp_path: Path, fmu_dir: Path) -> None:
+    """Seeded sensor noise (encoders 0.05 rad/s, compass and position sqrt(3e-5)): the
+    normalised estimation error squared NEES = e^T P^-1 e (chained form, e = xi_true -
+    xi_hat) averaged over 1 s stays below the 95 % chi-square quantile for 3 degrees of
+    freedom, 7.81 (the filter is not overconfident; with Q = 0.1 I it is conservative)."""
+    path = tmp_path / "car-ekf-noisy.yaml"
+    path.write_text(textwrap.dedent("""
+        name: car-ekf-noisy
+        stop_time: 1.0
+        step_size: 0.0001
+        components:
+          plant: {fmu: DiffDriveCar, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+          sensors: {fmu: CarSensors, parameters: {seed: 5, "pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+          ekf: {fmu: CarEKF, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
+        connections:
+          - ["plant.pose[1]", "sensors.pose[1]"]
+          - ["plant.pose[2]", "sensors.pose[2]"]
+          - ["plant.pose[3]", "sensors.pose[3]"]
+          - ["plant.eta[1]", "sensors.eta[1]"]
+          - ["plant.eta[2]", "sensors.eta[2]"]
+          - ["sensors.z[1]", "ekf.z[1]"]
+          - ["sensors.z[2]", "ekf.z[2]"]
+          - ["sensors.z[3]", "ekf.z[3]"]
+          - ["sensors.u_meas", "ekf.u_meas"]
+          - ["sensors.w_meas", "ekf.w_meas"]
+    """))
+    ex = Execution(load_system(path), fmu_dir, parameter_overrides={"plant.tau[1]": 2.0, "plant.tau[2]": 1.0})
+    rec = Recorder(["plant.pose*", "ekf.xi_hat*", "ekf.P[*"])
+    ex.add_observer(rec)
+    ex.run()
+    nees = []
+    for k in range(100, len(rec.time)):
+        q = np.array([rec.series(f"plant.pose[{i}]")[k] for i in (1, 2, 3)])
+        e = to_chained(q) - np.array([rec.series(f"ekf.xi_hat[{i}]")[k] for i in (1, 2, 3)])
+        e[0] = (e[0] + math.pi) % (2 * math.pi) - math.pi
+        P = np.array([[rec.series(f"ekf.P[{i},{j}]")[k] for j in (1, 2, 3)] for i in (1, 2, 3)])
+        nees.append(float(e @ np.linalg.solve(P, e)))
+    mean = float(np.mean(nees))
+    assert 0.0 < mean < 7.81, mean
