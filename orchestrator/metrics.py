@@ -94,6 +94,16 @@ def compute_metric(spec: MetricSpec, time: np.ndarray, values: np.ndarray) -> fl
         return float(np.max(np.abs(v)))
     if spec.kind == "final_abs":
         return float(abs(v[-1]))
+    if spec.kind == "std":
+        return float(np.std(v))
+    if spec.kind == "settle":
+        tw = time[w]
+        above = np.flatnonzero(np.abs(v) >= float(spec.threshold))
+        if above.size == 0:
+            return float(tw[0])
+        if above[-1] + 1 >= v.size:
+            return float("inf")
+        return float(tw[above[-1] + 1])
     if spec.kind == "min":
         return float(np.min(v))
     if spec.kind == "max":

@@ -61,7 +61,8 @@ def plot_run(
                 if var not in series:
                     plt.close(fig)
                     raise SystemStructureError(f"plot {spec.file}: {var!r} was not recorded")
-                ax.plot(t, series[var], s.get("style", "-"), label=s.get("label", var), lw=1.2)
+                xs = series[s["x"]] if "x" in s else t
+                ax.plot(xs, series[var], s.get("style", "-"), label=s.get("label", var), lw=1.2)
             if spec.compare_with:
                 other = (compare or {}).get(spec.compare_with)
                 if other is None:
@@ -71,12 +72,13 @@ def plot_run(
                     )
                 for s in panel.get("series", []):
                     if s["var"] in other:
-                        ax.plot(other["time"], other[s["var"]], "--", lw=1.2,
+                        xs = other[s["x"]] if "x" in s and s["x"] in other else other["time"]
+                        ax.plot(xs, other[s["var"]], "--", lw=1.2,
                                 label=f"{spec.compare_with}: {s['var'].split('.')[-1]}")
             ax.set_ylabel(panel.get("ylabel", ""))
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=8)
-        axes[-1, 0].set_xlabel("time (s)")
+        axes[-1, 0].set_xlabel(spec.panels[-1].get("xlabel", "time (s)") if spec.panels else "time (s)")
         fig.suptitle(spec.title or system_name, fontsize=11)
         fig.tight_layout()
         path = out_dir / spec.file

@@ -163,7 +163,9 @@ class MetricSpec:
     """A scalar the user judges a run by, computed from the recorded signals.
 
     ``kind`` is ``rms`` (root mean square over ``[start, end]``), ``max_abs``,
-    ``final_abs`` (absolute value at the last sample) or ``min``/``max``.
+    ``final_abs`` (absolute value at the last sample), ``min``/``max``, ``std`` (standard
+    deviation over the window), or ``settle``
+    (the time from which ``|v| < threshold`` holds to the end of the window).
     """
 
     name: str
@@ -173,6 +175,7 @@ class MetricSpec:
     end: float | None = None
     unit: str = ""
     description: str = ""
+    threshold: float | None = None
 
 
 @dataclass
@@ -292,8 +295,10 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
     for mname, mraw in (data.get("metrics") or {}).items():
         mw = f"{where}: metric {mname}"
         kind = str(_require(mraw, "kind", mw))
-        if kind not in ("rms", "max_abs", "final_abs", "min", "max"):
+        if kind not in ("rms", "max_abs", "final_abs", "min", "max", "settle", "std"):
             raise SystemStructureError(f"{mw}: unknown kind {kind!r}")
+        if kind == "settle" and mraw.get("threshold") is None:
+            raise SystemStructureError(f"{mw}: kind settle needs a threshold")
         metrics.append(
             MetricSpec(
                 name=str(mname),
@@ -303,6 +308,7 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
                 end=None if mraw.get("end") is None else evaluate_number(mraw["end"], mw),
                 unit=str(mraw.get("unit", "")),
                 description=str(mraw.get("description", "")),
+                threshold=None if mraw.get("threshold") is None else evaluate_number(mraw["threshold"], mw),
             )
         )
     plots = [

@@ -120,18 +120,28 @@ metrics:
     end: 20.0
     unit: m
     description: RMS of the true lateral error over [15, 20] s (plant pose against the reference, whatever pose is fed back)
+  settling_time_0p2:
+    kind: settle
+    variable: "sqrt((cos(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + sin(plant.pose[3])*(reference.qr[2]-plant.pose[2]))**2 + (-sin(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + cos(plant.pose[3])*(reference.qr[2]-plant.pose[2]))**2)"
+    threshold: 0.2
+    unit: s
+    description: time from which the true position error stays below 0.2 m
+  p_hat1_std_5_20:
+    kind: std
+    variable: torque.p_hat[1]
+    start: 5.0
+    end: 20.0
+    unit: "1"
+    description: standard deviation of p_hat[1] over [5, 20] s (how much the estimate varies)
 plots:
   - file: fig4_path.png
-    title: "Seed 002 Fig. 4: path of the car and of the reference"
+    title: "Seed 002 Fig. 4: path of the car and of the reference (x-y plane)"
     panels:
       - ylabel: "y (m)"
+        xlabel: "x (m)"
         series:
-          - {var: "plant.pose[2]", label: "car y"}
-          - {var: "reference.qr[2]", label: "reference y", style: "--"}
-      - ylabel: "x (m)"
-        series:
-          - {var: "plant.pose[1]", label: "car x"}
-          - {var: "reference.qr[1]", label: "reference x", style: "--"}
+          - {var: "plant.pose[2]", x: "plant.pose[1]", label: "car"}
+          - {var: "reference.qr[2]", x: "reference.qr[1]", label: "reference", style: "--"}
   - file: fig5_errors.png
     title: "Seed 002 Fig. 5: longitudinal and lateral errors"
     panels:
