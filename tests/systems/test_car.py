@@ -15,7 +15,7 @@ from orchestrator.cli import run_system
 
 pytestmark = pytest.mark.slow
 
-CASES = ["car-fuzzy-ekf", "car-fuzzy-noekf", "car-const-ekf"]
+CASES = ["car-fuzzy-ekf", "car-fuzzy-noekf", "car-fuzzy-raw", "car-const-ekf"]
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +41,30 @@ def test_ekf_improves_the_steady_state(runs: dict) -> None:
     ekf = _m(runs["car-fuzzy-ekf"], "true_rms_ey_steady")
     dr = _m(runs["car-fuzzy-noekf"], "true_rms_ey_steady")
     assert ekf < 0.5 * dr, (ekf, dr)
+
+
+def test_fuzzy_settles_sooner_than_constant_and_linear(runs: dict, tmp_path: Path) -> None:
+    """The true position error stays below 0.2 m from 1.22 s on with fuzzy gains against
+    1.37 s with k = 5 (threshold: at least 5 % sooner); the linear gains (66) never get
+    there from this pose: kx = 5|ex| = 18 at the start drives torques past the plant's
+    1e5 N m bound within 0.02 s."""
+    from orchestrator.errors import FMUError
+
+    fuzzy = _m(runs["car-fuzzy-ekf"], "settling_time_0p2")
+    const = _m(runs["car-const-ekf"], "settling_time_0p2")
+    assert fuzzy < 0.95 * const, (fuzzy, const)
+    with pytest.raises(FMUError, match="exceeds its bound"):
+        run_system("car-linear-ekf", out_dir=tmp_path, stop=0.5, progress=False)
+
+
+def test_ekf_beats_raw_sensor_feedback(runs: dict) -> None:
+    """Against feeding back the raw noisy sensors: the EKF lowers the true steady lateral
+    error (1.30e-4 against 1.53e-4 m; threshold 5 % lower) and p_hat varies less (std over
+    [5, 20] s 0.0319 against 0.0330: a weak 3 % effect, far from the paper's "constant
+    against jumping"; threshold: strictly less, the runs being deterministic)."""
+    ekf, raw = runs["car-fuzzy-ekf"], runs["car-fuzzy-raw"]
+    assert _m(ekf, "true_rms_ey_steady") < 0.95 * _m(raw, "true_rms_ey_steady")
+    assert _m(ekf, "p_hat1_std_5_20") < _m(raw, "p_hat1_std_5_20")
 
 
 def test_car_runs_bounded(runs: dict) -> None:
