@@ -80,13 +80,16 @@ def input_table(fmu: Path) -> np.ndarray | None:
 
 _CHILD = """
 import sys, numpy as np
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.util import write_csv
 fmu, inp, out, stop, step = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5])
 kw = {}
 if inp != "-":
     kw["input"] = np.genfromtxt(inp, delimiter=",", names=True, deletechars="")
-res = simulate_fmu(fmu, stop_time=stop, step_size=step, output_interval=step, **kw)
+# matrix outputs (names with a comma, "P[1,2]") cannot be CSV column names of the cross-check
+outs = [v.name for v in read_model_description(fmu).modelVariables
+        if v.causality == "output" and "," not in v.name]
+res = simulate_fmu(fmu, stop_time=stop, step_size=step, output_interval=step, output=outs, **kw)
 write_csv(out, res)
 """
 
