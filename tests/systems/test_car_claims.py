@@ -74,25 +74,27 @@ def test_car_runs_bounded(runs: dict) -> None:
 
 
 def test_lateral_slip_is_compensated(tmp_path: Path) -> None:
-    """Fig. 7: a 0.1 m lateral slip at 5 s (scenario file) is not filtered out by the EKF
-    (the estimate follows the true y within 3 cm) and the loop compensates it: the true
-    lateral error jumps to about 0.09 m and falls below a third of that within 2 s.
-    Measured: 0.0015 m before, 0.0915 m right after, 0.0117 m over [7, 8] s."""
+    """Fig. 7: a 0.1 m lateral slip at 5, 10 and 15 s (scenario file) is not filtered out
+    by the EKF (the estimate stays within 3 cm of the true y) and the loop compensates
+    each one: the true lateral error jumps to about 0.09 m and is below a third of that
+    from 2 s after the slip on. Measured for each step: 0.0005-0.0015 m before, 0.090-0.092
+    m right after, 0.0115-0.0117 m over [t + 2, t + 3] s."""
     import numpy as np
 
     from orchestrator.metrics import evaluate_signal
     from orchestrator.plots import read_results_csv
 
     scenario = Path(__file__).resolve().parents[2] / "systems" / "scenarios" / "car-slip-every-5s.yaml"
-    run_system("car-fuzzy-ekf", out_dir=tmp_path, stop=8.0, progress=False, scenario=scenario)
+    run_system("car-fuzzy-ekf", out_dir=tmp_path, stop=18.0, progress=False, scenario=scenario)
     s = read_results_csv(tmp_path / "results.csv")
     t = s["time"]
     ey = evaluate_signal("-sin(plant.pose[3])*(reference.qr[1]-plant.pose[1]) + "
                          "cos(plant.pose[3])*(reference.qr[2]-plant.pose[2])", s, "ey")
-    before = np.abs(ey[(t >= 4.8) & (t < 5.0)]).max()
-    jump = np.abs(ey[(t >= 5.0) & (t < 5.2)]).max()
-    late = np.abs(ey[(t >= 7.0) & (t <= 8.0)]).max()
-    assert before < 0.01 and jump > 0.05 and late < jump / 3, (before, jump, late)
+    for t0 in (5.0, 10.0, 15.0):
+        before = np.abs(ey[(t >= t0 - 0.2) & (t < t0)]).max()
+        jump = np.abs(ey[(t >= t0) & (t < t0 + 0.2)]).max()
+        late = np.abs(ey[(t >= t0 + 2.0) & (t <= t0 + 3.0)]).max()
+        assert before < 0.01 and jump > 0.05 and late < jump / 3, (t0, before, jump, late)
     assert np.abs(s["ekf.pose_hat[2]"] - s["plant.pose[2]"])[t >= 4.0].max() < 0.03
 
 
