@@ -7,9 +7,7 @@ the paper's FB design (seed 001 Remark 4).
 
 from __future__ import annotations
 
-import numpy as np
-
-from fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
+from fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
 
 __all__ = ["ArmFBControllerSlave"]
 
@@ -33,17 +31,4 @@ class ArmFBControllerSlave(AdaptiveFuzzySlave):
     PARTITIONS = (SETS, SETS, SETS, SETS)
     X_UNIT = "rad"
     U_UNIT = "N.m"
-    DEFAULTS = {
-        "Lam": 5.0 * np.eye(2),
-        "K": 20.0 * np.eye(2),
-        "G0": np.diag([0.5, 2.0]),
-        "g_min": 0.1,
-        "gamma_f": 50.0,
-        "gamma_g": 0.5,
-        "theta_bar_f": 1e4,
-        "eps_f": 1e3,
-        "theta_bar_g": 1e4,
-        "eps_g": 1e3,
-        "psi": 0.0,
-        "rho2": 0.0,
-    }
+    DEFAULTS = {**ARM_DEFAULTS, "psi": 0.0, "rho2": 0.0}

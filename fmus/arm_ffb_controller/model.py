@@ -5,9 +5,7 @@ M = 2; the paper's three rules over (qd1, qd2): "Rule i: qd1 is X_i and qd2 is X
 
 from __future__ import annotations
 
-import numpy as np
-
-from fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
+from fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
 
 __all__ = ["ArmFFBControllerSlave"]
 
@@ -31,17 +29,4 @@ class ArmFFBControllerSlave(AdaptiveFuzzySlave):
     PARTITIONS = (SETS, SETS)
     X_UNIT = "rad"
     U_UNIT = "N.m"
-    DEFAULTS = {
-        "Lam": 5.0 * np.eye(2),
-        "K": 20.0 * np.eye(2),
-        "G0": np.diag([0.5, 2.0]),
-        "g_min": 0.1,
-        "gamma_f": 50.0,
-        "gamma_g": 0.5,
-        "theta_bar_f": 1e4,
-        "eps_f": 1e3,
-        "theta_bar_g": 1e4,
-        "eps_g": 1e3,
-        "psi": 1.0,
-        "rho2": 0.5,
-    }
+    DEFAULTS = ARM_DEFAULTS

@@ -24,14 +24,27 @@ from controllers import (
     ProductRuleBase,
 )
 from fmus.common.controller_slave import ControllerSlave
-from fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
+from fmus.common.slave import FmuParameterError, FmuStepError, is_spd, nonnegative, positive
 
-__all__ = ["AdaptiveFuzzySlave"]
+__all__ = ["AdaptiveFuzzySlave", "ARM_DEFAULTS"]
+
+#: defaults shared by the two-link arm's FFB and FB controllers (GUESS values, readmes)
+ARM_DEFAULTS: dict[str, Any] = {
+    "Lam": 5.0 * np.eye(2),
+    "K": 20.0 * np.eye(2),
+    "G0": np.diag([0.5, 2.0]),
+    "g_min": 0.1,
+    "gamma_f": 50.0,
+    "gamma_g": 0.5,
+    "theta_bar_f": 1e4,
+    "eps_f": 1e3,
+    "theta_bar_g": 1e4,
+    "eps_g": 1e3,
+    "psi": 1.0,
+    "rho2": 0.5,
+}
 
 
-def _spd(a: np.ndarray) -> bool:
-    a = np.asarray(a, dtype=float)
-    return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
 
 
 class AdaptiveFuzzySlave(ControllerSlave):
@@ -147,7 +160,7 @@ class AdaptiveFuzzySlave(ControllerSlave):
     def validate(self) -> list[str]:
         problems = []
         for name in ("Lam", "K", "G0"):
-            if not _spd(getattr(self, name)):
+            if not is_spd(getattr(self, name)):
                 problems.append(f"parameter {name} must be symmetric positive definite")
         if not problems:
             try:

@@ -43,6 +43,7 @@ __all__ = [
     "FmuStepError",
     "FmuCallError",
     "positive",
+    "is_spd",
     "nonnegative",
     "at_least",
     "integer_range",
@@ -64,6 +65,12 @@ class FmuStepError(RuntimeError):
 
 class FmuCallError(RuntimeError):
     """An FMI function called out of order or with invalid arguments (reported fatal)."""
+
+
+def is_spd(a: np.ndarray) -> bool:
+    """True if ``a`` is a symmetric positive definite matrix."""
+    a = np.asarray(a, dtype=float)
+    return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
 
 
 def positive(v: float) -> str | None:

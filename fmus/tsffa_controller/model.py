@@ -18,15 +18,13 @@ from controllers import (
     TSFFAController,
 )
 from fmus.common.controller_slave import ControllerSlave
-from fmus.common.slave import FmuParameterError, FmuStepError, integer_range, nonnegative, positive
+from fmus.common.slave import FmuParameterError, FmuStepError, integer_range, is_spd, nonnegative, positive
 
 __all__ = ["TSFFAControllerSlave"]
 
 SETS = ((-1.0, 0.0, 1.0), 0.5)
 
 
-def _spd(a: np.ndarray) -> bool:
-    return bool(np.allclose(a, a.T) and np.all(np.linalg.eigvalsh(0.5 * (a + a.T)) > 0))
 
 
 class TSFFAControllerSlave(ControllerSlave):
@@ -91,7 +89,7 @@ class TSFFAControllerSlave(ControllerSlave):
 
     def validate(self) -> list[str]:
         for name in ("Lam", "K"):
-            if not _spd(np.array(getattr(self, name))):
+            if not is_spd(np.array(getattr(self, name))):
                 return [f"parameter {name} must be symmetric positive definite"]
         try:
             self._make()
