@@ -14,6 +14,33 @@ from orchestrator.observer import Recorder
 from orchestrator.structure import load_system
 
 
+def _ekf_chain(tmp_path: Path, fmu_dir: Path, sensor_params: str) -> Execution:
+    """Plant -> sensors -> EKF from (0, 0, 0.3), open-loop torques 2 and 1 N m, 1 s at 1e-4 s."""
+    path = tmp_path / "car-ekf.yaml"
+    path.write_text(textwrap.dedent(f"""
+        name: car-ekf-chain
+        stop_time: 1.0
+        step_size: 0.0001
+        components:
+          plant: {{fmu: DiffDriveCar, parameters: {{"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}}}
+          sensors: {{fmu: CarSensors, parameters: {{{sensor_params}, "pose0[1]": 0.0, "pose0[2]": 0.0,
+                    "pose0[3]": 0.3}}}}
+          ekf: {{fmu: CarEKF, parameters: {{"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}}}
+        connections:
+          - ["plant.pose[1]", "sensors.pose[1]"]
+          - ["plant.pose[2]", "sensors.pose[2]"]
+          - ["plant.pose[3]", "sensors.pose[3]"]
+          - ["plant.eta[1]", "sensors.eta[1]"]
+          - ["plant.eta[2]", "sensors.eta[2]"]
+          - ["sensors.z[1]", "ekf.z[1]"]
+          - ["sensors.z[2]", "ekf.z[2]"]
+          - ["sensors.z[3]", "ekf.z[3]"]
+          - ["sensors.u_meas", "ekf.u_meas"]
+          - ["sensors.w_meas", "ekf.w_meas"]
+    """))
+    return Execution(load_system(path), fmu_dir, parameter_overrides={"plant.tau[1]": 2.0, "plant.tau[2]": 1.0})
+
+
 def test_chained_form_and_jacobian() -> None:
     q = np.array([1.0, -2.0, 0.7])
     np.testing.assert_allclose(measurement(to_chained(q)), q, atol=1e-15)
@@ -35,29 +62,7 @@ def test_exact_discretisation_matches_closed_form_unicycle() -> None:
 def test_noise_free_ekf_reproduces_the_true_pose(tmp_path: Path, fmu_dir: Path) -> None:
     """Plant -> sensors (noise 0) -> EKF, open-loop torques: the estimate equals the truth
     (to the Euler dead-reckoning-free exact transition: 1e-9 m over 1 s)."""
-    path = tmp_path / "car-ekf.yaml"
-    path.write_text(textwrap.dedent("""
-        name: car-ekf-noise-free
-        stop_time: 1.0
-        step_size: 0.0001
-        components:
-          plant: {fmu: DiffDriveCar, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-          sensors: {fmu: CarSensors, parameters: {encoder_std: 0.0, compass_std: 0.0, position_std: 0.0,
-                    "pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-          ekf: {fmu: CarEKF, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-        connections:
-          - ["plant.pose[1]", "sensors.pose[1]"]
-          - ["plant.pose[2]", "sensors.pose[2]"]
-          - ["plant.pose[3]", "sensors.pose[3]"]
-          - ["plant.eta[1]", "sensors.eta[1]"]
-          - ["plant.eta[2]", "sensors.eta[2]"]
-          - ["sensors.z[1]", "ekf.z[1]"]
-          - ["sensors.z[2]", "ekf.z[2]"]
-          - ["sensors.z[3]", "ekf.z[3]"]
-          - ["sensors.u_meas", "ekf.u_meas"]
-          - ["sensors.w_meas", "ekf.w_meas"]
-    """))
-    ex = Execution(load_system(path), fmu_dir, parameter_overrides={"plant.tau[1]": 2.0, "plant.tau[2]": 1.0})
+    ex = _ekf_chain(tmp_path, fmu_dir, "encoder_std: 0.0, compass_std: 0.0, position_std: 0.0")
     rec = Recorder(["plant.pose*", "ekf.pose_hat*", "ekf.P_diag*"])
     ex.add_observer(rec)
     ex.run()
@@ -72,28 +77,7 @@ def test_ekf_nees_consistent_on_a_noisy_run(tmp_path: Path, fmu_dir: Path) -> No
     normalised estimation error squared NEES = e^T P^-1 e (chained form, e = xi_true -
     xi_hat) averaged over 1 s stays below the 95 % chi-square quantile for 3 degrees of
     freedom, 7.81 (the filter is not overconfident; with Q = 0.1 I it is conservative)."""
-    path = tmp_path / "car-ekf-noisy.yaml"
-    path.write_text(textwrap.dedent("""
-        name: car-ekf-noisy
-        stop_time: 1.0
-        step_size: 0.0001
-        components:
-          plant: {fmu: DiffDriveCar, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-          sensors: {fmu: CarSensors, parameters: {seed: 5, "pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-          ekf: {fmu: CarEKF, parameters: {"pose0[1]": 0.0, "pose0[2]": 0.0, "pose0[3]": 0.3}}
-        connections:
-          - ["plant.pose[1]", "sensors.pose[1]"]
-          - ["plant.pose[2]", "sensors.pose[2]"]
-          - ["plant.pose[3]", "sensors.pose[3]"]
-          - ["plant.eta[1]", "sensors.eta[1]"]
-          - ["plant.eta[2]", "sensors.eta[2]"]
-          - ["sensors.z[1]", "ekf.z[1]"]
-          - ["sensors.z[2]", "ekf.z[2]"]
-          - ["sensors.z[3]", "ekf.z[3]"]
-          - ["sensors.u_meas", "ekf.u_meas"]
-          - ["sensors.w_meas", "ekf.w_meas"]
-    """))
-    ex = Execution(load_system(path), fmu_dir, parameter_overrides={"plant.tau[1]": 2.0, "plant.tau[2]": 1.0})
+    ex = _ekf_chain(tmp_path, fmu_dir, "seed: 5")
     rec = Recorder(["plant.pose*", "ekf.xi_hat*", "ekf.P[*"])
     ex.add_observer(rec)
     ex.run()
