@@ -1,4 +1,4 @@
-"""Command-line front door: ``fuzzycosim build | design | run | list``.
+"""Command-line front door: ``fuzzycosim build | design | run | sweep | list`` and more.
 
 ``build`` and ``design`` dispatch to the FMU builder (``fmus.builder``) and to the
 scenarios' design recipes (``systems.designs``), imported on demand; the master
@@ -24,7 +24,7 @@ from .execution import Execution
 from .metrics import compute_metrics
 from .observer import ProgressObserver, Recorder
 from .plots import plot_run, read_results_csv
-from .structure import SystemStructure, available_systems, evaluate_number, load_system
+from .structure import MetricSpec, SystemStructure, available_systems, evaluate_number, load_system
 
 __all__ = ["main", "run_system", "ensure_built", "ensure_design"]
 
@@ -110,8 +110,13 @@ def run_system(
     scenario: Path | None = None,
     realtime: float | None = None,
     init_tolerance: float | None = None,
+    record_decimation: int | None = None,
+    metrics: list[MetricSpec] | None = None,
 ) -> dict[str, Any]:
     """Build if needed, design if needed, run a system, write results; return ``run.json``.
+
+    ``record_decimation`` replaces the system's (record every n-th base step);
+    ``metrics`` are added to the system's declared metrics (same name: replaced).
 
     Raises
     ------
@@ -136,7 +141,9 @@ def run_system(
         parameter_overrides=overrides, init_tolerance=init_tolerance,
     )
     out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = Recorder(system.record, system.record_decimation, out_dir / "results.csv")
+    recorder = Recorder(system.record, record_decimation or system.record_decimation, out_dir / "results.csv")
+    metric_specs = {m.name: m for m in system.metrics}
+    metric_specs.update({m.name: m for m in metrics or []})
     execution.add_observer(recorder)
     scenario_info = None
     if scenario is not None:
@@ -180,7 +187,7 @@ def run_system(
     info["results"] = "results.csv"
     if error is None:
         info["status"] = "ok"
-        info["metrics"] = compute_metrics(system.metrics, recorder.as_dict())
+        info["metrics"] = compute_metrics(list(metric_specs.values()), recorder.as_dict())
     else:
         info["status"] = "interrupted" if isinstance(error, KeyboardInterrupt) else "failed"
         info["error"] = str(error) or type(error).__name__
@@ -409,6 +416,50 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import SweepSpec, load_sweep_spec, parse_range, parse_seeds, run_sweep
+
+    kw: dict[str, Any] = load_sweep_spec(Path(args.spec)) if args.spec else {}
+    if args.system:
+        kw["systems"] = tuple(args.system)
+    if args.param:
+        kw["params"] = tuple(kw.get("params", ())) + tuple(parse_range(p) for p in args.param)
+    if args.seeds is not None:
+        kw["seeds"] = parse_seeds(args.seeds)
+    if args.seed_param:
+        kw["seed_params"] = tuple(args.seed_param)
+    for key in ("sample", "samples", "sample_seed", "stop"):
+        if getattr(args, key) is not None:
+            kw[key] = getattr(args, key)
+    if args.set:
+        kw["sets"] = {**kw.get("sets", {}), **_parse_sets(args.set)}
+    if args.trajectories:
+        kw["trajectories"] = True
+    if args.decimate is not None:
+        kw["record_decimation"] = args.decimate
+    if args.metric:
+        kw["plot_metrics"] = tuple(args.metric)
+    if not kw.get("systems"):
+        raise CliError("sweep: name at least one system (or give --spec with systems)")
+    spec = SweepSpec(**kw)
+    out = Path(args.out) if args.out else ROOT / "runs" / "sweeps" / "-".join(
+        load_system(s).name for s in spec.systems)
+    meta = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                     build_dir=Path(args.build_dir), resume=args.resume, progress=not args.no_progress)
+    c = meta["cluster"]
+    print(f"sweep {meta['digest']}: {meta['rows']} runs ({meta['ok']} ok, {meta['failed']} failed), "
+          f"wall time {meta['wall_time_s']:.1f} s"
+          + (f", {c['workers']} worker(s) on {c['kind']} cluster {c['scheduler']}" if c else ""))
+    for system, metrics in meta.get("summary", {}).items():
+        print(f"  {system}")
+        for name, st in metrics.items():
+            print(f"    {name:28s} median {st['median']:.4g}  mean {st['mean']:.4g}  std {st['std']:.3g}  "
+                  f"[{st['min']:.4g}, {st['max']:.4g}]  n={st['n']}")
+    print(f"  table: {out / 'results.parquet'} (and results.csv); metadata: {out / 'sweep.json'}"
+          + (f"; plot: {out / meta['summary_plot']}" if meta.get("summary_plot") else ""))
+    return 1 if meta["failed"] else 0
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     for name in available_systems():
         s = load_system(name)
@@ -468,6 +519,29 @@ def _parser() -> argparse.ArgumentParser:
     tb = sub.add_parser("table", help="print a paper's table computed from the implemented rule bases")
     tb.add_argument("paper", help="seed001 (or seed000)")
     tb.set_defaults(func=_cmd_table)
+    sw = sub.add_parser("sweep", help="parameter sweep / Monte-Carlo study on Dask (local cluster by default)")
+    sw.add_argument("system", nargs="*", help="scenario names or YAML paths (each gets the same points)")
+    sw.add_argument("--spec", help="sweep specification file (YAML); options below add to or replace it")
+    sw.add_argument("--param", action="append", metavar="INST.VAR=LOW:HIGH[:N]",
+                    help="swept parameter; LOW/HIGH may be percentages of the nominal value (-15%%:15%%)")
+    sw.add_argument("--seeds", metavar="A..B", help="replications: seeds A to B (inclusive)")
+    sw.add_argument("--seed-param", action="append", metavar="INST.VAR",
+                    help="parameter that receives the seed (default: every parameter named seed)")
+    sw.add_argument("--sample", choices=["grid", "random", "lhs"], help="how points are drawn (default grid)")
+    sw.add_argument("--samples", type=int, help="number of points for random / lhs")
+    sw.add_argument("--sample-seed", type=int, help="seed of the random / lhs sampler (default 0)")
+    sw.add_argument("--stop", type=float, help="stop time of every run, s")
+    sw.add_argument("--set", action="append", metavar="INST.VAR=VALUE", help="fixed override for every run")
+    sw.add_argument("--trajectories", action="store_true", help="keep each run's results.csv under OUT/runs/")
+    sw.add_argument("--decimate", type=int, metavar="N", help="record every N-th base step")
+    sw.add_argument("--metric", action="append", help="metric(s) of the summary plot (default: first four)")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="submit to a running Dask scheduler")
+    sw.add_argument("--workers", type=int, help="local cluster size (default: one per core)")
+    sw.add_argument("--out", help="output folder (default runs/sweeps/<systems>)")
+    sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in OUT")
+    sw.add_argument("--no-progress", action="store_true")
+    sw.add_argument("--build-dir", default=str(ROOT / "build"))
+    sw.set_defaults(func=_cmd_sweep)
     ls = sub.add_parser("list", help="list the scenarios")
     ls.set_defaults(func=_cmd_list)
     return p

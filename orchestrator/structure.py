@@ -38,6 +38,7 @@ __all__ = [
     "SystemStructure",
     "evaluate_number",
     "load_system",
+    "parse_metrics",
     "split_variable",
 ]
 
@@ -255,6 +256,41 @@ def _require(d: Mapping[str, Any], key: str, where: str) -> Any:
     return d[key]
 
 
+def parse_metrics(raw: Mapping[str, Any], where: str) -> list[MetricSpec]:
+    """Metric definitions (a scenario's ``metrics:`` mapping, or a sweep's) as specs.
+
+    Raises
+    ------
+    SystemStructureError
+        Unknown kind, missing variable, a ``settle`` metric without threshold.
+    """
+    if not isinstance(raw, Mapping):
+        raise SystemStructureError(f"{where}: 'metrics' must be a mapping of name to definition")
+    metrics = []
+    for mname, mraw in raw.items():
+        mw = f"{where}: metric {mname}"
+        if not isinstance(mraw, Mapping):
+            raise SystemStructureError(f"{mw}: must be a mapping with kind and variable")
+        kind = str(_require(mraw, "kind", mw))
+        if kind not in ("rms", "max_abs", "final_abs", "min", "max", "settle", "std"):
+            raise SystemStructureError(f"{mw}: unknown kind {kind!r}")
+        if kind == "settle" and mraw.get("threshold") is None:
+            raise SystemStructureError(f"{mw}: kind settle needs a threshold")
+        metrics.append(
+            MetricSpec(
+                name=str(mname),
+                kind=kind,
+                variable=str(_require(mraw, "variable", mw)),
+                start=None if mraw.get("start") is None else evaluate_number(mraw["start"], mw),
+                end=None if mraw.get("end") is None else evaluate_number(mraw["end"], mw),
+                unit=str(mraw.get("unit", "")),
+                description=str(mraw.get("description", "")),
+                threshold=None if mraw.get("threshold") is None else evaluate_number(mraw["threshold"], mw),
+            )
+        )
+    return metrics
+
+
 def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemStructure:
     if not isinstance(data, Mapping):
         raise SystemStructureError(f"{where}: the file must hold a mapping")
@@ -291,26 +327,7 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         split_variable(str(src), cw)
         split_variable(str(dst), cw)
         connections.append(Connection(str(src), str(dst), factor, offset, explicit))
-    metrics = []
-    for mname, mraw in (data.get("metrics") or {}).items():
-        mw = f"{where}: metric {mname}"
-        kind = str(_require(mraw, "kind", mw))
-        if kind not in ("rms", "max_abs", "final_abs", "min", "max", "settle", "std"):
-            raise SystemStructureError(f"{mw}: unknown kind {kind!r}")
-        if kind == "settle" and mraw.get("threshold") is None:
-            raise SystemStructureError(f"{mw}: kind settle needs a threshold")
-        metrics.append(
-            MetricSpec(
-                name=str(mname),
-                kind=kind,
-                variable=str(_require(mraw, "variable", mw)),
-                start=None if mraw.get("start") is None else evaluate_number(mraw["start"], mw),
-                end=None if mraw.get("end") is None else evaluate_number(mraw["end"], mw),
-                unit=str(mraw.get("unit", "")),
-                description=str(mraw.get("description", "")),
-                threshold=None if mraw.get("threshold") is None else evaluate_number(mraw["threshold"], mw),
-            )
-        )
+    metrics = parse_metrics(data.get("metrics") or {}, where)
     plots = [
         PlotSpec(
             file=str(_require(p, "file", f"{where}: plot")),

@@ -1,0 +1,783 @@
+"""Parameter sweeps and Monte-Carlo studies on Dask distributed.
+
+A sweep is a list of runs: every system of the specification, at every point of the
+parameter sample (a grid, uniform random draws, or a Latin hypercube), for every seed.
+One run is one whole co-simulation (:func:`orchestrator.cli.run_system`) executed in a
+Dask worker *process*: pythonfmu FMUs share one interpreter per process, so threads
+would serialize on it (runs inside one worker process are serialized by a lock, so a
+worker started with several threads stays correct, merely not faster).
+
+Without a scheduler address :func:`run_sweep` starts a ``LocalCluster`` of worker
+processes (one per core, one thread each) and closes it at the end; with one it
+submits to that cluster. The specification, and therefore the result table, is the
+same either way. Workers must see the same checkout and build folder (a shared file
+system, or one machine).
+
+Results: every finished run is appended at once to ``rows.jsonl`` in the output
+folder (nothing finished is lost on an interrupt or a crash of the driver); at the
+end ``results.parquet`` (pyarrow), ``results.csv``, ``sweep.json`` (specification,
+versions, cluster, wall time) and ``summary.png`` are written. ``resume=True``
+finishes the runs of the same specification that are missing from ``rows.jsonl``.
+
+A run that fails is a row with ``status = "failed"`` and its message. A worker that
+dies is handled by Dask: its tasks are rescheduled on the other workers (a task whose
+workers die three times is recorded as failed with the reason); rows are keyed by the
+run index, so each run appears exactly once.
+"""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import itertools
+import json
+import logging
+import math
+import os
+import platform
+import re
+import shutil
+import socket
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigurationError, OrchestratorError
+from .structure import MetricSpec, evaluate_number, load_system, parse_metrics, split_variable
+
+__all__ = [
+    "ParamRange",
+    "SweepError",
+    "SweepSpec",
+    "expand_runs",
+    "execute_run",
+    "load_sweep_spec",
+    "parse_range",
+    "parse_seeds",
+    "plot_sweep",
+    "read_table",
+    "run_sweep",
+]
+
+logger = logging.getLogger(__name__)
+
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLES = ("grid", "random", "lhs")
+#: columns that vary between identical sweeps (timings, placement)
+VOLATILE_COLUMNS = ("wall_time_s", "worker", "worker_peak_rss_mb")
+
+
+class SweepError(OrchestratorError):
+    """A sweep specification is invalid, or the sweep cannot be carried out."""
+
+
+# ---------------------------------------------------------------------- specification
+@dataclass(frozen=True)
+class ParamRange:
+    """One swept parameter: ``key = INSTANCE.VARIABLE`` in ``[low, high]``.
+
+    With ``relative`` true the bounds are fractions of the nominal value
+    (``-15%:15%`` gives ``low = -0.15``, ``high = 0.15``: nominal x (1 + bound)).
+    ``n`` is the number of grid points (``--sample grid`` only).
+    """
+
+    key: str
+    low: float
+    high: float
+    n: int | None = None
+    relative: bool = False
+
+    def bounds(self, nominal: float | None) -> tuple[float, float]:
+        """Absolute bounds, given the parameter's nominal value."""
+        if not self.relative:
+            return self.low, self.high
+        if nominal is None or not math.isfinite(nominal):
+            raise SweepError(f"--param {self.key}: relative bounds need a nominal value, the parameter has none")
+        lo, hi = nominal * (1 + self.low), nominal * (1 + self.high)
+        return (min(lo, hi), max(lo, hi))
+
+    def text(self) -> str:
+        """The range as written on the command line."""
+        if self.relative:
+            core = f"{self.low * 100:g}%:{self.high * 100:g}%"
+        else:
+            core = f"{self.low!r}:{self.high!r}"
+        return f"{self.key}={core}" + (f":{self.n}" if self.n is not None else "")
+
+
+def parse_range(text: str) -> ParamRange:
+    """``INSTANCE.VARIABLE=LOW:HIGH[:N]``; ``LOW`` and ``HIGH`` may be percentages
+    of the nominal value (``plant.p1=-15%:15%``) or number expressions (``pi/2``).
+
+    Raises
+    ------
+    SweepError
+        Malformed text, ``LOW > HIGH``, ``N < 1``.
+    """
+    key, eq, rng = text.partition("=")
+    key = key.strip()
+    if not eq or "." not in key:
+        raise SweepError(f"--param {text!r}: expected INSTANCE.VARIABLE=LOW:HIGH[:N]")
+    try:
+        split_variable(key, f"--param {text!r}")
+    except OrchestratorError as exc:
+        raise SweepError(str(exc)) from None
+    parts = [p.strip() for p in rng.split(":")]
+    if len(parts) not in (2, 3) or not all(parts):
+        raise SweepError(f"--param {text!r}: expected LOW:HIGH or LOW:HIGH:N after '='")
+    pct = [p.endswith("%") for p in parts[:2]]
+    if pct[0] != pct[1]:
+        raise SweepError(f"--param {text!r}: give both bounds as percentages or neither")
+    try:
+        lo, hi = (evaluate_number(p.rstrip("%"), f"--param {key}") for p in parts[:2])
+    except OrchestratorError as exc:
+        raise SweepError(str(exc)) from None
+    if pct[0]:
+        lo, hi = lo / 100.0, hi / 100.0
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise SweepError(f"--param {text!r}: need finite LOW <= HIGH")
+    n = None
+    if len(parts) == 3:
+        if not re.fullmatch(r"\d+", parts[2]) or int(parts[2]) < 1:
+            raise SweepError(f"--param {text!r}: N must be a positive integer")
+        n = int(parts[2])
+    return ParamRange(key, float(lo), float(hi), n, pct[0])
+
+
+def parse_seeds(text: str | Iterable[int] | None) -> tuple[int, ...]:
+    """``A..B`` (inclusive), ``A,B,C`` or ``A``; an iterable of integers passes through."""
+    if text is None:
+        return ()
+    if not isinstance(text, str):
+        seeds = tuple(int(s) for s in text)
+    else:
+        m = re.fullmatch(r"\s*(\d+)\s*\.\.\s*(\d+)\s*", text)
+        if m:
+            a, b = int(m.group(1)), int(m.group(2))
+            if a > b:
+                raise SweepError(f"--seeds {text!r}: A must not exceed B")
+            seeds = tuple(range(a, b + 1))
+        elif re.fullmatch(r"\s*\d+(\s*,\s*\d+)*\s*", text):
+            seeds = tuple(int(s) for s in text.split(","))
+        else:
+            raise SweepError(f"--seeds {text!r}: expected A..B, A,B,C or A (non-negative integers)")
+    if len(set(seeds)) != len(seeds):
+        raise SweepError("--seeds: a seed is repeated")
+    return seeds
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything that determines a sweep's result table.
+
+    Attributes
+    ----------
+    systems : tuple of str
+        Scenario names or YAML paths; every system gets the same parameter points.
+    params : tuple of ParamRange
+    seeds : tuple of int
+        Replications; each seed is written to every ``seed_params`` parameter.
+    seed_params : tuple of str
+        Default: every parameter named ``seed`` of the systems' components.
+    sample : {"grid", "random", "lhs"}
+    samples : int or None
+        Number of points for ``random`` and ``lhs`` (grid: product of the ``n``).
+    sample_seed : int
+        Seed of the random and Latin-hypercube samplers.
+    stop : float or None
+        Stop time, s (default: each system's).
+    sets : dict
+        Fixed parameter overrides applied to every run.
+    metrics : tuple of MetricSpec
+        Metrics added to (or replacing) the systems' declared ones.
+    trajectories : bool
+        Keep every run's ``results.csv`` under ``OUT/runs/``.
+    record_decimation : int or None
+        Recording decimation of the runs (default: each system's).
+    plot_metrics : tuple of str
+        Metrics of the summary plot (default: the first four).
+    """
+
+    systems: tuple[str, ...]
+    params: tuple[ParamRange, ...] = ()
+    seeds: tuple[int, ...] = ()
+    seed_params: tuple[str, ...] = ()
+    sample: str = "grid"
+    samples: int | None = None
+    sample_seed: int = 0
+    stop: float | None = None
+    sets: Mapping[str, float] = field(default_factory=dict)
+    metrics: tuple[MetricSpec, ...] = ()
+    trajectories: bool = False
+    record_decimation: int | None = None
+    plot_metrics: tuple[str, ...] = ()
+
+    def validate(self) -> None:
+        """Raise SweepError on an inconsistent specification."""
+        if not self.systems:
+            raise SweepError("a sweep needs at least one system")
+        if self.sample not in SAMPLES:
+            raise SweepError(f"--sample {self.sample!r}: choose one of {', '.join(SAMPLES)}")
+        keys = [p.key for p in self.params]
+        if len(set(keys)) != len(keys):
+            raise SweepError("a parameter is swept twice")
+        if self.sample == "grid":
+            missing = [p.key for p in self.params if p.n is None]
+            if missing:
+                raise SweepError(f"--sample grid needs LOW:HIGH:N; no N for {', '.join(missing)}")
+            if self.samples is not None:
+                raise SweepError("--samples applies to --sample random and lhs; a grid has N per parameter")
+        else:
+            if not self.params:
+                raise SweepError(f"--sample {self.sample} needs at least one --param")
+            if self.samples is None or self.samples < 1:
+                raise SweepError(f"--sample {self.sample} needs --samples N (N >= 1)")
+        if self.stop is not None and not (math.isfinite(self.stop) and self.stop > 0):
+            raise SweepError(f"--stop {self.stop}: must be positive")
+        if self.record_decimation is not None and self.record_decimation < 1:
+            raise SweepError("--decimate must be >= 1")
+        overlap = set(keys) & set(self.sets) | set(self.seed_params) & (set(keys) | set(self.sets))
+        if overlap:
+            raise SweepError(f"{', '.join(sorted(overlap))}: both swept/seeded and fixed")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (``sweep.json``, the resume check)."""
+        return {
+            "systems": list(self.systems),
+            "params": [asdict(p) for p in self.params],
+            "seeds": list(self.seeds),
+            "seed_params": list(self.seed_params),
+            "sample": self.sample,
+            "samples": self.samples,
+            "sample_seed": self.sample_seed,
+            "stop": self.stop,
+            "sets": dict(sorted(self.sets.items())),
+            "metrics": [asdict(m) for m in self.metrics],
+            "trajectories": self.trajectories,
+            "record_decimation": self.record_decimation,
+            "plot_metrics": list(self.plot_metrics),
+        }
+
+    def digest(self) -> str:
+        """Short hash of the specification (task keys, resume check)."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:12]
+
+
+def load_sweep_spec(path: Path) -> dict[str, Any]:
+    """Read a sweep specification file (YAML) into keyword arguments of :class:`SweepSpec`.
+
+    Keys: ``systems``, ``params`` (mapping of key to ``LOW:HIGH[:N]``), ``seeds``
+    (``A..B``), ``seed_params``, ``sample``, ``samples``, ``sample_seed``, ``stop``,
+    ``sets``, ``metrics`` (as in a scenario), ``trajectories``, ``record_decimation``,
+    ``plot_metrics``.
+    """
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise SweepError(f"sweep specification {path}: {exc}") from None
+    if not isinstance(data, Mapping):
+        raise SweepError(f"sweep specification {path}: must hold a mapping")
+    known = {"systems", "params", "seeds", "seed_params", "sample", "samples", "sample_seed", "stop", "sets",
+             "metrics", "trajectories", "record_decimation", "plot_metrics", "description"}
+    unknown = set(data) - known
+    if unknown:
+        raise SweepError(f"sweep specification {path}: unknown key(s) {', '.join(sorted(unknown))}")
+    where = f"sweep specification {path}"
+    out: dict[str, Any] = {}
+    if "systems" in data:
+        out["systems"] = tuple(str(s) for s in data["systems"])
+    if "params" in data:
+        out["params"] = tuple(parse_range(f"{k}={v}") for k, v in (data["params"] or {}).items())
+    if data.get("seeds") is not None:
+        out["seeds"] = parse_seeds(str(data["seeds"]))
+    for key in ("seed_params", "plot_metrics"):
+        if key in data:
+            out[key] = tuple(str(s) for s in data[key] or ())
+    for key in ("sample",):
+        if key in data:
+            out[key] = str(data[key])
+    for key in ("samples", "sample_seed", "record_decimation"):
+        if data.get(key) is not None:
+            out[key] = int(data[key])
+    if data.get("stop") is not None:
+        out["stop"] = evaluate_number(data["stop"], f"{where}: stop")
+    if data.get("sets"):
+        out["sets"] = {str(k): evaluate_number(v, f"{where}: sets {k}") for k, v in data["sets"].items()}
+    if data.get("metrics"):
+        out["metrics"] = tuple(parse_metrics(data["metrics"], where))
+    if "trajectories" in data:
+        out["trajectories"] = bool(data["trajectories"])
+    return out
+
+
+# ---------------------------------------------------------------------- expansion
+def _model_parameters(fmu_path: Path) -> dict[str, float | None]:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_path), validate=False)
+    out: dict[str, float | None] = {}
+    for v in md.modelVariables:
+        if v.causality == "parameter":
+            try:
+                out[v.name] = float(v.start) if v.start is not None else None
+            except (TypeError, ValueError):
+                out[v.name] = None
+    return out
+
+
+def system_parameters(system_name: str, fmu_dir: Path) -> dict[str, float | None]:
+    """Every parameter of a system as ``instance.variable``: the value the system
+    gives it (its YAML), else the FMU's start value."""
+    system = load_system(system_name)
+    out: dict[str, float | None] = {}
+    for cname, comp in system.components.items():
+        path = fmu_dir / f"{comp.fmu}.fmu"
+        if not path.exists():
+            raise SweepError(f"system {system.name}: {path} is not built")
+        for var, start in _model_parameters(path).items():
+            out[f"{cname}.{var}"] = comp.parameters.get(var, start)
+    return out
+
+
+def _unit_points(spec: SweepSpec) -> np.ndarray:
+    """Sample points in the unit cube, shape (n_points, n_params)."""
+    d = len(spec.params)
+    if d == 0:
+        return np.zeros((1, 0))
+    if spec.sample == "grid":
+        axes = [np.linspace(0.0, 1.0, p.n) if p.n > 1 else np.array([0.5]) for p in spec.params]
+        return np.array(list(itertools.product(*axes)), dtype=float)
+    if spec.sample == "random":
+        return np.random.default_rng(spec.sample_seed).random((spec.samples, d))
+    from scipy.stats import qmc
+
+    return qmc.LatinHypercube(d=d, seed=spec.sample_seed).random(spec.samples)
+
+
+def expand_runs(spec: SweepSpec, fmu_dir: Path) -> list[dict[str, Any]]:
+    """The sweep's runs in their fixed order (system, point, seed).
+
+    Each run: ``run`` (index), ``system``, ``point``, ``seed`` (or None), ``params``
+    (``{key: value}`` of the swept parameters) and ``sets`` (every override: fixed,
+    swept and seed).
+
+    Raises
+    ------
+    SweepError
+        A swept, fixed or seed parameter that no component of a system has; a seeded
+        sweep of a system without seed parameter.
+    """
+    spec.validate()
+    unit = _unit_points(spec)
+    runs: list[dict[str, Any]] = []
+    for system in spec.systems:
+        params = system_parameters(system, fmu_dir)
+        name = load_system(system).name
+
+        def check(key: str, what: str, params: dict[str, float | None] = params, name: str = name) -> None:
+            if key not in params:
+                close = [k for k in params if k.split(".", 1)[0] == key.split(".", 1)[0]][:12]
+                raise SweepError(f"{what} {key}: system {name} has no such parameter"
+                                 + (f" (its {key.split('.', 1)[0]} has: {', '.join(close)})" if close else ""))
+
+        for p in spec.params:
+            check(p.key, "--param")
+        for k in spec.sets:
+            check(k, "--set")
+        seed_params = spec.seed_params or tuple(k for k in params if k.split(".", 1)[1] == "seed")
+        for k in seed_params:
+            check(k, "--seed-param")
+        if spec.seeds and not seed_params:
+            raise SweepError(f"--seeds: system {name} has no parameter named seed; name one with --seed-param")
+        bounds = [p.bounds(params[p.key]) for p in spec.params]
+        for point, u in enumerate(unit):
+            values = {p.key: float(lo + (hi - lo) * ui) for p, (lo, hi), ui in zip(spec.params, bounds, u, strict=True)}
+            for seed in spec.seeds or (None,):
+                sets = dict(spec.sets)
+                sets.update(values)
+                if seed is not None:
+                    sets.update({k: float(seed) for k in seed_params})
+                runs.append({"run": len(runs), "system": system, "system_name": name, "point": point,
+                             "seed": seed, "params": values, "sets": sets})
+    return runs
+
+
+# ---------------------------------------------------------------------- worker side
+_RUN_LOCK = threading.Lock()
+_EXIT_GUARD = False
+
+
+def _exit_guard() -> None:
+    from .fmu import exit_without_finalization
+
+    exit_without_finalization(0)
+
+
+def _peak_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one co-simulation of a sweep (in a worker process); return its table row.
+
+    Never raises for a failing run: the row then has ``status = "failed"`` and
+    ``error``. The row holds ``run``, ``system``, ``point``, ``seed``, the swept
+    parameters, every metric value, ``status``, ``error``, ``wall_time_s``, ``worker``
+    (host:pid) and ``worker_peak_rss_mb``.
+    """
+    global _EXIT_GUARD
+    from .cli import run_system
+
+    with _RUN_LOCK:
+        if not _EXIT_GUARD:
+            # pythonfmu's wrapper may abort at interpreter teardown; a worker process that
+            # has loaded FMUs ends without finalization (see orchestrator.fmu)
+            atexit.register(_exit_guard)
+            _EXIT_GUARD = True
+        row: dict[str, Any] = {"run": task["run"], "system": task["system_name"], "point": task["point"],
+                               "seed": task["seed"]}
+        row.update(task["params"])
+        keep = task.get("trajectory_dir")
+        run_dir = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="fcs-sweep-"))
+        t0 = time.perf_counter()
+        status, error, metrics = "ok", None, {}
+        try:
+            metric_specs = [MetricSpec(**m) for m in task.get("metrics", ())]
+            info = run_system(task["system"], out_dir=run_dir, stop=task.get("stop"), progress=False,
+                              sets=dict(task["sets"]), build_dir=Path(task["build_dir"]),
+                              record_decimation=task.get("record_decimation"), metrics=metric_specs)
+            metrics = {k: m["value"] for k, m in info["metrics"].items()}
+        except (OrchestratorError, ConfigurationError) as exc:
+            status, error = "failed", str(exc) or type(exc).__name__
+        except Exception as exc:  # a defect must not end the sweep: record it with its type
+            logger.exception("run %s raised", task["run"])
+            status, error = "failed", f"{type(exc).__name__}: {exc}"
+        finally:
+            if not keep:
+                shutil.rmtree(run_dir, ignore_errors=True)
+        row.update({k: (None if v is None else float(v)) for k, v in metrics.items()})
+        row.update({"status": status, "error": error, "wall_time_s": time.perf_counter() - t0,
+                    "worker": f"{socket.gethostname()}:{os.getpid()}", "worker_peak_rss_mb": _peak_rss_mb()})
+        return row
+
+
+# ---------------------------------------------------------------------- driver side
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for pkg in ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "dask", "distributed", "pyarrow"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
+    rows: dict[int, dict[str, Any]] = {}
+    if not path.exists():
+        return rows
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:  # a line cut short by a crash of the driver
+            continue
+        rows[int(row["run"])] = row
+    return rows
+
+
+def _columns(rows: list[dict[str, Any]], spec: SweepSpec) -> list[str]:
+    head = ["run", "system", "point", "seed"] + [p.key for p in spec.params]
+    tail = ["status", "error", "wall_time_s", "worker", "worker_peak_rss_mb"]
+    metrics: list[str] = []
+    for r in rows:
+        metrics += [k for k in r if k not in head and k not in tail and k not in metrics]
+    return head + metrics + tail
+
+
+def _metric_columns(rows: list[dict[str, Any]], spec: SweepSpec) -> list[str]:
+    fixed = {"run", "system", "point", "seed", "status", "error", *VOLATILE_COLUMNS, *(p.key for p in spec.params)}
+    return [c for c in _columns(rows, spec) if c not in fixed]
+
+
+def write_table(rows: list[dict[str, Any]], spec: SweepSpec, out_dir: Path) -> list[Path]:
+    """``results.parquet`` and ``results.csv``, one row per run, in run order."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    rows = sorted(rows, key=lambda r: r["run"])
+    cols = _columns(rows, spec)
+    types = {"run": pa.int64(), "point": pa.int64(), "seed": pa.int64(), "system": pa.string(),
+             "status": pa.string(), "error": pa.string(), "worker": pa.string()}
+    schema = pa.schema([(c, types.get(c, pa.float64())) for c in cols])
+    table = pa.Table.from_pylist([{c: r.get(c) for c in cols} for r in rows], schema=schema)
+    pq.write_table(table, out_dir / "results.parquet")
+    pacsv.write_csv(table, out_dir / "results.csv")
+    return [out_dir / "results.parquet", out_dir / "results.csv"]
+
+
+def read_table(out_dir: Path) -> list[dict[str, Any]]:
+    """The rows of a sweep's ``results.parquet``."""
+    import pyarrow.parquet as pq
+
+    return pq.read_table(Path(out_dir) / "results.parquet").to_pylist()
+
+
+def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_names: list[str]) -> Path | None:
+    """Summary figure: each metric against each swept parameter (one colour per system),
+    and the metric's distribution over seeds (or over all runs) per system."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r["status"] == "ok"]
+    metric_names = [m for m in metric_names if any(r.get(m) is not None for r in ok)]
+    if not ok or not metric_names:
+        return None
+    systems = list(dict.fromkeys(r["system"] for r in rows))
+    ncol = len(spec.params) + 1
+    nrow = len(metric_names)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.6 * ncol + 1.0, 2.3 * nrow + 0.8), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, m in enumerate(metric_names):
+        for j, p in enumerate(spec.params):
+            ax = axes[i][j]
+            for k, s in enumerate(systems):
+                pts = [(r[p.key], r[m]) for r in ok if r["system"] == s and r.get(m) is not None]
+                if pts:
+                    x, y = zip(*pts, strict=True)
+                    ax.plot(x, y, "o", ms=3, alpha=0.7, color=colours[k % len(colours)], label=s)
+            if i == nrow - 1:
+                ax.set_xlabel(p.key, fontsize=8)
+            if j == 0:
+                ax.set_ylabel(m, fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+        ax = axes[i][-1]
+        data = [[r[m] for r in ok if r["system"] == s and r.get(m) is not None] for s in systems]
+        present = [(s, d) for s, d in zip(systems, data, strict=True) if d]
+        if present:
+            ax.boxplot([d for _, d in present], showmeans=True)
+            ax.set_xticks(range(1, len(present) + 1), [s for s, _ in present], rotation=20, fontsize=7,
+                          ha="right")
+        if not spec.params:
+            ax.set_ylabel(m, fontsize=8)
+        if i == 0:
+            ax.set_title("distribution over seeds" if spec.seeds and not spec.params else "distribution over runs",
+                         fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    if spec.params and len(systems) > 1:
+        axes[0][0].legend(fontsize=7)
+    failed = len(rows) - len(ok)
+    fig.suptitle(f"sweep of {', '.join(systems)}: {len(rows)} runs, {failed} failed", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, dict[str, Any]]:
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise SweepError("sweeps need dask[distributed]: pip install 'dask[distributed]' pyarrow") from None
+    cluster = None
+    if not logger.isEnabledFor(logging.INFO):  # distributed logs every connection at INFO
+        logging.getLogger("distributed").setLevel(logging.WARNING)
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    else:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    threads = client.nthreads()
+    if not threads:
+        try:
+            client.wait_for_workers(1, timeout=30)
+        except TimeoutError:
+            client.close()
+            raise SweepError(f"the Dask scheduler at {scheduler} has no worker") from None
+        threads = client.nthreads()
+    if any(t > 1 for t in threads.values()):
+        logger.warning("workers with several threads: runs in one worker process are serialized "
+                       "(pythonfmu FMUs share the interpreter); start workers with --nthreads 1")
+    info = {"kind": "external" if scheduler else "local", "scheduler": client.scheduler.address,
+            "workers": len(threads), "threads": sorted(threads.values())}
+    return client, cluster, info
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    build_dir: Path | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run a sweep; write its table, metadata and summary plot; return ``sweep.json``.
+
+    Parameters
+    ----------
+    spec
+        The sweep.
+    out_dir
+        Output folder (``rows.jsonl``, ``results.parquet``, ``results.csv``,
+        ``sweep.json``, ``summary.png``; ``runs/`` with ``trajectories``).
+    scheduler
+        Address of a running Dask scheduler (``tcp://HOST:PORT``); None starts a
+        ``LocalCluster`` of ``workers`` processes (default: one per core).
+    resume
+        Keep the rows already in ``out_dir`` (same specification required) and run
+        only the missing ones.
+    on_row
+        Called in the driver with each row as it arrives (after it is on disk).
+
+    Raises
+    ------
+    SweepError
+        Invalid specification, unreachable scheduler, ``resume`` of a different sweep,
+        or an interrupt (the finished rows are kept; ``resume`` finishes the rest).
+    """
+    from .cli import ensure_built, ensure_design
+
+    build_dir = Path(build_dir or ROOT / "build")
+    out_dir = Path(out_dir)
+    t_start = time.perf_counter()
+    ensure_built(build_dir / "fmus")
+    for name in spec.systems:  # build and design in the driver, not in racing workers
+        system = load_system(name)
+        if system.design:
+            ensure_design(system, build_dir)
+    runs = expand_runs(spec, build_dir / "fmus")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta_path, rows_path = out_dir / "sweep.json", out_dir / "rows.jsonl"
+    digest = spec.digest()
+    done: dict[int, dict[str, Any]] = {}
+    if resume:
+        try:
+            previous = json.loads(meta_path.read_text())
+        except (OSError, ValueError):
+            raise SweepError(f"--resume: {meta_path} is missing or unreadable; nothing to resume") from None
+        if previous.get("digest") != digest:
+            raise SweepError(f"--resume: {out_dir} holds a different sweep (specification {previous.get('digest')}, "
+                             f"this one {digest}); give the same options or another --out")
+        done = {k: v for k, v in _read_rows(rows_path).items() if k < len(runs)}
+    else:
+        rows_path.unlink(missing_ok=True)
+        for stale in ("results.parquet", "results.csv", "summary.png"):
+            (out_dir / stale).unlink(missing_ok=True)
+    meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(), "versions": _versions(),
+                            "runs": len(runs), "status": "running",
+                            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "out": str(out_dir)}
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    todo = [r for r in runs if r["run"] not in done]
+    metrics = [asdict(m) for m in spec.metrics]
+    tasks = []
+    for r in todo:
+        task = dict(r, build_dir=str(build_dir), stop=spec.stop, metrics=metrics,
+                    record_decimation=spec.record_decimation)
+        if spec.trajectories:
+            task["trajectory_dir"] = str(out_dir / "runs" / f"run{r['run']:05d}")
+        tasks.append(task)
+    logger.info("sweep %s: %d runs, %d already done", digest, len(runs), len(done))
+    rows = dict(done)
+    interrupted = False
+    cluster_info: dict[str, Any] = {}
+    t_runs = time.perf_counter()
+    if tasks:
+        client, cluster, cluster_info = _open_client(scheduler, workers)
+        from dask.distributed import as_completed
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(runs), initial=len(done), desc=f"sweep {digest}", unit="run", disable=not progress,
+                   dynamic_ncols=True)
+        futures = client.map(execute_run, tasks, key=[f"fcs-run-{digest}-{t['run']}" for t in tasks], pure=False)
+        by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+        try:
+            with rows_path.open("a") as journal:
+                for fut in as_completed(futures):
+                    task = by_key[fut.key]
+                    try:
+                        row = fut.result()
+                    except Exception as exc:  # KilledWorker and the like: the run itself never finished
+                        row = {"run": task["run"], "system": task["system_name"], "point": task["point"],
+                               "seed": task["seed"], **task["params"], "status": "failed",
+                               "error": f"{type(exc).__name__}: {exc}", "wall_time_s": None, "worker": None,
+                               "worker_peak_rss_mb": None}
+                    if row["run"] in rows:  # delivered once by Dask; guard the table anyway
+                        continue
+                    rows[row["run"]] = row
+                    journal.write(json.dumps(row) + "\n")
+                    journal.flush()
+                    bar.update(1)
+                    if row["status"] != "ok":
+                        bar.write(f"run {row['run']} ({row['system']}) failed: {row['error']}")
+                    if on_row is not None:
+                        on_row(row)
+        except KeyboardInterrupt:
+            interrupted = True
+            client.cancel(futures)
+        finally:
+            bar.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    wall = time.perf_counter() - t_start
+    ordered = [rows[k] for k in sorted(rows)]
+    n_ok = sum(r["status"] == "ok" for r in ordered)
+    meta.update({
+        "status": "interrupted" if interrupted else "complete",
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "cluster": cluster_info,
+        "wall_time_s": wall,
+        "run_phase_wall_time_s": time.perf_counter() - t_runs,
+        "rows": len(ordered), "ok": n_ok, "failed": len(ordered) - n_ok,
+        "runs_per_second": (len(tasks) / (time.perf_counter() - t_runs)) if tasks and not interrupted else None,
+    })
+    if ordered:
+        write_table(ordered, spec, out_dir)
+        metric_names = _metric_columns(ordered, spec)
+        plot = plot_sweep(ordered, spec, out_dir / "summary.png", list(spec.plot_metrics) or metric_names[:4])
+        meta["summary_plot"] = plot.name if plot else None
+        meta["summary"] = summarize(ordered, metric_names)
+    meta_path.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    if interrupted:
+        raise SweepError(f"interrupted: {len(ordered)} of {len(runs)} runs are in {out_dir}; "
+                         "run the same command with --resume to finish")
+    return meta
+
+
+def summarize(rows: list[dict[str, Any]], metric_names: list[str]) -> dict[str, dict[str, dict[str, float]]]:
+    """Per system and metric: count, mean, std, min, median, max over the successful runs."""
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for s in dict.fromkeys(r["system"] for r in rows):
+        for m in metric_names:
+            vals = np.array([r[m] for r in rows if r["system"] == s and r["status"] == "ok"
+                             and r.get(m) is not None], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            if vals.size:
+                out.setdefault(s, {})[m] = {"n": int(vals.size), "mean": float(vals.mean()),
+                                            "std": float(vals.std(ddof=1)) if vals.size > 1 else 0.0,
+                                            "min": float(vals.min()), "median": float(np.median(vals)),
+                                            "max": float(vals.max())}
+    return out
