@@ -1,18 +1,32 @@
-"""``python -m benchmarks``: wall time of each scenario, side by side in one run.
+"""``python -m benchmarks``: the co-simulation against its limits, side by side in one run.
 
-For each scenario: our orchestrator on the FMUs, libcosim on the same ``.ssp`` (in a
-child process, ``simulate_until``), and, where one exists, the monolithic reference (the
-same functions, no FMI). Prints wall time, steps per second, real-time factor,
-microseconds per FMU step and the ratios ours / monolithic and ours / libcosim, medians
-of ``--repeat`` repetitions. Not a test: absolute times depend on the machine's load.
+1. Orchestration overhead on two no-op FMUs in a loop (20,000 steps): the raw FMI calls
+   in a tight ctypes loop (the floor any master pays for these FMUs), a naive fmpy loop
+   (``setReal``/``doStep``/``getReal`` with Python lists), our orchestrator, libcosim
+   and the same models without FMI. Overhead = ours - raw FMI, per FMU step.
+2. Every paper scenario: the monolithic limit (:mod:`benchmarks.direct`: the same model
+   classes in one process, no FMI), our orchestrator with the FMUs, and libcosim on the
+   same ``.ssp`` (child process, ``simulate_until``): wall time, steps per second,
+   real-time factor, microseconds per FMU step, ours / monolithic, ours / libcosim.
+3. Memory: peak RSS of a fresh process after 10^5 and 10^6 base steps of the no-op
+   pair with decimated recording (every 100th step streamed to CSV).
+
+Medians of ``--repeat`` repetitions; the targets are printed next to the ratios. Not a
+test: absolute times depend on the machine and its load, ratios much less.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import json
+import logging
+import os
+import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -20,13 +34,29 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
+#: scenarios timed by default and the simulated seconds of each run
+SCENARIOS = {
+    "pendulum-ffb": 2.0, "pendulum-fb": 2.0, "twolink-ffb": 2.0, "twolink-fb": 2.0,
+    "twolink-tsffa-thm1": 2.0, "twolink-tsffa-thm3": 2.0, "coop-robots": 1.0,
+    "car-fuzzy-ekf": 1.0, "car-fuzzy-noekf": 1.0, "car-fuzzy-raw": 1.0, "car-const-ekf": 1.0,
+    "car-const-noekf": 1.0, "car-linear-ekf": 0.01,
+}
+TARGETS = {"overhead_us": 3.0, "ours/mono": 1.3, "ours/libcosim": 0.25, "car_rtf": 5.0}
 
-def _ours(ssp: Path, fmu_dir: Path, stop: float) -> tuple[float, int, int]:
+
+def _design_overrides(system, build_dir: Path) -> dict[str, float]:  # noqa: ANN001
+    from orchestrator.cli import ensure_design
+
+    if not system.design:
+        return {}
+    rec = ensure_design(system, build_dir)
+    return {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+
+
+def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tuple[float, int, int]:  # noqa: ANN001
     from orchestrator.execution import Execution
-    from orchestrator.structure import load_system
 
-    system = load_system(ssp)
-    ex = Execution(system, fmu_dir, stop_time=stop)
+    ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=overrides)
     t0 = time.perf_counter()
     ex.run()
     wall = time.perf_counter() - t0
@@ -34,59 +64,234 @@ def _ours(ssp: Path, fmu_dir: Path, stop: float) -> tuple[float, int, int]:
     return wall, ex.n_steps, fmu_steps
 
 
+def _direct(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> float:  # noqa: ANN001
+    from benchmarks.direct import run_direct
+
+    wall, _ = run_direct(system, fmu_dir, overrides, stop)
+    return wall
+
+
 def _libcosim(ssp: Path, stop: float) -> float:
-    out = Path("/tmp") / f"fcs_bench_{ssp.stem}.npz"
-    subprocess.run([sys.executable, "-m", "benchmarks.libcosim_run", str(ssp), str(out), "--stop", repr(stop),
-                    "--time-only"], check=True, cwd=str(ROOT), capture_output=True)
-    return float(np.load(out)["wall_time"])
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "t.npz"
+        proc = subprocess.run([sys.executable, "-m", "benchmarks.libcosim_run", str(ssp), str(out), "--stop",
+                               repr(stop), "--time-only"], cwd=str(ROOT), capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"libcosim failed on {ssp.name}: {proc.stderr.strip()[-500:]}")
+        return float(np.load(out)["wall_time"])
 
 
-def _monolithic(name: str, stop: float, build_dir: Path) -> float | None:
-    if name not in ("pendulum-ffb", "pendulum-fb"):
-        return None
-    from benchmarks.monolithic import run_pendulum
-    from orchestrator.cli import ensure_design
+# ---------------------------------------------------------------------- 1. no-op pair
+def _raw_fmi_loop(fmu_dir: Path, n: int, h: float) -> float:
+    """Two NoOp instances, the FMI calls a Gauss-Seidel master must make, nothing else."""
+    from orchestrator.fmu import FmuInstance, load_image
+
+    img = load_image(fmu_dir / "NoOp.fmu")
+    insts = [FmuInstance(f"raw{i}", img) for i in range(2)]
+    for inst in insts:
+        inst.instantiate()
+        inst.setup_experiment(0.0, None)
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+    vr_x = (ctypes.c_uint * 1)(img.variable("x", "bench").valueReference)
+    vr_y = (ctypes.c_uint * 1)(img.variable("y", "bench").valueReference)
+    buf = (ctypes.c_double * 1)()
+    f = [i._fmu._functions for i in insts]
+    comps = [i._fmu.component for i in insts]
+    set_, step_, get_ = [ff["fmi2SetReal"] for ff in f], [ff["fmi2DoStep"] for ff in f], [ff["fmi2GetReal"] for ff in f]
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        for j in (0, 1):
+            set_[j](comps[j], vr_x, 1, buf)
+            step_[j](comps[j], t, h, 1)
+            get_[j](comps[j], vr_y, 1, buf)
+    wall = time.perf_counter() - t0
+    for inst in insts:
+        inst.terminate()
+        inst.free()
+    return wall
+
+
+def _fmpy_naive_loop(fmu_dir: Path, n: int, h: float) -> float:
+    """The same with fmpy's high-level calls and Python lists."""
+    from orchestrator.fmu import FmuInstance, load_image
+
+    img = load_image(fmu_dir / "NoOp.fmu")
+    insts = [FmuInstance(f"naive{i}", img) for i in range(2)]
+    for inst in insts:
+        inst.instantiate()
+        inst.setup_experiment(0.0, None)
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+    vx, vy = img.variable("x", "bench").valueReference, img.variable("y", "bench").valueReference
+    fm = [i._fmu for i in insts]
+    y = [0.0]
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        for j in (0, 1):
+            fm[j].setReal([vx], y)
+            fm[j].doStep(t, h)
+            y = fm[j].getReal([vy])
+    wall = time.perf_counter() - t0
+    for inst in insts:
+        inst.terminate()
+        inst.free()
+    return wall
+
+
+def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float]:
+    """Microseconds per FMU step of each way of running the no-op pair (medians)."""
+    from benchmarks.noop import build_noop, noop_system
+    from orchestrator.cli import ensure_built
+    from orchestrator.ssp import write_ssp
     from orchestrator.structure import load_system
 
-    system = load_system(name)
-    rec = ensure_design(system, build_dir)
-    ov = {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
-    t0 = time.perf_counter()
-    run_pendulum(system, ov, n_steps=round(stop / system.step_size))
-    return time.perf_counter() - t0
+    ensure_built(build_dir / "fmus")
+    fmu_dir = build_noop(build_dir)
+    h = 1e-3
+    system = load_system(noop_system(build_dir, stop=n * h, step=h))
+    ssp = build_dir / "bench" / "noop-pair.ssp"
+    write_ssp(system, {"NoOp": fmu_dir / "NoOp.fmu"}, ssp)
+    fmu_steps = 2 * n
+    res: dict[str, list[float]] = {k: [] for k in ("raw FMI", "fmpy naive", "ours", "libcosim", "no FMI")}
+    for _ in range(repeat):
+        res["raw FMI"].append(_raw_fmi_loop(fmu_dir, n, h))
+        res["fmpy naive"].append(_fmpy_naive_loop(fmu_dir, n, h))
+        res["ours"].append(_ours(system, fmu_dir, {}, n * h)[0])
+        res["libcosim"].append(_libcosim(ssp, n * h))
+        res["no FMI"].append(_direct(system, fmu_dir, {}, n * h))
+    return {k: 1e6 * statistics.median(v) / fmu_steps for k, v in res.items()}
+
+
+# ---------------------------------------------------------------------- 3. memory
+def _memory_child(steps: int, build_dir: Path) -> None:
+    import resource
+
+    from benchmarks.noop import build_noop, noop_system
+    from orchestrator.execution import Execution
+    from orchestrator.observer import Recorder
+    from orchestrator.structure import load_system
+
+    fmu_dir = build_noop(build_dir)
+    h = 1e-3
+    system = load_system(noop_system(build_dir, stop=steps * h, step=h, decimation=100, record=True))
+    with tempfile.TemporaryDirectory() as d:
+        ex = Execution(system, fmu_dir)
+        ex.add_observer(Recorder(system.record, 100, Path(d) / "results.csv", keep=False))
+        ex.run()
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        size = (Path(d) / "results.csv").stat().st_size
+    print(json.dumps({"steps": steps, "peak_rss_mb": rss, "csv_bytes": size}))
+    sys.stdout.flush()
+    from orchestrator.fmu import exit_without_finalization
+
+    exit_without_finalization(0)
+
+
+def bench_memory(build_dir: Path, steps: list[int]) -> list[dict[str, float]]:
+    out = []
+    for n in steps:
+        proc = subprocess.run([sys.executable, "-m", "benchmarks", "--memory-child", str(n)], cwd=str(ROOT),
+                              capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"memory run of {n} steps failed: {proc.stderr.strip()[-500:]}")
+        out.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return out
+
+
+# ---------------------------------------------------------------------- main
+def _machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--systems", nargs="*", default=["pendulum-ffb", "pendulum-fb", "twolink-ffb", "coop-robots",
-                                                    "car-fuzzy-ekf"])
-    p.add_argument("--stop", type=float, default=2.0, help="simulated seconds per run")
+    p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
+    p.add_argument("--systems", nargs="*", help=f"scenarios (default: {', '.join(SCENARIOS)})")
+    p.add_argument("--stop", type=float, help="simulated seconds per run (default: per scenario, 1-2 s)")
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--no-noop", action="store_true", help="skip the no-op pair")
+    p.add_argument("--no-memory", action="store_true", help="skip the memory runs")
+    p.add_argument("--memory-steps", type=int, nargs="*", default=[100_000, 1_000_000])
+    p.add_argument("--json", help="also write the results to this JSON file")
+    p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
-    from orchestrator.cli import ensure_built, pack_systems
-
+    logging.basicConfig(level=logging.WARNING)
     build = ROOT / "build"
+    if a.memory_child:
+        _memory_child(a.memory_child, build)
+        return 0
+    from orchestrator.cli import ensure_built, pack_systems
+    from orchestrator.fmu import exit_without_finalization
+    from orchestrator.structure import load_system
+
     ensure_built(build / "fmus")
-    ssps = {s.stem: s for s in pack_systems(build, a.systems)}
-    print(f"{'system':16s} {'ours s':>8s} {'steps/s':>9s} {'RTF':>6s} {'us/FMU step':>11s} "
+    report: dict[str, object] = {"machine": _machine(), "repeat": a.repeat}
+    print(f"machine: {report['machine']}; medians of {a.repeat} repetitions")
+    if not a.no_noop:
+        noop = bench_noop(build, a.repeat)
+        report["noop"] = noop
+        overhead = noop["ours"] - noop["raw FMI"]
+        report["noop"]["overhead_us"] = overhead
+        print("\n1. two no-op FMUs, 20,000 steps: microseconds per FMU step")
+        for k, v in noop.items():
+            if k != "overhead_us":
+                print(f"   {k:12s} {v:8.2f}")
+        print(f"   orchestration overhead (ours - raw FMI): {overhead:.2f} us per FMU step "
+              f"(target <= {TARGETS['overhead_us']:g}); ours / libcosim {noop['ours'] / noop['libcosim']:.2f}")
+    names = a.systems or list(SCENARIOS)
+    ssps = {s.stem: s for s in pack_systems(build, names)}
+    print("\n2. scenarios (mono = same model classes, no FMI)")
+    print(f"   {'system':20s} {'sim s':>5s} {'ours s':>7s} {'steps/s':>8s} {'RTF':>6s} {'us/FMU step':>11s} "
           f"{'mono s':>7s} {'libcosim s':>10s} {'ours/mono':>9s} {'ours/libcosim':>13s}")
-    for name in a.systems:
+    rows = []
+    for name in names:
+        system = load_system(name)
+        stop = a.stop or SCENARIOS.get(name, 1.0)
+        ov = _design_overrides(system, build)
         ours, mono, lc = [], [], []
         for _ in range(a.repeat):
-            w, n, fs = _ours(ssps[name], build / "fmus", a.stop)
+            w, n, fs = _ours(system, build / "fmus", ov, stop)
             ours.append(w)
-            m = _monolithic(name, a.stop, build)
-            if m is not None:
-                mono.append(m)
-            lc.append(_libcosim(ssps[name], a.stop))
-        o = statistics.median(ours)
-        mo = statistics.median(mono) if mono else None
-        lo = statistics.median(lc)
-        print(f"{name:16s} {o:8.2f} {n / o:9.0f} {a.stop / o:6.2f} {1e6 * o / fs:11.1f} "
-              f"{(f'{mo:7.2f}' if mo else '      -')} {lo:10.2f} {(f'{o / mo:9.2f}' if mo else '        -')} "
-              f"{o / lo:13.2f}")
-    from orchestrator.fmu import exit_without_finalization
-
+            mono.append(_direct(system, build / "fmus", ov, stop))
+            lc.append(_libcosim(ssps[system.name], stop))
+        o, m, lo = statistics.median(ours), statistics.median(mono), statistics.median(lc)
+        row = {"system": name, "stop": stop, "ours_s": o, "steps_per_s": n / o, "rtf": stop / o,
+               "us_per_fmu_step": 1e6 * o / fs, "mono_s": m, "libcosim_s": lo, "ours/mono": o / m,
+               "ours/libcosim": o / lo}
+        rows.append(row)
+        print(f"   {name:20s} {stop:5g} {o:7.2f} {n / o:8.0f} {stop / o:6.2f} {1e6 * o / fs:11.1f} "
+              f"{m:7.2f} {lo:10.2f} {o / m:9.2f} {o / lo:13.2f}")
+        sys.stdout.flush()
+    report["scenarios"] = rows
+    if rows:
+        worst_m = max(r["ours/mono"] for r in rows)
+        worst_l = max(r["ours/libcosim"] for r in rows)
+        cars = [r for r in rows if r["system"].startswith("car-") and r["system"] != "car-linear-ekf"]
+        print(f"   worst ours/mono {worst_m:.2f} (target <= {TARGETS['ours/mono']:g}); worst ours/libcosim "
+              f"{worst_l:.2f} (target <= {TARGETS['ours/libcosim']:g})"
+              + (f"; slowest car case {min(r['rtf'] for r in cars):.2f} x real time "
+                 f"(target >= {TARGETS['car_rtf']:g})" if cars else ""))
+    if not a.no_memory:
+        mem = bench_memory(build, a.memory_steps)
+        report["memory"] = mem
+        print("\n3. memory, no-op pair with every 100th step recorded (fresh process each)")
+        for r in mem:
+            print(f"   {r['steps']:>9d} steps: peak RSS {r['peak_rss_mb']:.1f} MB, CSV {r['csv_bytes'] / 1e6:.2f} MB")
+        if len(mem) > 1:
+            print(f"   peak RSS ratio {mem[-1]['peak_rss_mb'] / mem[0]['peak_rss_mb']:.3f} for "
+                  f"{mem[-1]['steps'] / mem[0]['steps']:g} x the steps")
+    if a.json:
+        Path(a.json).write_text(json.dumps(report, indent=2) + "\n")
     sys.stdout.flush()
     exit_without_finalization(0)
     return 0

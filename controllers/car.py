@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -73,28 +74,44 @@ class FuzzyGainScheduler:
     def universe(self) -> np.ndarray:
         return np.linspace(0.0, 10.0, self.n_points)
 
+    @cached_property
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Rule index arrays, output-label masks (3 outputs, 3 labels, 45) and the sampled
+        output sets (3, n_points); computed once per scheduler."""
+        ix = np.array([list(_EX).index(r[0]) for r in RULES])
+        iy = np.array([list(_EX).index(r[1]) for r in RULES])
+        ip = np.array([list(_EF).index(r[2]) for r in RULES])
+        labels = list(_OUT)
+        masks = np.array([[[r[3 + j] == lab for r in RULES] for lab in labels] for j in range(3)])
+        out_mf = np.array([gbell(self.universe, self.a_out, self.b, _OUT[lab]) for lab in labels])
+        return ix, iy, ip, masks, out_mf, self.universe
+
+    def _bell(self, x: float, a: float, c: float) -> float:
+        return 1.0 / (1.0 + abs((x - c) / a) ** (2.0 * self.b))
+
     def firing(self, ex: float, ey: float, ephi: float) -> np.ndarray:
         """Rule strengths (45,) with AND = min."""
         x = min(abs(ex), 2.0)
         y = min(abs(ey), 2.0)
         f = min(abs(ephi), TWO_PI)
-        mx = {k: float(gbell(x, self.a_e, self.b, c)) for k, c in _EX.items()}
-        my = {k: float(gbell(y, self.a_e, self.b, c)) for k, c in _EX.items()}
-        mf = {k: float(gbell(f, self.a_phi, self.b, c)) for k, c in _EF.items()}
-        return np.array([min(mx[r[0]], my[r[1]], mf[r[2]]) for r in RULES])
+        ix, iy, ip = self._tables[:3]
+        mx = np.array([self._bell(x, self.a_e, c) for c in _EX.values()])
+        my = np.array([self._bell(y, self.a_e, c) for c in _EX.values()])
+        mf = np.array([self._bell(f, self.a_phi, c) for c in _EF.values()])
+        return np.minimum(np.minimum(mx[ix], my[iy]), mf[ip])
 
     def gains(self, ex: float, ey: float, ephi: float) -> np.ndarray:
-        """``(kx, ky, kf)``: min implication, max aggregation, centroid defuzzification."""
+        """``(kx, ky, kf)``: min implication, max aggregation, centroid defuzzification.
+
+        The aggregation ``max_r min(w_r, mu_{L(r)}(z))`` is taken as
+        ``max_L min(max_{r: L(r) = L} w_r, mu_L(z))`` over the three output labels
+        (min is monotone, so both are equal exactly).
+        """
         w = self.firing(ex, ey, ephi)
-        z = self.universe
-        out_mf = {k: gbell(z, self.a_out, self.b, c) for k, c in _OUT.items()}
-        gains = np.zeros(3)
-        for j in range(3):
-            agg = np.zeros_like(z)
-            for wr, r in zip(w, RULES, strict=True):
-                agg = np.maximum(agg, np.minimum(wr, out_mf[r[3 + j]]))
-            gains[j] = centroid(z, agg)
-        return gains
+        masks, out_mf, z = self._tables[3:]
+        strength = np.max(np.where(masks, w, 0.0), axis=2)  # (3 outputs, 3 labels)
+        agg = np.max(np.minimum(strength[:, :, None], out_mf[None, :, :]), axis=1)  # (3, n_points)
+        return np.array([centroid(z, agg[j]) for j in range(3)])
 
 
 def centroid(z: np.ndarray, mu: np.ndarray) -> float:
@@ -172,21 +189,32 @@ class BacksteppingTorque:
 
     def torque(self, eta: np.ndarray, eta_c: np.ndarray, eta_c_dot: np.ndarray, e: np.ndarray,
                ky: float) -> np.ndarray:
-        """Torques (56) (2,), and the signals the adaptation needs."""
-        if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(eta_c))):
+        """Torques (56) (2,); keeps the signals the adaptation needs.
+
+        Written on floats (the law runs at 10 kHz; the 2x3 regressor products are
+        cheaper unrolled than as numpy calls); :meth:`regressor` gives ``Y`` itself.
+        """
+        er, el = float(eta[0]), float(eta[1])
+        cr, cl = float(eta_c[0]), float(eta_c[1])
+        if not all(math.isfinite(v) for v in (er, el, cr, cl)):
             raise ControllerError("wheel speeds or commands are not finite")
-        eta_t = eta - eta_c
-        Y = self.regressor(eta, eta_c, eta_c_dot)
-        ky = max(ky, 1e-9)
-        g1 = np.array([-e[0], -math.sin(e[2]) / ky])  # (dV1/dq) S1 / theta-weighted rows
-        g2 = np.array([-e[0], math.sin(e[2]) / ky])
-        feedback = np.array([g1 @ self.theta, g2 @ self.theta])
-        self._last = (eta_t, Y, g1, g2)
-        return -self.Kd * eta_t + Y @ self.p - feedback
+        dr, dl = float(eta_c_dot[0]), float(eta_c_dot[1])
+        tr, tl = er - cr, el - cl
+        w = er - el
+        p1, p2, p3 = (float(v) for v in self.p)
+        t1, t2 = (float(v) for v in self.theta)
+        ex = float(e[0])
+        sk = math.sin(float(e[2])) / max(ky, 1e-9)
+        # Y = [[dr, dl, w cl], [dl, dr, -w cr]]; g1 = [-ex, -sk], g2 = [-ex, sk]
+        self._last = (tr, tl, dr, dl, w * cl, -w * cr, ex, sk)
+        return np.array([-self.Kd * tr + dr * p1 + dl * p2 + w * cl * p3 - (-ex * t1 - sk * t2),
+                         -self.Kd * tl + dl * p1 + dr * p2 - w * cr * p3 - (-ex * t1 + sk * t2)])
 
     def adapt(self, h: float) -> None:
+        """Euler step of ``p_hat' = -C Y^T eta~`` and ``theta' = L (g1 eta~1 + g2 eta~2)``."""
         if not self.adapt_on or not hasattr(self, "_last"):
             return
-        eta_t, Y, g1, g2 = self._last
-        self.p = self.p - h * self.C * (Y.T @ eta_t)
-        self.theta = self.theta + h * self.L * (g1 * eta_t[0] + g2 * eta_t[1])
+        tr, tl, dr, dl, y13, y23, ex, sk = self._last
+        c, lg = h * self.C, h * self.L
+        self.p = self.p - c * np.array([dr * tr + dl * tl, dl * tr + dr * tl, y13 * tr + y23 * tl])
+        self.theta = self.theta + lg * np.array([-ex * tr - ex * tl, -sk * tr + sk * tl])

@@ -6,6 +6,12 @@ and ``chi = [-w T, u sin(wT)/w, u (cos wT - 1)/w]`` (``w -> 0`` limit ``[0, u T,
 w from the encoders; measurement ``z = (x, y, phi) = g(xi)`` with the Jacobian H of §3.6.
 Prediction ``xi = A xi + chi``, ``F = A P A^T + Q``; update with gain ``K = F H^T (H F H^T + R)^-1``
 (filterpy's ``ExtendedKalmanFilter``; the angle residual is wrapped to (-pi, pi]).
+
+:class:`ChainedEKF` is the same filter written out on 3x3 arrays (same equations,
+Joseph-form covariance update as filterpy; equal to rounding, tested): filterpy's
+``update`` deep-copies the measurement and inverts through ``scipy.linalg`` on every
+call, about 75 microseconds per step, which at the paper's 10 kHz rate cost more
+than the whole rest of the car loop. The CarEKF FMU uses it unless told otherwise.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import math
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-__all__ = ["CarEKF", "to_chained", "from_chained", "measurement", "measurement_jacobian", "transition"]
+__all__ = ["CarEKF", "ChainedEKF", "to_chained", "from_chained", "measurement", "measurement_jacobian", "transition"]
 
 
 def to_chained(q: np.ndarray) -> np.ndarray:
@@ -85,9 +91,68 @@ class CarEKF:
     def pose(self) -> np.ndarray:
         return from_chained(self.kf.x.ravel())
 
+    @property
+    def x(self) -> np.ndarray:
+        """Chained-form estimate (3,)."""
+        return self.kf.x.ravel()
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance (3, 3)."""
+        return self.kf.P
+
     def get_state(self) -> dict[str, np.ndarray]:
         return {"x": self.kf.x.copy(), "P": self.kf.P.copy()}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         self.kf.x = np.array(state["x"], dtype=float).reshape(3, 1)
         self.kf.P = np.array(state["P"], dtype=float)
+
+
+def _inv3(S: np.ndarray) -> np.ndarray:
+    """Inverse of a 3x3 matrix by cofactors (``np.linalg.inv``'s LAPACK call costs more
+    than the whole filter step at this size)."""
+    (a, b, c), (d, e, f), (g, h, i) = S.tolist()
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    if not (det != 0.0 and math.isfinite(det)):
+        raise np.linalg.LinAlgError(f"innovation covariance is singular (det = {det})")
+    r = 1.0 / det
+    return np.array([[A * r, (c * h - b * i) * r, (b * f - c * e) * r],
+                     [B * r, (a * i - c * g) * r, (c * d - a * f) * r],
+                     [C * r, (b * g - a * h) * r, (a * e - b * d) * r]])
+
+
+class ChainedEKF:
+    """:class:`CarEKF` without filterpy's per-call overhead (same interface and equations)."""
+
+    def __init__(self, q0: np.ndarray, F0: np.ndarray, Q: np.ndarray, R: np.ndarray) -> None:
+        self.x = to_chained(np.asarray(q0, dtype=float))
+        self.P = np.array(F0, dtype=float)
+        self.Q = np.array(Q, dtype=float)
+        self.R = np.array(R, dtype=float)
+        self._I = np.eye(3)
+
+    def step(self, u: float, w: float, T: float, z: np.ndarray) -> np.ndarray:
+        """Predict over ``T`` with encoder speeds ``u, w``, update with ``z = (x, y, phi)``; return q_hat."""
+        A, chi = transition(u, w, T)
+        x = A @ self.x + chi
+        P = A @ self.P @ A.T + self.Q
+        H = measurement_jacobian(x)
+        PHT = P @ H.T
+        K = PHT @ _inv3(H @ PHT + self.R)
+        y = _residual(z, measurement(x))
+        self.x = x + K @ y
+        I_KH = self._I - K @ H
+        self.P = I_KH @ P @ I_KH.T + K @ self.R @ K.T
+        return self.pose()
+
+    def pose(self) -> np.ndarray:
+        return from_chained(self.x)
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"x": self.x.reshape(3, 1).copy(), "P": self.P.copy()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.x = np.array(state["x"], dtype=float).ravel()
+        self.P = np.array(state["P"], dtype=float)

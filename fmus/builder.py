@@ -36,6 +36,7 @@ import inspect
 import io
 import json
 import logging
+import os
 import re
 import uuid
 import zipfile
@@ -412,7 +413,7 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildRes
     )
     runtime = Path(pythonfmu.__file__).resolve().parent
     binaries = runtime / "resources" / "binaries"
-    tmp = target.with_suffix(".fmu.part")
+    tmp = target.with_suffix(f".fmu.{os.getpid()}.part")  # concurrent builders never share a file
     with zipfile.ZipFile(tmp, "w") as zf:
         _write(zf, "modelDescription.xml", xml)
         for lib in sorted(binaries.rglob("*")):

@@ -112,11 +112,14 @@ def run_system(
     init_tolerance: float | None = None,
     record_decimation: int | None = None,
     metrics: list[MetricSpec] | None = None,
+    build: bool = True,
 ) -> dict[str, Any]:
     """Build if needed, design if needed, run a system, write results; return ``run.json``.
 
     ``record_decimation`` replaces the system's (record every n-th base step);
     ``metrics`` are added to the system's declared metrics (same name: replaced).
+    ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
+    builds once; a long-lived worker must not rebuild from modules it imported earlier).
 
     Raises
     ------
@@ -128,7 +131,8 @@ def run_system(
     build_dir = build_dir or ROOT / "build"
     fmu_dir = build_dir / "fmus"
     out_dir = out_dir or ROOT / "runs" / system.name
-    ensure_built(fmu_dir)
+    if build:
+        ensure_built(fmu_dir)
     overrides: dict[str, float] = {}
     design_record = None
     if system.design:
@@ -445,7 +449,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else ROOT / "runs" / "sweeps" / "-".join(
         load_system(s).name for s in spec.systems)
     meta = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                     build_dir=Path(args.build_dir), resume=args.resume, progress=not args.no_progress)
+                     build_dir=Path(args.build_dir), resume=args.resume, retry_failed=args.retry_failed,
+                     progress=not args.no_progress)
     c = meta["cluster"]
     print(f"sweep {meta['digest']}: {meta['rows']} runs ({meta['ok']} ok, {meta['failed']} failed), "
           f"wall time {meta['wall_time_s']:.1f} s"
@@ -539,6 +544,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="local cluster size (default: one per core)")
     sw.add_argument("--out", help="output folder (default runs/sweeps/<systems>)")
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in OUT")
+    sw.add_argument("--retry-failed", action="store_true", help="with --resume: run the failed rows again")
     sw.add_argument("--no-progress", action="store_true")
     sw.add_argument("--build-dir", default=str(ROOT / "build"))
     sw.set_defaults(func=_cmd_sweep)

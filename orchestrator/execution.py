@@ -79,8 +79,11 @@ class _Comp:
     decimation: int
     inputs: RealPort | None = None
     input_links: list[_Link] = field(default_factory=list)
-    outputs: RealPort | None = None
+    outputs: RealPort | None = None  # outputs feeding a connection: read after every step
     out_slots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    cold: RealPort | None = None  # the other outputs: read when someone looks (values, get)
+    cold_slots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    stale: bool = False
     feedthrough: bool = False
     src_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -272,7 +275,7 @@ class Execution:
         self._comps: dict[str, _Comp] = {}
         self.order: list[str] = []
         self.slot_names: list[str] = []
-        self.values = np.zeros(0)
+        self._values = np.zeros(0)
         self._started = False
         self._closed = False
 
@@ -348,14 +351,19 @@ class Execution:
                     slot_names.append(f"{name}.{v.name}")
         self.slot_names = slot_names
         self._slot_index = {n: i for i, n in enumerate(slot_names)}
-        self.values = np.zeros(len(slot_names))
+        self._values = np.zeros(len(slot_names))
         for name, comp in sys_.components.items():
             inst = FmuInstance(name, images[name])
             self._comps[name] = _Comp(name, inst, comp.decimation, feedthrough=feed[name])
+        sources = {x.source for x in sys_.connections}
         for name, c in self._comps.items():
             outs = [s.partition(".")[2] for s in slot_names if s.partition(".")[0] == name]
-            c.outputs = c.inst.make_real_port(outs, f"component {name}")
-            c.out_slots = np.array([self._slot_index[f"{name}.{o}"] for o in outs], dtype=int)
+            hot = [o for o in outs if f"{name}.{o}" in sources]
+            cold = [o for o in outs if f"{name}.{o}" not in sources]
+            c.outputs = c.inst.make_real_port(hot, f"component {name}")
+            c.out_slots = np.array([self._slot_index[f"{name}.{o}"] for o in hot], dtype=int)
+            c.cold = c.inst.make_real_port(cold, f"component {name}")
+            c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
             links = [x for x in sys_.connections if x.target_instance == name]
             c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
@@ -383,17 +391,17 @@ class Execution:
         # algebraic loop, Gauss-Seidel sweeps until the outputs change by <= tolerance
         init_order, _ = schedule_order(sys_, images, break_loops=loops)
         for it in range(self.max_init_iterations if loops else 1):
-            before = self.values.copy()
+            before = self._values.copy()
             for name in init_order:
                 c = self._comps[name]
-                self._write_inputs(c, self.values)
+                self._write_inputs(c, self._values)
                 self._read_outputs(c)
             self.init_iterations = it + 1
-            if loops and it > 0 and np.max(np.abs(self.values - before), initial=0.0) <= self.init_tolerance:
+            if loops and it > 0 and np.max(np.abs(self._values - before), initial=0.0) <= self.init_tolerance:
                 break
         else:
             if loops:
-                change = float(np.max(np.abs(self.values - before), initial=0.0))
+                change = float(np.max(np.abs(self._values - before), initial=0.0))
                 raise AlgebraicLoopError(
                     self._loop_vars or list(self.slot_names),
                     hint=f"initialization did not converge in {self.max_init_iterations} "
@@ -403,6 +411,7 @@ class Execution:
             self._comps[name].inst.exit_initialization_mode()
         for name in init_order:
             self._read_outputs(self._comps[name])
+        self.sync()
         self._started = True
         for m in self.manipulators:
             m.start(self)
@@ -477,7 +486,24 @@ class Execution:
 
     def _read_outputs(self, c: _Comp) -> None:
         if c.outputs is not None and c.outputs.n:
-            self.values[c.out_slots] = c.outputs.read()
+            self._values[c.out_slots] = c.outputs.read()
+        c.stale = c.cold is not None and c.cold.n > 0
+
+    def sync(self) -> None:
+        """Read the outputs no connection uses (recorded, metrics) of the components that
+        stepped since the last look; :attr:`values` and :meth:`get` call it."""
+        if self._closed:
+            return  # the instances are gone; close() synced what it could
+        for c in self._comps.values():
+            if c.stale:
+                self._values[c.cold_slots] = c.cold.read()
+                c.stale = False
+
+    @property
+    def values(self) -> np.ndarray:
+        """Current value of every Real output, in :attr:`slot_names` order (n_slots,)."""
+        self.sync()
+        return self._values
 
     def step(self) -> None:
         """Advance one base step."""
@@ -491,7 +517,7 @@ class Execution:
         t = self.t_ns / NS
         due = [self._comps[name] for name in self.order if n % self._comps[name].decimation == 0]
         if self.algorithm == "jacobi":
-            snapshot = self.values.copy()
+            snapshot = self._values.copy()
             for c in due:
                 self._write_inputs(c, snapshot)
             for c in due:
@@ -500,7 +526,7 @@ class Execution:
                 self._read_outputs(c)
         else:
             for c in due:
-                self._write_inputs(c, self.values)
+                self._write_inputs(c, self._values)
                 c.inst.do_step(t, c.decimation * self.h_ns / NS)
                 self._read_outputs(c)
         self.step_index += 1
@@ -557,7 +583,9 @@ class Execution:
             c.inst.set_state(state.fmu_states[n])
         self.t_ns = state.t_ns
         self.step_index = state.step_index
-        self.values[:] = state.values
+        self._values[:] = state.values
+        for c in self._comps.values():
+            c.stale = False
 
     def free_state(self, state: SystemState) -> None:
         """Release a saved state (``fmi2FreeFMUstate``)."""
@@ -589,6 +617,13 @@ class Execution:
         """Terminate and free every instance and remove the extracted FMUs."""
         if self._closed:
             return
+        for c in self._comps.values():  # final values of the outputs no connection reads
+            if c.stale and not c.inst.fatal:
+                try:
+                    self._values[c.cold_slots] = c.cold.read()
+                    c.stale = False
+                except FMUError as exc:
+                    logger.debug("%s: final outputs not read: %s", c.name, exc)
         self._closed = True
         for c in self._comps.values():
             try:

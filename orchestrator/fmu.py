@@ -15,6 +15,7 @@ import tempfile
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from fmpy import read_model_description
@@ -198,6 +199,7 @@ class FmuInstance:
             instanceName=name,
         )
         self._callbacks = _callbacks()
+        self._do_step_fn = self._raw("fmi2DoStep")
         self.fatal = False
         self._instantiated = False
         self._terminated = False
@@ -244,9 +246,30 @@ class FmuInstance:
     def exit_initialization_mode(self) -> None:
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
 
+    def _raw(self, function: str) -> Any:
+        """The ctypes function itself (argument types set by fmpy), for the per-step calls:
+        fmpy's Python wrapper around each call costs more than a trivial FMU's step."""
+        return self._fmu._functions[function]
+
+    def _raw_call(self, function: str, fn: Any, *args: Any) -> None:
+        """Call a per-step FMI function directly; statuses as :meth:`_call` (fmpy's rule:
+        anything above fmi2Warning raises)."""
+        if self.fatal:
+            raise FMUError(self.name, function, 4, self.time,
+                           [*self.log, "[FATAL] the instance is unusable after an earlier fatal status"])
+        try:
+            status = fn(*args)
+        except OSError as exc:  # an access violation inside the FMU
+            self.fatal = True
+            raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
+        if status > 1:
+            if status >= 4:
+                self.fatal = True
+            raise FMUError(self.name, function, status, self.time, self.log)
+
     def do_step(self, t: float, h: float) -> None:
         self.time = t
-        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1)
+        self._raw_call("fmi2DoStep", self._do_step_fn, self._fmu.component, t, h, 1)
 
     def reset(self) -> None:
         """``fmi2Reset``: back to the state after instantiation."""
@@ -314,12 +337,14 @@ class RealPort:
         self._vr = (ctypes.c_uint * self.n)(*vrs)
         self._buf = (ctypes.c_double * self.n)()
         self.values = np.frombuffer(self._buf, dtype=np.float64) if self.n else np.zeros(0)
+        self._get = inst._raw("fmi2GetReal")
+        self._set = inst._raw("fmi2SetReal")
 
     def read(self) -> np.ndarray:
         """Get the values (``fmi2GetReal``) into :attr:`values` (a view, no copy)."""
         if self.n:
-            f = self.inst._fmu
-            self.inst._call("fmi2GetReal", f.fmi2GetReal, f.component, self._vr, self.n, self._buf)
+            inst = self.inst
+            inst._raw_call("fmi2GetReal", self._get, inst._fmu.component, self._vr, self.n, self._buf)
         return self.values
 
     def write(self, values: np.ndarray | None = None) -> None:
@@ -327,5 +352,5 @@ class RealPort:
         if self.n:
             if values is not None:
                 self.values[:] = values
-            f = self.inst._fmu
-            self.inst._call("fmi2SetReal", f.fmi2SetReal, f.component, self._vr, self.n, self._buf)
+            inst = self.inst
+            inst._raw_call("fmi2SetReal", self._set, inst._fmu.component, self._vr, self.n, self._buf)

@@ -456,7 +456,8 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
             metric_specs = [MetricSpec(**m) for m in task.get("metrics", ())]
             info = run_system(task["system"], out_dir=run_dir, stop=task.get("stop"), progress=False,
                               sets=dict(task["sets"]), build_dir=Path(task["build_dir"]),
-                              record_decimation=task.get("record_decimation"), metrics=metric_specs)
+                              record_decimation=task.get("record_decimation"), metrics=metric_specs,
+                              build=False)
             metrics = {k: m["value"] for k, m in info["metrics"].items()}
         except (OrchestratorError, ConfigurationError) as exc:
             status, error = "failed", str(exc) or type(exc).__name__
@@ -631,6 +632,7 @@ def run_sweep(
     workers: int | None = None,
     build_dir: Path | None = None,
     resume: bool = False,
+    retry_failed: bool = False,
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
@@ -649,6 +651,8 @@ def run_sweep(
     resume
         Keep the rows already in ``out_dir`` (same specification required) and run
         only the missing ones.
+    retry_failed
+        With ``resume``: run the failed rows again too.
     on_row
         Called in the driver with each row as it arrives (after it is on disk).
 
@@ -681,7 +685,8 @@ def run_sweep(
         if previous.get("digest") != digest:
             raise SweepError(f"--resume: {out_dir} holds a different sweep (specification {previous.get('digest')}, "
                              f"this one {digest}); give the same options or another --out")
-        done = {k: v for k, v in _read_rows(rows_path).items() if k < len(runs)}
+        done = {k: v for k, v in _read_rows(rows_path).items()
+                if k < len(runs) and not (retry_failed and v["status"] != "ok")}
     else:
         rows_path.unlink(missing_ok=True)
         for stale in ("results.parquet", "results.csv", "summary.png"):
@@ -724,8 +729,8 @@ def run_sweep(
                                "seed": task["seed"], **task["params"], "status": "failed",
                                "error": f"{type(exc).__name__}: {exc}", "wall_time_s": None, "worker": None,
                                "worker_peak_rss_mb": None}
-                    if row["run"] in rows:  # delivered once by Dask; guard the table anyway
-                        continue
+                    if row["run"] in rows and rows[row["run"]]["status"] == "ok":
+                        continue  # delivered once by Dask; guard the table anyway
                     rows[row["run"]] = row
                     journal.write(json.dumps(row) + "\n")
                     journal.flush()

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.car_ekf import CarEKF
-from fmus.common.slave import FmuStepError, FuzzySlave, positive
+from controllers.car_ekf import CarEKF, ChainedEKF
+from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, positive
 
 __all__ = ["CarEKFSlave"]
 
@@ -28,6 +28,9 @@ class CarEKFSlave(FuzzySlave):
         self.parameter("q_noise", 0.1, "1", "process noise Q = q I", check=positive)
         self.parameter("r_noise", 3e-5, "1", "measurement noise R = r I", check=positive)
         self.parameter("pose0", np.array([-3.0, 2.0, 5.68]), "1", "initial estimate")
+        self.parameter("use_filterpy", 0, None, "1: filterpy's ExtendedKalmanFilter; 0: the same equations "
+                       "written out (equal to rounding, several times faster)", kind="Integer",
+                       check=integer_range(0, 1))
         self.input("z", np.array([-3.0, 2.0, 5.68]), "1", "measured x, y (m), phi (rad)")
         self.input("u_meas", 0.0, "m/s", "encoder linear speed")
         self.input("w_meas", 0.0, "rad/s", "encoder angular speed")
@@ -38,15 +41,17 @@ class CarEKFSlave(FuzzySlave):
         self.output("xi_hat", np.zeros(3), "1", "chained-form estimate xi", depends_on=deps)
 
     def setup(self) -> None:
-        self.ekf = CarEKF(np.array(self.pose0), np.diag(np.array(self.F0)), self.q_noise * np.eye(3),
+        cls = CarEKF if self.use_filterpy else ChainedEKF
+        self.ekf = cls(np.array(self.pose0), np.diag(np.array(self.F0)), self.q_noise * np.eye(3),
                           self.r_noise * np.eye(3))
         self._u, self._w = float(self.u_meas), float(self.w_meas)
 
     def compute_outputs(self) -> None:
         self.pose_hat[:] = self.ekf.pose()
-        self.P_diag[:] = np.diag(self.ekf.kf.P)
-        self.P[:] = self.ekf.kf.P
-        self.xi_hat[:] = self.ekf.kf.x.ravel()
+        P = self.ekf.P
+        self.P_diag[:] = np.diag(P)
+        self.P[:] = P
+        self.xi_hat[:] = self.ekf.x.ravel()
 
     def step(self, t: float, h: float) -> None:
         try:

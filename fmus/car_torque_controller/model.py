@@ -75,4 +75,4 @@ class CarTorqueControllerSlave(FuzzySlave):
         self.prev_eta_c = np.array(state["prev"])
         self.eta_c_dot = np.array(state["dot"])
         if state["last"] is not None:
-            self.law._last = tuple(np.array(v) for v in state["last"])
+            self.law._last = tuple(float(v) for v in state["last"])

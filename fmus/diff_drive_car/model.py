@@ -7,9 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.integrate import rk4_integrate
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, positive
-from fmus.diff_drive_car.dynamics import CarParams, rhs
+from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, integer_range, positive
+from fmus.diff_drive_car.dynamics import CarIntegrator, CarParams
 
 __all__ = ["DiffDriveCarSlave"]
 
@@ -49,6 +48,10 @@ class DiffDriveCarSlave(FuzzySlave):
 
     def setup(self) -> None:
         self.params = self._params()
+        try:
+            self.integrator = CarIntegrator(self.params)
+        except ValueError as exc:
+            raise FmuParameterError(str(exc)) from None
         self.x = np.concatenate([np.array(self.pose0, dtype=float), np.array(self.eta0, dtype=float)])
 
     def compute_outputs(self) -> None:
@@ -56,9 +59,8 @@ class DiffDriveCarSlave(FuzzySlave):
         self.eta[:] = self.x[3:]
 
     def step(self, t: float, h: float) -> None:
-        u = np.array([self.tau[0], self.tau[1], self.slip])
-        a = self.params
-        x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, a), t, self.x, u, h, self.n_substeps)
+        x = self.integrator.integrate(self.x, float(self.tau[0]), float(self.tau[1]), float(self.slip), h,
+                                      self.n_substeps)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[3:])) > 1e4:
             raise FmuStepError(f"car diverged: wheel speeds {x[3:]} rad/s; step rejected")
         self.x = x
@@ -69,4 +71,8 @@ class DiffDriveCarSlave(FuzzySlave):
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
         self.params = self._params()
+        try:
+            self.integrator = CarIntegrator(self.params)
+        except ValueError as exc:
+            raise FmuParameterError(str(exc)) from None
         self.x = np.array(state["x"], dtype=float)

@@ -1,0 +1,118 @@
+"""The monolithic limit of any scenario: the same model classes in one process, no FMI.
+
+:func:`run_direct` instantiates each component's slave class (``fmus/<folder>/model.py``)
+directly, sets its parameters, and steps the system with the orchestrator's own
+schedule (Gauss-Seidel order from :func:`orchestrator.execution.schedule_order`,
+decimation, connection factors and offsets), calling the slaves' Python methods the
+way pythonfmu's C wrapper would, but without the C wrapper, the FMI calls and the
+master's ctypes buffers. What remains is the cost of the models themselves; the
+co-simulation's distance to it is the cost of FMI and orchestration. The trajectories
+equal the co-simulation's bit for bit (tested), so the comparison is like for like.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DirectRun", "run_direct"]
+
+
+class DirectRun:
+    """A system assembled from slave instances; :meth:`run` steps it to the stop time."""
+
+    def __init__(self, system: Any, fmu_dir: Path, overrides: dict[str, float] | None = None,
+                 stop: float | None = None) -> None:
+        from benchmarks.noop.model import NoOpSlave
+        from fmus.builder import discover_sources
+        from orchestrator.execution import schedule_order
+        from orchestrator.fmu import load_image
+
+        classes = {s.name: s.cls for s in discover_sources()}
+        classes[NoOpSlave.fmu_name] = NoOpSlave
+        images = {n: load_image(Path(fmu_dir) / f"{c.fmu}.fmu") for n, c in system.components.items()}
+        self.order, _ = schedule_order(system, images)
+        self.system = system
+        self.h = system.step_size
+        self.n_steps = round((stop if stop is not None else system.stop_time) / self.h)
+        overrides = dict(overrides or {})
+        self.slaves: dict[str, Any] = {}
+        self.vr: dict[str, dict[str, int]] = {}
+        for name, comp in system.components.items():
+            sl = classes[comp.fmu](instance_name=name, resources=None, visible=False)
+            self.slaves[name] = sl
+            self.vr[name] = {m.name: m.vr for m in sl.meta}
+            params = dict(comp.parameters)
+            params.update({k.partition(".")[2]: v for k, v in overrides.items() if k.partition(".")[0] == name})
+            sl.setup_experiment(0.0)
+            sl.enter_initialization_mode()
+            if params:
+                sl.set_real([self.vr[name][k] for k in params], [float(v) for v in params.values()])
+        # wiring: the outputs each component feeds, and per target the (source, index, factor, offset)
+        self.out_vrs: dict[str, list[int]] = {n: [] for n in system.components}
+        for x in system.connections:
+            vr = self.vr[x.source_instance][x.source_variable]
+            if vr not in self.out_vrs[x.source_instance]:
+                self.out_vrs[x.source_instance].append(vr)
+        self.inputs: dict[str, tuple[list[int], list[tuple[str, int, float, float]]]] = {}
+        for name in system.components:
+            links = [x for x in system.connections if x.target_instance == name]
+            self.inputs[name] = ([self.vr[name][x.target_variable] for x in links],
+                                 [(x.source_instance,
+                                   self.out_vrs[x.source_instance].index(self.vr[x.source_instance][x.source_variable]),
+                                   x.factor, x.offset) for x in links])
+        self.decimation = {n: c.decimation for n, c in system.components.items()}
+        self.outputs: dict[str, list[float]] = {}
+
+    def _feed(self, name: str) -> None:
+        vrs, links = self.inputs[name]
+        if vrs:
+            out = self.outputs
+            self.slaves[name].set_real(vrs, [out[s][i] * f + o for s, i, f, o in links])
+
+    def _read(self, name: str) -> None:
+        if self.out_vrs[name]:
+            self.outputs[name] = self.slaves[name].get_real(self.out_vrs[name])
+
+    def run(self) -> float:
+        """Initialize (in schedule order) and step to the stop time; return the wall time, s."""
+        t0 = time.perf_counter()
+        # as the orchestrator: outputs start at 0, then each component in dependency order
+        self.outputs = {n: [0.0] * len(v) for n, v in self.out_vrs.items()}
+        for name in self.order:
+            self._feed(name)
+            self._read(name)
+        for name in self.order:
+            self.slaves[name].exit_initialization_mode()
+        for name in self.order:
+            self._read(name)
+        period = int(np.lcm.reduce(list(self.decimation.values())))
+        schedule = [[c for c in self.order if k % self.decimation[c] == 0] for k in range(period)]
+        h = self.h
+        for n in range(self.n_steps):
+            t = n * h
+            for name in schedule[n % period]:
+                self._feed(name)
+                sl = self.slaves[name]
+                if not sl.do_step(t, self.decimation[name] * h):
+                    raise RuntimeError(f"{name}: doStep failed at t = {t:g} s: "
+                                       f"{[m.msg for m in sl.log_queue[-3:]]}")
+                self._read(name)
+                if sl.log_queue:
+                    sl.log_queue.clear()
+        return time.perf_counter() - t0
+
+    def get(self, ref: str) -> float:
+        """Current value of ``instance.variable``."""
+        inst, _, var = ref.partition(".")
+        return float(self.slaves[inst].get_real([self.vr[inst][var]])[0])
+
+
+def run_direct(system: Any, fmu_dir: Path, overrides: dict[str, float] | None = None,
+               stop: float | None = None) -> tuple[float, DirectRun]:
+    """Build and run a :class:`DirectRun`; return its wall time (s) and the run."""
+    run = DirectRun(system, fmu_dir, overrides, stop)
+    return run.run(), run
