@@ -89,6 +89,7 @@ class _Comp:
     factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
     offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
     manipulated: bool = False
+    plain: bool = True  # every input connection has factor 1 and offset 0
     bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
     override: np.ndarray = field(default_factory=lambda: np.zeros(0))
     override_mask: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
@@ -369,6 +370,7 @@ class Execution:
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
             c.factors = np.array([x.factor for x in links])
             c.offsets = np.array([x.offset for x in links])
+            c.plain = bool(np.all(c.factors == 1.0) and np.all(c.offsets == 0.0))
         # lifecycle
         for c in self._comps.values():
             c.inst.instantiate()
@@ -412,6 +414,9 @@ class Execution:
         for name in init_order:
             self._read_outputs(self._comps[name])
         self.sync()
+        period = int(np.lcm.reduce([c.decimation for c in self._comps.values()]))
+        self._schedule = [[self._comps[name] for name in self.order if k % self._comps[name].decimation == 0]
+                          for k in range(period)]
         self._started = True
         for m in self.manipulators:
             m.start(self)
@@ -423,10 +428,13 @@ class Execution:
     # ------------------------------------------------------------------ stepping
     def _write_inputs(self, c: _Comp, source: np.ndarray) -> None:
         if c.inputs is not None and c.inputs.n:
-            v = source[c.src_idx] * c.factors + c.offsets
+            buf = c.inputs.values
+            np.take(source, c.src_idx, out=buf)  # straight into the ctypes buffer
+            if not c.plain:
+                buf *= c.factors
+                buf += c.offsets
             if c.manipulated:
-                v = np.where(c.override_mask, c.override, v) + c.bias
-            c.inputs.values[:] = v
+                buf[:] = np.where(c.override_mask, c.override, buf) + c.bias
             c.inputs.write()
 
     # ------------------------------------------------------------------ manipulation
@@ -454,6 +462,7 @@ class Execution:
         c.src_idx = np.append(c.src_idx, 0).astype(int)
         c.factors = np.append(c.factors, 0.0)
         c.offsets = np.append(c.offsets, start)
+        c.plain = False
         for arr in ("bias", "override"):
             setattr(c, arr, np.append(getattr(c, arr), 0.0) if getattr(c, arr).size else np.zeros(len(names)))
         c.override_mask = (np.append(c.override_mask, False) if c.override_mask.size
@@ -515,7 +524,7 @@ class Execution:
             m.before_step(self)
         n = self.step_index
         t = self.t_ns / NS
-        due = [self._comps[name] for name in self.order if n % self._comps[name].decimation == 0]
+        due = self._schedule[n % len(self._schedule)]
         if self.algorithm == "jacobi":
             snapshot = self._values.copy()
             for c in due:
