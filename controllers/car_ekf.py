@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 __all__ = ["CarEKF", "ChainedEKF", "to_chained", "from_chained", "measurement", "measurement_jacobian", "transition"]
 
@@ -70,6 +69,8 @@ class CarEKF:
     """The EKF of seed 002 on filterpy (see the module docstring)."""
 
     def __init__(self, q0: np.ndarray, F0: np.ndarray, Q: np.ndarray, R: np.ndarray) -> None:
+        from filterpy.kalman import ExtendedKalmanFilter  # imported on use: importing it costs 1.5 s
+
         self.kf = ExtendedKalmanFilter(dim_x=3, dim_z=3)
         self.kf.x = to_chained(np.asarray(q0, dtype=float)).reshape(3, 1)
         self.kf.P = np.array(F0, dtype=float)

@@ -1,4 +1,5 @@
-"""CarEKF FMU: the chained-form extended Kalman filter of seed 002 §3.6 (filterpy)."""
+"""CarEKF FMU: the chained-form extended Kalman filter of seed 002 §3.6 (filterpy, or the same
+equations written out: ``use_filterpy``)."""
 
 from __future__ import annotations
 
@@ -17,11 +18,12 @@ class CarEKFSlave(FuzzySlave):
 
     fmu_name = "CarEKF"
     fmu_description = (
-        "Extended Kalman filter of seed 002 in chained-form coordinates (filterpy): fuses encoder "
+        "Extended Kalman filter of seed 002 in chained-form coordinates (filterpy's equations): fuses encoder "
         "speeds, compass and position sensor; outputs the estimated pose and covariance diagonal"
     )
     default_stop = 20.0
     default_step = 1e-4
+    EXTRA_REQUIREMENTS = ("filterpy",)  # with use_filterpy = 1
 
     def declare(self) -> None:
         self.parameter("F0", np.array([0.9, 0.7, 0.7]), "1", "initial covariance diagonal F(0)", check=positive)

@@ -90,3 +90,19 @@ def test_ekf_nees_consistent_on_a_noisy_run(tmp_path: Path, fmu_dir: Path) -> No
         nees.append(float(e @ np.linalg.solve(P, e)))
     mean = float(np.mean(nees))
     assert 0.0 < mean < 7.81, mean
+
+
+def test_ekf_fmu_filterpy_and_written_out_filters_agree(tmp_path: Path, fmu_dir: Path) -> None:
+    """The CarEKF FMU with ``use_filterpy = 1`` (filterpy's ExtendedKalmanFilter) and 0 (the
+    same equations written out, the default) on the same seeded noisy chain."""
+    out = {}
+    for flag in (0, 1):
+        ex = _ekf_chain(tmp_path, fmu_dir, "seed: 5")
+        ex.overrides["ekf.use_filterpy"] = float(flag)
+        rec = Recorder(["ekf.pose_hat*", "ekf.P[*"])
+        ex.add_observer(rec)
+        ex.run()
+        out[flag] = rec.data.copy()
+    assert out[0].shape == out[1].shape and out[0].shape[0] > 1000
+    np.testing.assert_allclose(out[0], out[1], rtol=1e-8, atol=1e-12)
+    assert not np.array_equal(out[0], out[1])  # two implementations (rounding differs), not one twice
