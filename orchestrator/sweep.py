@@ -548,40 +548,44 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
     if not ok or not metric_names:
         return None
     systems = list(dict.fromkeys(r["system"] for r in rows))
-    ncol = len(spec.params) + 1
-    nrow = len(metric_names)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.6 * ncol + 1.0, 2.3 * nrow + 0.8), squeeze=False)
+    panels = len(spec.params) + 1  # one per swept parameter, then the distribution
+    ncol = min(6, panels)
+    per_metric = -(-panels // ncol)
+    nrow = len(metric_names) * per_metric
+    fig, grid = plt.subplots(nrow, ncol, figsize=(2.6 * ncol + 1.0, 2.3 * nrow + 0.8), squeeze=False)
+    for ax in grid.flat[:]:
+        ax.set_visible(False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, m in enumerate(metric_names):
+        axes = [grid[i * per_metric + k // ncol][k % ncol] for k in range(panels)]
         for j, p in enumerate(spec.params):
-            ax = axes[i][j]
+            ax = axes[j]
+            ax.set_visible(True)
             for k, s in enumerate(systems):
                 pts = [(r[p.key], r[m]) for r in ok if r["system"] == s and r.get(m) is not None]
                 if pts:
                     x, y = zip(*pts, strict=True)
                     ax.plot(x, y, "o", ms=3, alpha=0.7, color=colours[k % len(colours)], label=s)
-            if i == nrow - 1:
-                ax.set_xlabel(p.key, fontsize=8)
-            if j == 0:
-                ax.set_ylabel(m, fontsize=8)
+            ax.set_xlabel(p.key, fontsize=8)
+            ax.set_ylabel(m, fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
-        ax = axes[i][-1]
+            if i == 0 and j == 0 and len(systems) > 1:
+                ax.legend(fontsize=7)
+        ax = axes[-1]
+        ax.set_visible(True)
         data = [[r[m] for r in ok if r["system"] == s and r.get(m) is not None] for s in systems]
         present = [(s, d) for s, d in zip(systems, data, strict=True) if d]
         if present:
             ax.boxplot([d for _, d in present], showmeans=True)
             ax.set_xticks(range(1, len(present) + 1), [s for s, _ in present], rotation=20, fontsize=7,
                           ha="right")
-        if not spec.params:
-            ax.set_ylabel(m, fontsize=8)
-        if i == 0:
-            ax.set_title("distribution over seeds" if spec.seeds and not spec.params else "distribution over runs",
-                         fontsize=8)
+        ax.set_ylabel(m, fontsize=8)
+        ax.set_title("distribution over seeds" if spec.seeds and not spec.params else "distribution over runs",
+                     fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-    if spec.params and len(systems) > 1:
-        axes[0][0].legend(fontsize=7)
+
     failed = len(rows) - len(ok)
     fig.suptitle(f"sweep of {', '.join(systems)}: {len(rows)} runs, {failed} failed", fontsize=9)
     fig.tight_layout()
