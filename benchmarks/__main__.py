@@ -39,8 +39,8 @@ SCENARIOS = {
     "pendulum-ffb": 2.0, "pendulum-fb": 2.0, "twolink-ffb": 2.0, "twolink-fb": 2.0,
     "twolink-tsffa-thm1": 2.0, "twolink-tsffa-thm3": 2.0, "coop-robots": 1.0,
     "car-fuzzy-ekf": 1.0, "car-fuzzy-noekf": 1.0, "car-fuzzy-raw": 1.0, "car-const-ekf": 1.0,
-    "car-const-noekf": 1.0, "car-linear-ekf": 0.01,
-}
+    "car-const-noekf": 1.0,
+}  # car-linear-ekf diverges within 0.02 s (seed 002 (66)): not a speed benchmark
 TARGETS = {"overhead_us": 3.0, "ours/mono": 1.3, "ours/libcosim": 0.25, "car_rtf": 5.0}
 
 
@@ -82,17 +82,23 @@ def _libcosim(ssp: Path, stop: float) -> float:
 
 
 # ---------------------------------------------------------------------- 1. no-op pair
-def _raw_fmi_loop(fmu_dir: Path, n: int, h: float) -> float:
-    """Two NoOp instances, the FMI calls a Gauss-Seidel master must make, nothing else."""
+def _noop_pair(fmu_dir: Path, prefix: str) -> tuple[object, list[object]]:
+    """Two initialized NoOp instances for the hand-written loops."""
     from orchestrator.fmu import FmuInstance, load_image
 
     img = load_image(fmu_dir / "NoOp.fmu")
-    insts = [FmuInstance(f"raw{i}", img) for i in range(2)]
+    insts = [FmuInstance(f"{prefix}{i}", img) for i in range(2)]
     for inst in insts:
         inst.instantiate()
         inst.setup_experiment(0.0, None)
         inst.enter_initialization_mode()
         inst.exit_initialization_mode()
+    return img, insts
+
+
+def _raw_fmi_loop(fmu_dir: Path, n: int, h: float) -> float:
+    """Two NoOp instances, the FMI calls a Gauss-Seidel master must make, nothing else."""
+    img, insts = _noop_pair(fmu_dir, "raw")
     vr_x = (ctypes.c_uint * 1)(img.variable("x", "bench").valueReference)
     vr_y = (ctypes.c_uint * 1)(img.variable("y", "bench").valueReference)
     buf = (ctypes.c_double * 1)()
@@ -115,15 +121,7 @@ def _raw_fmi_loop(fmu_dir: Path, n: int, h: float) -> float:
 
 def _fmpy_naive_loop(fmu_dir: Path, n: int, h: float) -> float:
     """The same with fmpy's high-level calls and Python lists."""
-    from orchestrator.fmu import FmuInstance, load_image
-
-    img = load_image(fmu_dir / "NoOp.fmu")
-    insts = [FmuInstance(f"naive{i}", img) for i in range(2)]
-    for inst in insts:
-        inst.instantiate()
-        inst.setup_experiment(0.0, None)
-        inst.enter_initialization_mode()
-        inst.exit_initialization_mode()
+    img, insts = _noop_pair(fmu_dir, "naive")
     vx, vy = img.variable("x", "bench").valueReference, img.variable("y", "bench").valueReference
     fm = [i._fmu for i in insts]
     y = [0.0]
@@ -259,11 +257,15 @@ def main(argv: list[str] | None = None) -> int:
         stop = a.stop or SCENARIOS.get(name, 1.0)
         ov = _design_overrides(system, build)
         ours, mono, lc = [], [], []
-        for _ in range(a.repeat):
-            w, n, fs = _ours(system, build / "fmus", ov, stop)
-            ours.append(w)
-            mono.append(_direct(system, build / "fmus", ov, stop))
-            lc.append(_libcosim(ssps[system.name], stop))
+        try:
+            for _ in range(a.repeat):
+                w, n, fs = _ours(system, build / "fmus", ov, stop)
+                ours.append(w)
+                mono.append(_direct(system, build / "fmus", ov, stop))
+                lc.append(_libcosim(ssps[system.name], stop))
+        except Exception as exc:  # one scenario failing must not lose the others' numbers
+            print(f"   {name:20s} failed: {type(exc).__name__}: {str(exc)[:200]}")
+            continue
         o, m, lo = statistics.median(ours), statistics.median(mono), statistics.median(lc)
         row = {"system": name, "stop": stop, "ours_s": o, "steps_per_s": n / o, "rtf": stop / o,
                "us_per_fmu_step": 1e6 * o / fs, "mono_s": m, "libcosim_s": lo, "ours/mono": o / m,
