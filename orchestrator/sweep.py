@@ -549,15 +549,25 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
         return None
     systems = list(dict.fromkeys(r["system"] for r in rows))
     panels = len(spec.params) + 1  # one per swept parameter, then the distribution
-    ncol = min(6, panels)
-    per_metric = -(-panels // ncol)
-    nrow = len(metric_names) * per_metric
-    fig, grid = plt.subplots(nrow, ncol, figsize=(2.6 * ncol + 1.0, 2.3 * nrow + 0.8), squeeze=False)
+    if spec.params:
+        ncol = min(6, panels)
+        per_metric = -(-panels // ncol)
+        nrow = len(metric_names) * per_metric
+    else:  # distributions only: the metrics side by side
+        ncol = min(4, len(metric_names))
+        per_metric = 0
+        nrow = -(-len(metric_names) // ncol)
+    width = 2.6 * ncol + 1.0 if spec.params else 3.4 * ncol + 0.6
+    fig, grid = plt.subplots(nrow, ncol, figsize=(width, 2.3 * nrow + 0.9 if spec.params else 3.2 * nrow + 0.9),
+                             squeeze=False)
     for ax in grid.flat[:]:
         ax.set_visible(False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, m in enumerate(metric_names):
-        axes = [grid[i * per_metric + k // ncol][k % ncol] for k in range(panels)]
+        if spec.params:
+            axes = [grid[i * per_metric + k // ncol][k % ncol] for k in range(panels)]
+        else:
+            axes = [grid[i // ncol][i % ncol]]
         for j, p in enumerate(spec.params):
             ax = axes[j]
             ax.set_visible(True)
@@ -587,7 +597,10 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
         ax.grid(alpha=0.3)
 
     failed = len(rows) - len(ok)
-    fig.suptitle(f"sweep of {', '.join(systems)}: {len(rows)} runs, {failed} failed", fontsize=9)
+    import textwrap
+
+    title = f"sweep of {', '.join(systems)}: {len(rows)} runs, {failed} failed"
+    fig.suptitle("\n".join(textwrap.wrap(title, int(18 * width))), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
