@@ -11,8 +11,10 @@
 3. Memory: peak RSS of a fresh process after 10^5 and 10^6 base steps of the no-op
    pair with decimated recording (every 100th step streamed to CSV).
 
-Medians of ``--repeat`` repetitions; the targets are printed next to the ratios. Not a
-test: absolute times depend on the machine and its load, ratios much less.
+Times are of the stepping (initialization excluded everywhere: libcosim's
+``simulate_until`` is timed after ``from_ssp_file``, ours and the monolithic run after
+instantiation). Medians of ``--repeat`` repetitions; the targets are printed next to the
+ratios. Not a test: absolute times depend on the machine and its load, ratios much less.
 """
 
 from __future__ import annotations
@@ -57,9 +59,11 @@ def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tu
     from orchestrator.execution import Execution
 
     ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=overrides)
+    ex.initialize()  # instantiation (module imports inside the FMUs) is not timed, as for the others
     t0 = time.perf_counter()
-    ex.run()
+    ex.step_until(stop)
     wall = time.perf_counter() - t0
+    ex.close()
     fmu_steps = sum(ex.n_steps // c.decimation for c in system.components.values())
     return wall, ex.n_steps, fmu_steps
 
@@ -154,11 +158,12 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     write_ssp(system, {"NoOp": fmu_dir / "NoOp.fmu"}, ssp)
     fmu_steps = 2 * n
     res: dict[str, list[float]] = {k: [] for k in ("raw FMI", "fmpy naive", "ours", "libcosim", "no FMI")}
-    for _ in range(repeat):
+    for k in range(max(7, repeat)):  # cheap runs: more repetitions against the machine's noise
         res["raw FMI"].append(_raw_fmi_loop(fmu_dir, n, h))
         res["fmpy naive"].append(_fmpy_naive_loop(fmu_dir, n, h))
         res["ours"].append(_ours(system, fmu_dir, {}, n * h)[0])
-        res["libcosim"].append(_libcosim(ssp, n * h))
+        if k < repeat:
+            res["libcosim"].append(_libcosim(ssp, n * h))
         res["no FMI"].append(_direct(system, fmu_dir, {}, n * h))
     return {k: 1e6 * statistics.median(v) / fmu_steps for k, v in res.items()}
 
@@ -212,6 +217,32 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
+def markdown(report: dict) -> str:
+    """The benchmark's results as Markdown tables (ratios first, as the README quotes them)."""
+    out = [f"Machine: {report['machine']}; medians of {report['repeat']} repetitions.", ""]
+    noop = report.get("noop")
+    if noop:
+        out += ["| two no-op FMUs | us per FMU step | / raw FMI |", "|---|---|---|"]
+        for k in ("no FMI", "raw FMI", "fmpy naive", "ours", "libcosim"):
+            out.append(f"| {k} | {noop[k]:.2f} | {noop[k] / noop['raw FMI']:.2f} |")
+        out += ["", f"Orchestration overhead (ours - raw FMI): {noop['overhead_us']:.2f} us per FMU step "
+                f"(target <= {TARGETS['overhead_us']:g}); ours / libcosim {noop['ours'] / noop['libcosim']:.2f}.", ""]
+    rows = report.get("scenarios") or []
+    if rows:
+        out += ["| scenario | ours / monolithic | ours / libcosim | real-time factor | us per FMU step |",
+                "|---|---|---|---|---|"]
+        for r in rows:
+            out.append(f"| `{r['system']}` | {r['ours/mono']:.2f} | {r['ours/libcosim']:.2f} | {r['rtf']:.2f} | "
+                       f"{r['us_per_fmu_step']:.1f} |")
+        out.append("")
+    mem = report.get("memory") or []
+    if mem:
+        out += ["| base steps (no-op pair, every 100th recorded) | peak RSS (MB) |", "|---|---|"]
+        out += [f"| {r['steps']:,} | {r['peak_rss_mb']:.1f} |" for r in mem]
+        out.append("")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     p.add_argument("--systems", nargs="*", help=f"scenarios (default: {', '.join(SCENARIOS)})")
@@ -221,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-memory", action="store_true", help="skip the memory runs")
     p.add_argument("--memory-steps", type=int, nargs="*", default=[100_000, 1_000_000])
     p.add_argument("--json", help="also write the results to this JSON file")
+    p.add_argument("--markdown", help="also write the results as Markdown tables to this file")
     p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
@@ -294,6 +326,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{mem[-1]['steps'] / mem[0]['steps']:g} x the steps")
     if a.json:
         Path(a.json).write_text(json.dumps(report, indent=2) + "\n")
+    if a.markdown:
+        Path(a.markdown).write_text(markdown(report))
     sys.stdout.flush()
     exit_without_finalization(0)
     return 0

@@ -84,6 +84,10 @@ class _Comp:
     cold: RealPort | None = None  # the other outputs: read when someone looks (values, get)
     cold_slots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     stale: bool = False
+    has_cold: bool = False
+    handle: Any = None  # fmi2Component, fixed from instantiation on
+    do_step_fn: Any = None
+    h_comm: float = 0.0  # communication step, s
     feedthrough: bool = False
     src_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     factors: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -417,6 +421,11 @@ class Execution:
         period = int(np.lcm.reduce([c.decimation for c in self._comps.values()]))
         self._schedule = [[self._comps[name] for name in self.order if k % self._comps[name].decimation == 0]
                           for k in range(period)]
+        for c in self._comps.values():
+            c.handle = c.inst.handle
+            c.do_step_fn = c.inst.do_step_fn
+            c.h_comm = c.decimation * self.h_ns / NS
+            c.has_cold = c.cold is not None and c.cold.n > 0
         self._started = True
         for m in self.manipulators:
             m.start(self)
@@ -514,6 +523,45 @@ class Execution:
         self.sync()
         return self._values
 
+    def _step_gauss_seidel(self, due: list[_Comp], t: float) -> None:
+        """One Gauss-Seidel sweep: per component gather inputs, set, step, get; written
+        out on the ctypes functions (this loop is the master's whole per-step cost)."""
+        values = self._values
+        for c in due:
+            inst = c.inst
+            if inst.fatal:
+                inst.check_usable("fmi2DoStep")
+            inst.time = t
+            handle = c.handle
+            function = "fmi2SetReal"
+            try:
+                ip = c.inputs
+                if ip is not None and ip.n:
+                    buf = ip.values
+                    np.take(values, c.src_idx, out=buf)
+                    if not c.plain:
+                        buf *= c.factors
+                        buf += c.offsets
+                    if c.manipulated:
+                        buf[:] = np.where(c.override_mask, c.override, buf) + c.bias
+                    status = ip.set_fn(handle, ip.vr, ip.n, ip.buf)
+                    if status > 1:
+                        inst.status_error(function, status)
+                function = "fmi2DoStep"
+                status = c.do_step_fn(handle, t, c.h_comm, 1)
+                if status > 1:
+                    inst.status_error(function, status)
+                op = c.outputs
+                if op is not None and op.n:
+                    function = "fmi2GetReal"
+                    status = op.get_fn(handle, op.vr, op.n, op.buf)
+                    if status > 1:
+                        inst.status_error(function, status)
+                    values[c.out_slots] = op.values
+            except OSError as exc:  # an access violation inside the FMU
+                inst.access_violation(function, exc)
+            c.stale = c.has_cold
+
     def step(self) -> None:
         """Advance one base step."""
         if not self._started:
@@ -534,10 +582,7 @@ class Execution:
             for c in due:
                 self._read_outputs(c)
         else:
-            for c in due:
-                self._write_inputs(c, self._values)
-                c.inst.do_step(t, c.decimation * self.h_ns / NS)
-                self._read_outputs(c)
+            self._step_gauss_seidel(due, t)
         self.step_index += 1
         self.t_ns = self.step_index * self.h_ns
         for obs in self.observers:

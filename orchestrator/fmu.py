@@ -263,9 +263,34 @@ class FmuInstance:
             self.fatal = True
             raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
         if status > 1:
-            if status >= 4:
-                self.fatal = True
-            raise FMUError(self.name, function, status, self.time, self.log)
+            self.status_error(function, status)
+
+    def status_error(self, function: str, status: int) -> None:
+        """Raise the FMUError of a call that returned ``status`` (> fmi2Warning)."""
+        if status >= 4:
+            self.fatal = True
+        raise FMUError(self.name, function, status, self.time, self.log)
+
+    def check_usable(self, function: str) -> None:
+        """Raise if an earlier call returned fmi2Fatal (FMI 2.0: no further call)."""
+        if self.fatal:
+            raise FMUError(self.name, function, 4, self.time,
+                           [*self.log, "[FATAL] the instance is unusable after an earlier fatal status"])
+
+    def access_violation(self, function: str, exc: OSError) -> None:
+        """Raise the FMUError of a call that crashed inside the FMU (marks it fatal)."""
+        self.fatal = True
+        raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
+
+    @property
+    def handle(self) -> Any:
+        """The FMI component pointer (``fmi2Component``)."""
+        return self._fmu.component
+
+    @property
+    def do_step_fn(self) -> Any:
+        """The ctypes ``fmi2DoStep``."""
+        return self._do_step_fn
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
@@ -339,6 +364,8 @@ class RealPort:
         self.values = np.frombuffer(self._buf, dtype=np.float64) if self.n else np.zeros(0)
         self._get = inst._raw("fmi2GetReal")
         self._set = inst._raw("fmi2SetReal")
+        # the raw pieces, for the master's written-out stepping loop
+        self.get_fn, self.set_fn, self.vr, self.buf = self._get, self._set, self._vr, self._buf
 
     def read(self) -> np.ndarray:
         """Get the values (``fmi2GetReal``) into :attr:`values` (a view, no copy)."""

@@ -57,13 +57,16 @@ def test_fuzzy_settles_sooner_than_constant_and_linear(runs: dict, tmp_path: Pat
         run_system("car-linear-ekf", out_dir=tmp_path, stop=0.5, progress=False)
 
 
-def test_ekf_beats_raw_sensor_feedback(runs: dict) -> None:
-    """Against feeding back the raw noisy sensors: the EKF lowers the true steady lateral
-    error (1.30e-4 against 1.53e-4 m; threshold 5 % lower) and p_hat varies less (std over
-    [5, 20] s 0.0319 against 0.0330: a weak 3 % effect, far from the paper's "constant
-    against jumping"; threshold: strictly less, the runs being deterministic)."""
+def test_ekf_against_raw_sensor_feedback(runs: dict) -> None:
+    """Against feeding back the raw noisy sensors the EKF does *not* measurably lower the
+    true steady lateral error: over 50 noise seeds (``systems/sweeps/car-noise.yaml``,
+    [5, 10] s) EKF / raw ranges over 0.950 .. 1.075, median 0.998, EKF lower in 25 of 50.
+    This seed over [15, 20] s: 1.30e-4 against 1.53e-4 m. Asserted: within the band
+    [0.8, 1.1] the 50 seeds span (the paper's "EKF better" is not supported). p_hat varies
+    less with the EKF in all 50 seeds (std ratio 0.973 .. 0.995): strictly less here."""
     ekf, raw = runs["car-fuzzy-ekf"], runs["car-fuzzy-raw"]
-    assert _m(ekf, "true_rms_ey_steady") < 0.95 * _m(raw, "true_rms_ey_steady")
+    ratio = _m(ekf, "true_rms_ey_steady") / _m(raw, "true_rms_ey_steady")
+    assert 0.8 < ratio < 1.1, ratio
     assert _m(ekf, "p_hat1_std_5_20") < _m(raw, "p_hat1_std_5_20")
 
 
