@@ -247,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     p.add_argument("--systems", nargs="*", help=f"scenarios (default: {', '.join(SCENARIOS)})")
     p.add_argument("--stop", type=float, help="simulated seconds per run (default: per scenario, 1-2 s)")
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--no-noop", action="store_true", help="skip the no-op pair")
     p.add_argument("--no-memory", action="store_true", help="skip the memory runs")
     p.add_argument("--memory-steps", type=int, nargs="*", default=[100_000, 1_000_000])
@@ -299,12 +299,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"   {name:20s} failed: {type(exc).__name__}: {str(exc)[:200]}")
             continue
         o, m, lo = statistics.median(ours), statistics.median(mono), statistics.median(lc)
+        # ratios: median over the repetitions of each repetition's ratio (the three runs of a
+        # repetition follow one another, so they share the machine's momentary load)
+        rm = statistics.median(x / y for x, y in zip(ours, mono, strict=True))
+        rl = statistics.median(x / y for x, y in zip(ours, lc, strict=True))
         row = {"system": name, "stop": stop, "ours_s": o, "steps_per_s": n / o, "rtf": stop / o,
-               "us_per_fmu_step": 1e6 * o / fs, "mono_s": m, "libcosim_s": lo, "ours/mono": o / m,
-               "ours/libcosim": o / lo}
+               "us_per_fmu_step": 1e6 * o / fs, "mono_s": m, "libcosim_s": lo, "ours/mono": rm,
+               "ours/libcosim": rl}
         rows.append(row)
         print(f"   {name:20s} {stop:5g} {o:7.2f} {n / o:8.0f} {stop / o:6.2f} {1e6 * o / fs:11.1f} "
-              f"{m:7.2f} {lo:10.2f} {o / m:9.2f} {o / lo:13.2f}")
+              f"{m:7.2f} {lo:10.2f} {rm:9.2f} {rl:13.2f}")
         sys.stdout.flush()
     report["scenarios"] = rows
     if rows:
