@@ -124,7 +124,10 @@ def compute_metrics(
         values = evaluate_signal(s.variable, series, f"metric {s.name}")
         t = series["time"]
         lo = -np.inf if s.start is None else s.start
-        if t.size == 0 or lo > t[-1] + 1e-12:
+        hi = np.inf if s.end is None else s.end
+        # a window that starts at (or after) the last sample of a shortened run would hold
+        # at most that one sample: reported empty rather than as a one-sample value
+        if t.size == 0 or lo > t[-1] + 1e-12 or (s.start is not None and hi > lo and lo >= t[-1] - 1e-12):
             out[s.name] = {"value": None, "unit": s.unit, "kind": s.kind, "variable": s.variable,
                            "window": [s.start, s.end], "description": s.description,
                            "note": "the metric's window lies beyond the end of the run"}
