@@ -47,12 +47,9 @@ TARGETS = {"overhead_us": 3.0, "ours/mono": 1.3, "ours/libcosim": 0.25, "car_rtf
 
 
 def _design_overrides(system, build_dir: Path) -> dict[str, float]:  # noqa: ANN001
-    from orchestrator.cli import ensure_design
+    from orchestrator.cli import design_overrides, ensure_design
 
-    if not system.design:
-        return {}
-    rec = ensure_design(system, build_dir)
-    return {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    return design_overrides(ensure_design(system, build_dir)) if system.design else {}
 
 
 def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tuple[float, int, int]:  # noqa: ANN001
@@ -68,10 +65,11 @@ def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tu
     return wall, ex.n_steps, fmu_steps
 
 
-def _direct(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> float:  # noqa: ANN001
+def _direct(system, fmu_dir: Path, overrides: dict[str, float], stop: float,  # noqa: ANN001
+            classes: dict[str, type] | None = None) -> float:
     from benchmarks.direct import run_direct
 
-    wall, _ = run_direct(system, fmu_dir, overrides, stop)
+    wall, _ = run_direct(system, fmu_dir, overrides, stop, classes)
     return wall
 
 
@@ -146,6 +144,7 @@ def _fmpy_naive_loop(fmu_dir: Path, n: int, h: float) -> float:
 def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float]:
     """Microseconds per FMU step of each way of running the no-op pair (medians)."""
     from benchmarks.noop import build_noop, noop_system
+    from benchmarks.noop.model import NoOpSlave
     from orchestrator.cli import ensure_built
     from orchestrator.ssp import write_ssp
     from orchestrator.structure import load_system
@@ -164,7 +163,7 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
         res["ours"].append(_ours(system, fmu_dir, {}, n * h)[0])
         if k < repeat:
             res["libcosim"].append(_libcosim(ssp, n * h))
-        res["no FMI"].append(_direct(system, fmu_dir, {}, n * h))
+        res["no FMI"].append(_direct(system, fmu_dir, {}, n * h, {NoOpSlave.fmu_name: NoOpSlave}))
     return {k: 1e6 * statistics.median(v) / fmu_steps for k, v in res.items()}
 
 

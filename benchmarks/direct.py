@@ -25,14 +25,12 @@ class DirectRun:
     """A system assembled from slave instances; :meth:`run` steps it to the stop time."""
 
     def __init__(self, system: Any, fmu_dir: Path, overrides: dict[str, float] | None = None,
-                 stop: float | None = None) -> None:
-        from benchmarks.noop.model import NoOpSlave
+                 stop: float | None = None, classes: dict[str, type] | None = None) -> None:
         from fmus.builder import discover_sources
         from orchestrator.execution import schedule_order
         from orchestrator.fmu import load_image
 
-        classes = {s.name: s.cls for s in discover_sources()}
-        classes[NoOpSlave.fmu_name] = NoOpSlave
+        classes = {**{s.name: s.cls for s in discover_sources()}, **(classes or {})}
         images = {n: load_image(Path(fmu_dir) / f"{c.fmu}.fmu") for n, c in system.components.items()}
         self.order, _ = schedule_order(system, images)
         self.system = system
@@ -112,7 +110,10 @@ class DirectRun:
 
 
 def run_direct(system: Any, fmu_dir: Path, overrides: dict[str, float] | None = None,
-               stop: float | None = None) -> tuple[float, DirectRun]:
-    """Build and run a :class:`DirectRun`; return its wall time (s) and the run."""
-    run = DirectRun(system, fmu_dir, overrides, stop)
+               stop: float | None = None, classes: dict[str, type] | None = None) -> tuple[float, DirectRun]:
+    """Build and run a :class:`DirectRun`; return its wall time (s) and the run.
+
+    ``classes`` adds slave classes by FMU name to those under ``fmus/`` (the benchmark's
+    NoOp)."""
+    run = DirectRun(system, fmu_dir, overrides, stop, classes)
     return run.run(), run

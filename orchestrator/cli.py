@@ -26,7 +26,7 @@ from .observer import ProgressObserver, Recorder
 from .plots import plot_run, read_results_csv
 from .structure import MetricSpec, SystemStructure, available_systems, evaluate_number, load_system
 
-__all__ = ["main", "run_system", "ensure_built", "ensure_design"]
+__all__ = ["main", "run_system", "ensure_built", "ensure_design", "design_overrides", "versions"]
 
 logger = logging.getLogger("fuzzycosim")
 
@@ -37,9 +37,13 @@ class CliError(OrchestratorError):
     """A command cannot be carried out; the message is shown as is."""
 
 
-def _versions() -> dict[str, str]:
+VERSIONED = ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "cvxpy")
+
+
+def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
+    """Python, platform and the installed versions of ``packages`` (run.json, sweep.json)."""
     out = {"python": platform.python_version(), "platform": platform.platform()}
-    for pkg in ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "cvxpy"):
+    for pkg in packages:
         try:
             out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
@@ -55,6 +59,11 @@ def ensure_built(fmu_dir: Path, force: bool = False) -> list[Any]:
         return build_all(fmu_dir, force=force)
     except BuildError as exc:
         raise CliError(f"build failed: {exc}") from None
+
+
+def design_overrides(record: dict[str, Any]) -> dict[str, float]:
+    """A design record's gains as parameter overrides ``{component.parameter: value}``."""
+    return {f"{record['component']}.{k}": v for k, v in record["parameters"].items()}
 
 
 def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False) -> dict[str, Any]:
@@ -137,8 +146,7 @@ def run_system(
     design_record = None
     if system.design:
         design_record = ensure_design(system, build_dir)
-        comp = design_record["component"]
-        overrides.update({f"{comp}.{k}": v for k, v in design_record["parameters"].items()})
+        overrides.update(design_overrides(design_record))
     overrides.update(sets or {})
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
@@ -168,7 +176,7 @@ def run_system(
         "description": system.description,
         "source": str(system.source) if system.source else None,
         "structure": system.to_dict(),
-        "versions": _versions(),
+        "versions": versions(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "design": design_record,
         "scenario": scenario_info,

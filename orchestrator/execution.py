@@ -369,6 +369,7 @@ class Execution:
             c.out_slots = np.array([self._slot_index[f"{name}.{o}"] for o in hot], dtype=int)
             c.cold = c.inst.make_real_port(cold, f"component {name}")
             c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
+            c.has_cold = bool(cold)
             links = [x for x in sys_.connections if x.target_instance == name]
             c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
@@ -425,7 +426,6 @@ class Execution:
             c.handle = c.inst.handle
             c.do_step_fn = c.inst.do_step_fn
             c.h_comm = c.decimation * self.h_ns / NS
-            c.has_cold = c.cold is not None and c.cold.n > 0
         self._started = True
         for m in self.manipulators:
             m.start(self)
@@ -435,15 +435,21 @@ class Execution:
             obs.observe(0, 0, self)
 
     # ------------------------------------------------------------------ stepping
+    @staticmethod
+    def _gather_inputs(c: _Comp, source: np.ndarray) -> None:
+        """Connected values (times factor, plus offset, manipulated) straight into the
+        input port's ctypes buffer; the caller sets them."""
+        buf = c.inputs.values
+        np.take(source, c.src_idx, out=buf)
+        if not c.plain:
+            buf *= c.factors
+            buf += c.offsets
+        if c.manipulated:
+            buf[:] = np.where(c.override_mask, c.override, buf) + c.bias
+
     def _write_inputs(self, c: _Comp, source: np.ndarray) -> None:
         if c.inputs is not None and c.inputs.n:
-            buf = c.inputs.values
-            np.take(source, c.src_idx, out=buf)  # straight into the ctypes buffer
-            if not c.plain:
-                buf *= c.factors
-                buf += c.offsets
-            if c.manipulated:
-                buf[:] = np.where(c.override_mask, c.override, buf) + c.bias
+            self._gather_inputs(c, source)
             c.inputs.write()
 
     # ------------------------------------------------------------------ manipulation
@@ -505,7 +511,11 @@ class Execution:
     def _read_outputs(self, c: _Comp) -> None:
         if c.outputs is not None and c.outputs.n:
             self._values[c.out_slots] = c.outputs.read()
-        c.stale = c.cold is not None and c.cold.n > 0
+        c.stale = c.has_cold
+
+    def _read_cold(self, c: _Comp) -> None:
+        self._values[c.cold_slots] = c.cold.read()
+        c.stale = False
 
     def sync(self) -> None:
         """Read the outputs no connection uses (recorded, metrics) of the components that
@@ -514,8 +524,7 @@ class Execution:
             return  # the instances are gone; close() synced what it could
         for c in self._comps.values():
             if c.stale:
-                self._values[c.cold_slots] = c.cold.read()
-                c.stale = False
+                self._read_cold(c)
 
     @property
     def values(self) -> np.ndarray:
@@ -537,13 +546,7 @@ class Execution:
             try:
                 ip = c.inputs
                 if ip is not None and ip.n:
-                    buf = ip.values
-                    np.take(values, c.src_idx, out=buf)
-                    if not c.plain:
-                        buf *= c.factors
-                        buf += c.offsets
-                    if c.manipulated:
-                        buf[:] = np.where(c.override_mask, c.override, buf) + c.bias
+                    self._gather_inputs(c, values)
                     status = ip.set_fn(handle, ip.vr, ip.n, ip.buf)
                     if status > 1:
                         inst.status_error(function, status)
@@ -578,7 +581,7 @@ class Execution:
             for c in due:
                 self._write_inputs(c, snapshot)
             for c in due:
-                c.inst.do_step(t, c.decimation * self.h_ns / NS)
+                c.inst.do_step(t, c.h_comm)
             for c in due:
                 self._read_outputs(c)
         else:
@@ -674,8 +677,7 @@ class Execution:
         for c in self._comps.values():  # final values of the outputs no connection reads
             if c.stale and not c.inst.fatal:
                 try:
-                    self._values[c.cold_slots] = c.cold.read()
-                    c.stale = False
+                    self._read_cold(c)
                 except FMUError as exc:
                     logger.debug("%s: final outputs not read: %s", c.name, exc)
         self._closed = True

@@ -205,18 +205,13 @@ class FmuInstance:
         self._terminated = False
 
     def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
-        if self.fatal:
-            raise FMUError(self.name, function, 4, self.time,
-                           [*self.log, "[FATAL] the instance is unusable after an earlier fatal status"])
+        self.check_usable(function)
         try:
             return fn(*args)
         except FMICallException as exc:
-            if exc.status >= 4:
-                self.fatal = True  # FMI 2.0: no further call but freeing is allowed
-            raise FMUError(self.name, function, exc.status, self.time, self.log) from None
+            self.status_error(function, exc.status)  # fatal: no further call but freeing is allowed
         except OSError as exc:  # an access violation inside the FMU
-            self.fatal = True
-            raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
+            self.access_violation(function, exc)
 
     # ------------------------------------------------------------------ lifecycle
     def instantiate(self, logging_on: bool = True) -> None:
@@ -254,14 +249,11 @@ class FmuInstance:
     def _raw_call(self, function: str, fn: Any, *args: Any) -> None:
         """Call a per-step FMI function directly; statuses as :meth:`_call` (fmpy's rule:
         anything above fmi2Warning raises)."""
-        if self.fatal:
-            raise FMUError(self.name, function, 4, self.time,
-                           [*self.log, "[FATAL] the instance is unusable after an earlier fatal status"])
+        self.check_usable(function)
         try:
             status = fn(*args)
         except OSError as exc:  # an access violation inside the FMU
-            self.fatal = True
-            raise FMUError(self.name, function, 4, self.time, [*self.log, str(exc)]) from None
+            self.access_violation(function, exc)
         if status > 1:
             self.status_error(function, status)
 
@@ -359,19 +351,18 @@ class RealPort:
         self.inst = inst
         self.names = names
         self.n = len(vrs)
-        self._vr = (ctypes.c_uint * self.n)(*vrs)
-        self._buf = (ctypes.c_double * self.n)()
-        self.values = np.frombuffer(self._buf, dtype=np.float64) if self.n else np.zeros(0)
-        self._get = inst._raw("fmi2GetReal")
-        self._set = inst._raw("fmi2SetReal")
-        # the raw pieces, for the master's written-out stepping loop
-        self.get_fn, self.set_fn, self.vr, self.buf = self._get, self._set, self._vr, self._buf
+        # public: the master's written-out stepping loop calls set_fn/get_fn(handle, vr, n, buf)
+        self.vr = (ctypes.c_uint * self.n)(*vrs)
+        self.buf = (ctypes.c_double * self.n)()
+        self.values = np.frombuffer(self.buf, dtype=np.float64) if self.n else np.zeros(0)
+        self.get_fn = inst._raw("fmi2GetReal")
+        self.set_fn = inst._raw("fmi2SetReal")
 
     def read(self) -> np.ndarray:
         """Get the values (``fmi2GetReal``) into :attr:`values` (a view, no copy)."""
         if self.n:
             inst = self.inst
-            inst._raw_call("fmi2GetReal", self._get, inst._fmu.component, self._vr, self.n, self._buf)
+            inst._raw_call("fmi2GetReal", self.get_fn, inst.handle, self.vr, self.n, self.buf)
         return self.values
 
     def write(self, values: np.ndarray | None = None) -> None:
@@ -380,4 +371,4 @@ class RealPort:
             if values is not None:
                 self.values[:] = values
             inst = self.inst
-            inst._raw_call("fmi2SetReal", self._set, inst._fmu.component, self._vr, self.n, self._buf)
+            inst._raw_call("fmi2SetReal", self.set_fn, inst.handle, self.vr, self.n, self.buf)

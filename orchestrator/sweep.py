@@ -34,7 +34,6 @@ import json
 import logging
 import math
 import os
-import platform
 import re
 import shutil
 import socket
@@ -43,7 +42,6 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -428,6 +426,13 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _row_head(task: Mapping[str, Any]) -> dict[str, Any]:
+    """The columns of a run's row that its specification fixes: index, system, point,
+    seed and the swept parameters."""
+    return {"run": task["run"], "system": task["system_name"], "point": task["point"], "seed": task["seed"],
+            **task["params"]}
+
+
 def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one co-simulation of a sweep (in a worker process); return its table row.
 
@@ -445,9 +450,7 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
             # has loaded FMUs ends without finalization (see orchestrator.fmu)
             atexit.register(_exit_guard)
             _EXIT_GUARD = True
-        row: dict[str, Any] = {"run": task["run"], "system": task["system_name"], "point": task["point"],
-                               "seed": task["seed"]}
-        row.update(task["params"])
+        row = _row_head(task)
         keep = task.get("trajectory_dir")
         run_dir = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="fcs-sweep-"))
         t0 = time.perf_counter()
@@ -474,16 +477,6 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- driver side
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "platform": platform.platform()}
-    for pkg in ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "dask", "distributed", "pyarrow"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
 def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
     rows: dict[int, dict[str, Any]] = {}
     if not path.exists():
@@ -679,7 +672,7 @@ def run_sweep(
         Invalid specification, unreachable scheduler, ``resume`` of a different sweep,
         or an interrupt (the finished rows are kept; ``resume`` finishes the rest).
     """
-    from .cli import ensure_built, ensure_design
+    from .cli import VERSIONED, ensure_built, ensure_design, versions
 
     build_dir = Path(build_dir or ROOT / "build")
     out_dir = Path(out_dir)
@@ -708,7 +701,8 @@ def run_sweep(
         rows_path.unlink(missing_ok=True)
         for stale in ("results.parquet", "results.csv", "summary.png"):
             (out_dir / stale).unlink(missing_ok=True)
-    meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(), "versions": _versions(),
+    meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(),
+                            "versions": versions((*VERSIONED, "dask", "distributed", "pyarrow")),
                             "runs": len(runs), "status": "running",
                             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "out": str(out_dir)}
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
@@ -742,10 +736,8 @@ def run_sweep(
                     try:
                         row = fut.result()
                     except Exception as exc:  # KilledWorker and the like: the run itself never finished
-                        row = {"run": task["run"], "system": task["system_name"], "point": task["point"],
-                               "seed": task["seed"], **task["params"], "status": "failed",
-                               "error": f"{type(exc).__name__}: {exc}", "wall_time_s": None, "worker": None,
-                               "worker_peak_rss_mb": None}
+                        row = {**_row_head(task), "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                               "wall_time_s": None, "worker": None, "worker_peak_rss_mb": None}
                     if row["run"] in rows and rows[row["run"]]["status"] == "ok":
                         continue  # delivered once by Dask; guard the table anyway
                     rows[row["run"]] = row

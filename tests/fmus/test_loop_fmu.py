@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from orchestrator.cli import ensure_design, export_loop
+from orchestrator.cli import design_overrides, ensure_design, export_loop
 from orchestrator.execution import Execution
 from orchestrator.fmu import FmuInstance, load_image
 from orchestrator.observer import Recorder
@@ -29,8 +29,7 @@ def loop_fmu(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _orchestrated(fmu_dir: Path, stop: float) -> np.ndarray:
     system = load_system("pendulum-ffb")
-    rec = ensure_design(system, fmu_dir.parent)
-    ov = {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    ov = design_overrides(ensure_design(system, fmu_dir.parent))
     ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=ov)
     r = Recorder(SIGNALS)
     ex.add_observer(r)

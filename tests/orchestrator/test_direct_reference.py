@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.direct import run_direct
-from orchestrator.cli import ensure_design
+from orchestrator.cli import design_overrides, ensure_design
 from orchestrator.execution import Execution
 from orchestrator.structure import load_system
 
@@ -23,10 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 ])
 def test_direct_run_equals_the_cosimulation(name: str, stop: float, refs: list[str], fmu_dir: Path) -> None:
     system = load_system(name)
-    ov = {}
-    if system.design:
-        rec = ensure_design(system, ROOT / "build")
-        ov = {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    ov = design_overrides(ensure_design(system, ROOT / "build")) if system.design else {}
     ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=ov)
     ex.run()
     _, direct = run_direct(system, fmu_dir, ov, stop)

@@ -65,11 +65,10 @@ def test_ssp_round_trip(name: str, ssps: dict[str, Path], tmp_path: Path) -> Non
 
 def test_ssp_run_equals_yaml_run(ssps: dict[str, Path], fmu_dir: Path) -> None:
     """The packed .ssp and the YAML scenario (plus its design) give identical trajectories."""
-    from orchestrator.cli import ensure_design
+    from orchestrator.cli import design_overrides, ensure_design
 
     yaml_sys = load_system("pendulum-ffb")
-    rec = ensure_design(yaml_sys, fmu_dir.parent)
-    overrides = {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    overrides = design_overrides(ensure_design(yaml_sys, fmu_dir.parent))
     runs = []
     for system, ov in ((yaml_sys, overrides), (load_system(ssps["pendulum-ffb"]), {})):
         ex = Execution(system, fmu_dir, stop_time=1.0, parameter_overrides=ov)

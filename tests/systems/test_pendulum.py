@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from benchmarks.monolithic import run_pendulum
-from orchestrator.cli import run_system
+from orchestrator.cli import design_overrides, run_system
 from orchestrator.execution import Execution
 from orchestrator.observer import Recorder
 from orchestrator.structure import load_system
@@ -31,8 +31,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> dict[str, d
 
 
 def _design_overrides(info: dict) -> dict[str, float]:
-    rec = info["design"]
-    return {f"{rec['component']}.{k}": v for k, v in rec["parameters"].items()}
+    return design_overrides(info["design"])
 
 
 @pytest.mark.parametrize("name", ["pendulum-ffb", "pendulum-fb"])
