@@ -24,7 +24,7 @@ class DesignError(ControllerError):
     """A gain synthesis failed: LMI infeasible, solver failure or failed numeric check.
 
     The message is one line naming the problem and, where possible, a remedy, e.g.
-    ``"LMI (15) infeasible for rho1=0.1: solver status infeasible; try a larger rho1
+    ``"LMI (15) infeasible for rho1=14: solver status infeasible; try a smaller rho1
     or smaller Q"``.
     """
 

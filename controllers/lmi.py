@@ -16,22 +16,40 @@ dynamics are::
 and its feed-forward value (it vanishes at ``eo = 0``; the ``(1/2) M' s`` term is
 included in it), and ``wa`` lumps the fuzzy approximation error and the disturbance.
 Assume the linear bound ``||Delta||^2 <= eo^T Psi_e eo`` (see
-:func:`estimate_mismatch_bound`).  Young's inequality gives
+:func:`estimate_mismatch_bound`).
 
-* ``s^T Delta <= 1/2 ||s||^2 + 1/2 eo^T Psi_e eo``,
-* ``s^T wa <= c(rho1) ||s||^2 + (rho1^2 / 2) ||wa||^2`` with ``c(rho1) = 1/(2 rho1^2)``.
+The attenuation constant ``c(rho1)`` (papers' convention)
+~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~
+Both papers state the result as "``wa`` is attenuated to a prescribed level
+``1/rho``": the L2 gain from ``wa`` to the weighted error is at most ``1/rho1``, so the
+criterion carries ``(1/rho1^2) int ||wa||^2`` (seed 000 (16)-(17), seed 001 (28)), and a
+larger ``rho1`` is a *stronger* attenuation.  Seed 000 Theorem 4 prints the same
+convention explicitly in ``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I - Psi_s`` (39).  The
+constant follows from Young's inequality ``a^T b <= alpha ||a||^2 + ||b||^2/(4 alpha)``
+with ``alpha`` chosen so that the ``wa`` term has weight ``1/rho1^2``:
+
+1. ``s^T wa <= alpha ||s||^2 + (1/(4 alpha)) ||wa||^2``          (Young, any alpha > 0)
+2. ``1/(4 alpha) = 1/rho1^2``  =>  ``alpha = rho1^2 / 4``
+3. hence ``s^T wa <= c(rho1) ||s||^2 + (1/rho1^2) ||wa||^2`` with
+   ``c(rho1) = rho1^2 / 4``, the ``rho^2/4`` of Theorem 4's ``Ka``.
+
+(An earlier version used ``c = 1/(2 rho1^2)`` with ``(rho1^2/2) int ||wa||^2``, i.e. the
+level ``rho1`` instead of ``1/rho1``; at the pendulum's ``rho1 = 0.5`` that is
+``c = 2`` against ``0.0625`` and raised ``K`` from about 17.06 to 18.93.)  The
+mismatch term takes ``s^T Delta <= 1/2 ||s||^2 + 1/2 eo^T Psi_e eo`` (Young with
+``alpha = 1/2``).
 
 With ``V = 1/2 e^T P e + 1/2 s^T M s`` and a damper with non-negative scalar gain,
-``V' <= eo^T N eo + (rho1^2/2) ||wa||^2`` where::
+``V' <= eo^T N eo + (1/rho1^2) ||wa||^2`` where::
 
     N = [[-(1/2)(P Lam + Lam^T P), (1/2) P                  ],
          [ (1/2) P,                -K + (c(rho1) + 1/2) I    ]] + (1/2) Psi_e.
 
 Design LMI: find ``P = P^T >> 0``, ``K = K^T >> 0`` with ``N + Q << 0``.  Then
-``V' <= -eo^T Q eo + (rho1^2/2) ||wa||^2`` and integrating gives the H-infinity
+``V' <= -eo^T Q eo + (1/rho1^2) ||wa||^2`` and integrating gives the H-infinity
 tracking criterion (seed 001 (28)/(32), seed 000 (16))::
 
-    int_0^T eo^T Q eo dt <= V(0) + (rho1^2 / 2) int_0^T ||wa||^2 dt.
+    int_0^T eo^T Q eo dt <= V(0) + (1 / rho1^2) int_0^T ||wa||^2 dt.
 
 In the notation of seed 000 LMI (15) the s-s block is ``-Kr`` with
 ``Kr = K - Psi_s - c(rho1) I`` (here ``Psi_s`` collects the ``1/2 I`` and the s-s
@@ -94,7 +112,7 @@ class HinfDesign:
     rho1 : float
         Attenuation level.
     c_rho : float
-        ``c(rho1) = 1 / (2 rho1^2)``.
+        ``c(rho1) = rho1^2 / 4`` (attenuation level ``1/rho1``, module docstring).
     Q : ndarray, shape (2m, 2m)
         Performance weight on ``eo``.
     Psi_e : ndarray, shape (2m, 2m)
@@ -137,7 +155,8 @@ class HinfDesign:
 
 
 def _c_rho(rho1: float) -> float:
-    return 1.0 / (2.0 * rho1 * rho1)
+    """``c(rho1) = rho1^2 / 4``: Young's inequality with the ``wa`` weight ``1/rho1^2``."""
+    return 0.25 * rho1 * rho1
 
 
 def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
@@ -198,7 +217,7 @@ def lmi_matrix(
     -------
     ndarray, shape (2m, 2m)
         ``[[-(P Lam + Lam^T P)/2, P/2], [P/2, -K + (c(rho1) + 1/2) I]] + Psi_e/2 + Q``,
-        with ``c(rho1) = 1/(2 rho1^2)``; the design requires it negative definite.
+        with ``c(rho1) = rho1^2/4``; the design requires it negative definite.
     """
     Kn = np.atleast_2d(np.asarray(K, dtype=float))
     Pn = np.atleast_2d(np.asarray(P, dtype=float))
@@ -243,7 +262,7 @@ def design_hinf_gain(
     """Solve the H-infinity gain LMI: ``P >> 0, K >> 0, N + Q << 0`` (reconstructed).
 
     See the module docstring for the derivation; the result guarantees
-    ``int eo^T Q eo dt <= V(t0) + (rho1^2/2) int ||wa||^2 dt`` (seed 001 (28)/(32),
+    ``int eo^T Q eo dt <= V(t0) + (1/rho1^2) int ||wa||^2 dt`` (seed 001 (28)/(32),
     seed 000 (16)) under the mismatch bound ``||Delta||^2 <= eo^T Psi_e eo``.
 
     Parameters
@@ -251,8 +270,8 @@ def design_hinf_gain(
     Lam : ndarray, shape (m, m)
         Sliding-surface matrix; ``-Lam`` must be Hurwitz.
     rho1 : float
-        Attenuation level, > 0.  Smaller ``rho1`` means stronger attenuation and a
-        larger gain (``c(rho1) = 1/(2 rho1^2)`` enters the s-s block).
+        Attenuation parameter, > 0 (level ``1/rho1``).  Larger ``rho1`` means stronger
+        attenuation and a larger gain (``c(rho1) = rho1^2/4`` enters the s-s block).
     Q : ndarray, shape (2m, 2m)
         Symmetric positive semidefinite weight on ``eo = [e; s]``.
     Psi_e : ndarray, shape (2m, 2m)
@@ -303,7 +322,7 @@ def design_hinf_gain(
         cons.append(K << k_max * eye_m)
     prob = cp.Problem(cp.Minimize(cp.trace(K) + 1e-3 * cp.trace(P)), cons)
 
-    hint = "try a larger rho1 or smaller Q" + (" or a larger k_max" if k_max is not None else "")
+    hint = "try a smaller rho1 or smaller Q" + (" or a larger k_max" if k_max is not None else "")
     last_problem = ""
     for name in _solver_candidates(solver):
         try:

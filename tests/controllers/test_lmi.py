@@ -80,26 +80,28 @@ def test_design_m1_from_sampled_psi() -> None:
     psi = estimate_mismatch_bound(J)
     d = design_hinf_gain(lam, 0.5, 0.1 * np.eye(2), psi)
     assert_valid(d)
-    assert d.c_rho == pytest.approx(2.0)
+    assert d.c_rho == pytest.approx(0.5 ** 2 / 4)
     json.dumps(d.to_dict())
 
 
 def test_design_m1_example_matches_closed_form() -> None:
     """For m = 1 the optimum follows from a Schur complement in one variable P.
 
-    N + Q = [[-2P + 32.6, P/2 + 5.5], [P/2 + 5.5, -K + 3.6]] for Lam = 2, rho1 = 0.5,
-    Q = 0.1 I, Psi_e = [[65, 11], [11, 2]]; minimal K(P) = 3.6 + (P/2 + 5.5)^2/(2P - 32.6).
+    N + Q = [[-2P + 32.6, P/2 + 5.5], [P/2 + 5.5, -K + k0]] for Lam = 2, rho1 = 0.5,
+    Q = 0.1 I, Psi_e = [[65, 11], [11, 2]], with k0 = c(rho1) + 1/2 + Psi_ss/2 + Q_ss
+    = 0.0625 + 0.5 + 1 + 0.1 = 1.6625 (c(rho1) = rho1^2/4, the papers' level 1/rho1);
+    minimal K(P) = k0 + (P/2 + 5.5)^2/(2P - 32.6).
     """
     d = design_hinf_gain(np.array([[2.0]]), 0.5, 0.1 * np.eye(2), PSI_EXAMPLE)
     assert_valid(d)
 
     def cost(p: float) -> float:
-        return 3.6 + (p / 2 + 5.5) ** 2 / (2 * p - 32.6) + 1e-3 * p
+        return 1.6625 + (p / 2 + 5.5) ** 2 / (2 * p - 32.6) + 1e-3 * p
 
     res = minimize_scalar(cost, bounds=(16.31, 500), method="bounded", options={"xatol": 1e-10})
     k_opt = cost(res.x) - 1e-3 * res.x
     assert d.K[0, 0] == pytest.approx(k_opt, rel=1e-4)
-    assert d.K[0, 0] == pytest.approx(17.25, abs=0.01)
+    assert d.K[0, 0] == pytest.approx(15.31, abs=0.01)
 
 
 def test_design_m2_feasible() -> None:
@@ -119,9 +121,10 @@ def test_design_with_scs() -> None:
 
 
 def test_infeasible_with_gain_limit_raises_design_error() -> None:
-    """Genuinely infeasible: the s-s block needs K > c(rho1) + 1/2 + ... = 50.6 > k_max."""
-    with pytest.raises(DesignError, match="infeasible for rho1=0.1"):
-        design_hinf_gain(np.array([[2.0]]), 0.1, 0.1 * np.eye(2), np.eye(2), k_max=10.0)
+    """Genuinely infeasible: the s-s block needs K > c(rho1) + 1/2 + ... = 50.1 > k_max
+    (rho1 = 14: c = 14^2/4 = 49)."""
+    with pytest.raises(DesignError, match="infeasible for rho1=14"):
+        design_hinf_gain(np.array([[2.0]]), 14.0, 0.1 * np.eye(2), np.eye(2), k_max=10.0)
 
 
 def test_solver_failure_status_raises_design_error(monkeypatch: pytest.MonkeyPatch) -> None:

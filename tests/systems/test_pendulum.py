@@ -51,17 +51,22 @@ def test_cosimulation_equals_monolithic(name: str, runs: dict, fmu_dir: Path) ->
         assert np.max(np.abs(rec.series(sig) - mono[sig])) <= 1e-9, sig
 
 
-def test_ffb_residual_error_below_fb(runs: dict) -> None:
-    """Seed 001 Fig. 4: FB leaves a larger residual position error than FFB.
+def test_ffb_residual_error_against_fb(runs: dict) -> None:
+    """Seed 001 Fig. 4 (baseline: the FB controller): the paper shows FFB leaving a smaller
+    residual position error than FB; with the gain designed in the papers' convention
+    (c(rho1) = rho1^2/4, attenuation level 1/rho1; K = 17.00 at rho1 = 0.5) the two are
+    equal to within a fraction of a percent, so the claim is not reproduced here.
 
     Metric: RMS of e = xd - x1 over [10 s, 20 s] (after the transient). Measured with
-    the default parameters: FFB 9.96e-4 rad, FB 1.128e-3 rad (ratio 0.883). Both runs
-    are deterministic (bit-identical on repetition), so the threshold only has to
-    separate "FFB better" from "equal": 0.95 keeps a 5 % margin below parity.
+    the default parameters: FFB 1.313e-3 rad, FB 1.309e-3 rad (ratio 1.003). With the
+    former inverted constant c = 1/(2 rho1^2) (K = 18.93) it was 9.96e-4 against
+    1.128e-3 rad (ratio 0.883). Both runs are deterministic (bit-identical on repetition);
+    asserted: the ratio lies within [0.95, 1.05] ("no measurable advantage either way"),
+    so a change that restores or reverses the ordering by 5 % shows up here.
     """
     ffb = runs["pendulum-ffb"]["metrics"]["rms_position_error"]["value"]
     fb = runs["pendulum-fb"]["metrics"]["rms_position_error"]["value"]
-    assert ffb < 0.95 * fb, (ffb, fb)
+    assert 0.95 < ffb / fb < 1.05, (ffb, fb)
 
 
 @pytest.mark.parametrize("name", ["pendulum-ffb", "pendulum-fb"])

@@ -84,13 +84,14 @@ def test_theorem3_final_error_below_theorem1(runs: dict) -> None:
 def test_hinf_criterion_along_the_run(name: str, runs: dict) -> None:
     """The H-infinity criterion (seed 001 (28), seed 000 (16)) from the recorded signals:
 
-        V(T) + int_0^T eo^T Q eo dt <= V(0) + (rho1^2 / 2) int_0^T ||w||^2 dt,
+        V(T) + int_0^T eo^T Q eo dt <= V(0) + (1 / rho1^2) int_0^T ||w||^2 dt,
 
     with the true errors e = qd - q, s = e' + Lam e, V = 1/2 e^T P e + 1/2 s^T M(q) s
     (P, K, Lam, Q, rho1 of the stored LMI design) and w = M s' + 1/2 M' s + K s, the whole
     residual the gain K must reject (fuzzy approximation error, mismatch, friction,
     damper, noise). It follows from the design LMI, which implies
-    [[-P Lam, P/2], [P/2, -K + I/(2 rho1^2)]] + Q <= 0.
+    [[-P Lam, P/2], [P/2, -K + (rho1^2/4) I]] + Q <= 0 (c(rho1) = rho1^2/4: the papers'
+    attenuation level 1/rho1, see controllers/lmi.py).
     """
     info = runs[name]
     rep = info["design"]["report"]
@@ -112,7 +113,7 @@ def test_hinf_criterion_along_the_run(name: str, runs: dict) -> None:
     V = 0.5 * np.einsum("ni,ij,nj->n", e, P, e) + 0.5 * np.einsum("ni,nij,nj->n", sv, M, sv)
     eo = np.concatenate([e, sv], axis=1)
     lhs = V[-1] + np.trapezoid(np.einsum("ni,ij,nj->n", eo, Q, eo), t)
-    rhs = V[0] + 0.5 * rho1 ** 2 * np.trapezoid(np.sum(w * w, axis=1), t)
+    rhs = V[0] + rho1 ** -2 * np.trapezoid(np.sum(w * w, axis=1), t)
     assert lhs <= rhs, (lhs, rhs)
     assert V[0] > 0 and lhs > 0
 
