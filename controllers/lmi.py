@@ -484,7 +484,23 @@ def sample_mismatch_jacobians(
 
 @dataclass(frozen=True)
 class MotionForceDesign:
-    """Result of :func:`design_motion_force_gains` (LMI (39) of seed 000, reconstructed)."""
+    """Result of :func:`design_motion_force_gains` (LMI (39) of seed 000).
+
+    Attributes
+    ----------
+    K, Pm : ndarray, shape (n - m, n - m)
+        Motion gain and the ``Pm`` of the auxiliary input (38).
+    kappa : float
+        The ``kappa`` of (37) chosen by the criterion (smallest ``||K Lam + Pm||_2``).
+    min_eig : float
+        Smallest eigenvalue of the left-hand side of (39) at the solution (>= 0).
+    kappas_tried : tuple of float
+        The ``kappa`` grid.
+    traces : tuple of (float or None)
+        ``trace(K)`` per ``kappa`` (None: infeasible).
+    scores : tuple of (float or None)
+        The criterion ``||K Lam + Pm||_2`` per ``kappa`` (None: infeasible).
+    """
 
     K: np.ndarray
     Pm: np.ndarray
@@ -492,10 +508,12 @@ class MotionForceDesign:
     min_eig: float
     kappas_tried: tuple[float, ...]
     traces: tuple[float | None, ...]
+    scores: tuple[float | None, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"K": self.K.tolist(), "Pm": self.Pm.tolist(), "kappa": self.kappa, "min_eig": self.min_eig,
-                "kappas_tried": list(self.kappas_tried), "traces": list(self.traces)}
+                "kappas_tried": list(self.kappas_tried), "traces": list(self.traces),
+                "scores": list(self.scores), "criterion": "min ||K Lam + Pm||_2"}
 
 
 def lmi39_matrix(K: np.ndarray, Pm: np.ndarray, Lam: np.ndarray, rho: float, kappa: float, Q: np.ndarray,
@@ -521,15 +539,44 @@ def design_motion_force_gains(
     Psi_e: np.ndarray,
     Psi_s: np.ndarray,
     Psi_J: np.ndarray,
-    kappas: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+    kappas: tuple[float, ...] = tuple(2.0 ** (k / 2) for k in range(-8, 7)),
     *,
     eps: float = 1e-6,
 ) -> MotionForceDesign:
     """Solve LMI (39) of seed 000 for ``K, Pm >> 0`` over a grid of ``kappa`` (cvxpy).
 
     For fixed ``kappa`` the LMI is linear in ``(K, Pm)`` (``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I
-    - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``); among the feasible ``kappa``
-    the one with the smallest ``trace(K)`` is kept (``trace(K) + 1e-3 trace(Pm)`` minimised).
+    - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``) and is solved with
+    ``trace(K) + 1e-3 trace(Pm)`` minimised.
+
+    Choice of ``kappa`` (a criterion over ``K`` and ``Pm`` together): ``kappa`` trades the
+    two against each other through (37): a small ``kappa`` raises ``K`` (``1/(2 kappa^2)``
+    in ``Ka``), a large one raises ``Pm`` (``kappa^2/2 Psi_J`` in ``Upsilon = Lam^T Pm +
+    Pm Lam - Psi_e - kappa^2/2 Psi_J``). The control law (32), (38) applies
+    ``K s + Pm em = (K Lam + Pm) em + K em'``, so the gain from the motion error to the
+    torque is ``K Lam + Pm``; the ``kappa`` kept is the one with the smallest
+    ``||K Lam + Pm||_2``, which sets the peak torque of the transient (an earlier version
+    kept the smallest ``trace(K)``, which pushes ``kappa`` to the top of any grid because
+    ``K`` only falls as ``1/(2 kappa^2)`` while ``Pm`` grows as ``kappa^2``).
+
+    Parameters
+    ----------
+    Lam : ndarray, shape (n - m, n - m)
+        ``Lam_m``.
+    rho : float
+        Attenuation parameter of (40) (level ``1/rho``).
+    Q : ndarray, shape (2(n - m), 2(n - m))
+        Weight of (39).
+    Psi_e, Psi_s, Psi_J : ndarray, shape (n - m, n - m)
+        The bounds of (37).
+    kappas : tuple of float, optional
+        Grid of ``kappa`` (default ``2^(k/2)``, ``k = -8 .. 6``: 1/16 .. 8).
+    eps : float, optional
+        Margin of the strict inequalities.
+
+    Returns
+    -------
+    MotionForceDesign
 
     Raises
     ------
@@ -544,6 +591,7 @@ def design_motion_force_gains(
     sq = v @ np.diag(np.sqrt(np.clip(w, 0, None))) @ v.T
     best = None
     traces: list[float | None] = []
+    scores: list[float | None] = []
     for kappa in kappas:
         K = cp.Variable((m, m), symmetric=True)
         Pm = cp.Variable((m, m), symmetric=True)
@@ -565,16 +613,19 @@ def design_motion_force_gains(
                 continue
         if status not in _OK_STATUSES or K.value is None:
             traces.append(None)
+            scores.append(None)
             continue
         Kv, Pv = 0.5 * (K.value + K.value.T), 0.5 * (Pm.value + Pm.value.T)
-        tr = float(np.trace(Kv))
-        traces.append(tr)
-        if best is None or tr < best[0]:
-            best = (tr, Kv, Pv, kappa)
+        traces.append(float(np.trace(Kv)))
+        score = float(np.linalg.norm(Kv @ Lam + Pv, 2))
+        scores.append(score)
+        if best is None or score < best[0]:
+            best = (score, Kv, Pv, kappa)
     if best is None:
         raise DesignError(f"LMI (39) infeasible for every kappa in {kappas} (rho={rho})")
     _, Kv, Pv, kappa = best
     lhs = lmi39_matrix(Kv, Pv, Lam, rho, kappa, Q, Psi_e, Psi_s, Psi_J)
     min_eig = float(np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min())
-    logger.info("LMI (39): kappa=%g, trace K=%g, min eig %.3g", kappa, np.trace(Kv), min_eig)
-    return MotionForceDesign(Kv, Pv, kappa, min_eig, tuple(kappas), tuple(traces))
+    logger.info("LMI (39): kappa=%g, trace K=%g, ||K Lam + Pm|| = %g, min eig %.3g", kappa, np.trace(Kv),
+                best[0], min_eig)
+    return MotionForceDesign(Kv, Pv, kappa, min_eig, tuple(kappas), tuple(traces), tuple(scores))

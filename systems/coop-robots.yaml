@@ -100,6 +100,11 @@ metrics:
     variable: plant.residual
     unit: "1"
     description: largest constraint violation over the run
+  max_tau_norm:
+    kind: max
+    variable: "sqrt(controller.tau[1]**2 + controller.tau[2]**2 + controller.tau[3]**2 + controller.tau[4]**2 + controller.tau[5]**2 + controller.tau[6]**2)"
+    unit: N.m
+    description: largest Euclidean norm of the six joint torques (peak torque)
   max_theta_norm:
     kind: max
     variable: controller.theta_norm

@@ -152,14 +152,34 @@ def arm_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, 
 def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, Any]:
     """Gains K, Pm of seed 000 Theorem 4 from LMI (39) with a search over kappa.
 
-    The Psi bounds are estimated by sampling the plant model: along one period of the
-    reference ``q1d = [1 + 0.25 cos t, 1 + 0.25 sin t, 0.25]`` (``n_samples`` points) the
-    reduced-coordinate mismatch ``Delta = Mbar(q1)(q1d'' + Lam em') + Cbar(q1, q1') q1' + gbar(q1)
-    - [Mbar(q1d) q1d'' + Cbar(q1d, q1d') q1d' + gbar(q1d)]`` (``Mbar = J^T M J``,
-    ``Cbar q1' = J^T(M Jdot q1' + C J q1')``, ``gbar = J^T g``) is linearised in
-    ``eo = [em; s]`` by finite differences, ``L = [Le, Ls]``; then ``Psi_e = max ||Le||^2 I``,
-    ``Psi_s = max ||Ls|| I`` and ``Psi_J = max ||Le|| ||Ls|| I`` (spectral norms, times
-    ``margin``). ``Q = q I`` sets the required decay and hence the size of ``K``.
+    Sampling. Along one period of the reference ``q1d = [1 + 0.25 cos t, 1 + 0.25 sin t,
+    0.25]`` (``n_samples`` points) the reduced-coordinate mismatch ``J^T Delta_f = Mbar(q1)
+    (q1d'' + Lam em') + Cbar(q1, q1') q1' + gbar(q1) - [Mbar(q1d) q1d'' + Cbar(q1d, q1d') q1d'
+    + gbar(q1d)]`` (``Mbar = J^T M J``, ``Cbar q1' = J^T(M Jdot q1' + C J q1')``,
+    ``gbar = J^T g``) is linearised in ``eo = [em; s]`` by central differences:
+    ``J^T Delta_f = Le em + Ls s + O(||eo||^2)``.
+
+    The Psi bounds from inequality (37),
+    ``s^T J^T Delta_f <= s^T (Psi_s + I/(2 kappa^2)) s + ||Lam em||^2 s^T Psi_se s
+    + em^T (Psi_e + (kappa^2/2) Psi_J) em``, step by step:
+
+    1. ``s^T J^T Delta_f = s^T Ls s + s^T Le em`` (to first order in ``eo``).
+    2. ``s^T Ls s <= ||Ls||_2 ||s||^2``, so ``Psi_s = max_i ||Ls,i||_2 I`` over the samples.
+    3. The cross term by Young's inequality with the free ``kappa > 0`` of (37):
+       ``s^T Le em <= (1/(2 kappa^2)) ||s||^2 + (kappa^2/2) ||Le em||^2``
+       ``<= (1/(2 kappa^2)) ||s||^2 + (kappa^2/2) max_i ||Le,i||_2^2 ||em||^2``; the first
+       part is the ``I/(2 kappa^2)`` of (37), the second its ``(kappa^2/2) Psi_J`` with
+       ``Psi_J = max_i ||Le,i||_2^2 I``.
+    4. Nothing of the linear part is left over for ``Psi_e``: ``Psi_e = 0`` (it would
+       bound an ``em``-only term of ``s^T J^T Delta_f``, and every term carries ``s``).
+       ``Psi_se`` bounds the second-order (velocity-squared) part, which the linearisation
+       does not see; the controller's ``Psi_se`` is set equal to ``Psi_s``.
+
+    Each bound is multiplied by ``margin`` to cover unsampled points. (An earlier version
+    used ``Psi_e = ||Le||^2 I`` and ``Psi_J = ||Le|| ||Ls|| I``, which does not follow
+    from (37) and inflated ``Pm`` by the factor ``||Le|| / ||Ls||``.) ``kappa`` is chosen
+    by :func:`controllers.design_motion_force_gains` (smallest ``||K Lam + Pm||_2``);
+    ``Q = q I`` sets the required decay and hence the size of ``K``.
     """
     from controllers import design_motion_force_gains
     from fmus.cooperative_robots.dynamics import CoopParams, state_of
@@ -187,7 +207,9 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     jac = sample_mismatch_jacobians(delta, Lam, np.stack([qd, qd1, qd2], axis=1))
     ne = max(float(np.linalg.norm(L[:, :3], 2)) for L in jac)
     ns = max(float(np.linalg.norm(L[:, 3:], 2)) for L in jac)
-    Psi_e, Psi_s, Psi_J = (margin * ne ** 2) * np.eye(3), (margin * ns) * np.eye(3), (margin * ne * ns) * np.eye(3)
+    Psi_e = np.zeros((3, 3))  # step 4 of the docstring
+    Psi_s = (margin * ns) * np.eye(3)  # step 2
+    Psi_J = (margin * ne ** 2) * np.eye(3)  # step 3
     des = design_motion_force_gains(Lam, rho, q * np.eye(6), Psi_e, Psi_s, Psi_J)
     params = {}
     for name, mat in (("K", des.K), ("Pm", des.Pm), ("Lam", Lam)):

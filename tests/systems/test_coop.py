@@ -30,12 +30,17 @@ def _m(info: dict, key: str) -> float:
 
 
 def test_motion_error_ultimately_bounded(runs: dict) -> None:
-    """RMS of each pose error over the last half (5-10 s) is far below the initial error
-    (0.05 m / 0.05 rad): measured 3.5e-4 m, 1.1e-3 m, 4.3e-4 rad; threshold 10 % of it."""
+    """Theorem 4 (b): the pose error is ultimately bounded, the bound shrinking with the
+    gains. RMS of each pose error over the last half (5-10 s) against the initial error
+    (0.05 m / 0.05 rad): measured 6.2e-3 m, 2.8e-3 m, 1.0e-3 rad with the gains of LMI (39)
+    from the Psi bounds of (37) (K = 90.9 I, Pm = 176 I); it was 3.5e-4 m, 1.1e-3 m,
+    4.3e-4 rad with the former bounds and kappa (Pm = 7.1e4 I, 400 times the proportional
+    gain, at 47 times the peak torque). Threshold: 20 % of the initial error, a margin of
+    1.6 over the largest component."""
     e0 = _m(runs["kf1"], "initial_motion_error")
     assert e0 == pytest.approx(0.05)
     for key in ("rms_em_x_last_half", "rms_em_y_last_half", "rms_em_phi_last_half"):
-        assert _m(runs["kf1"], key) < 0.1 * e0, key
+        assert _m(runs["kf1"], key) < 0.2 * e0, key
 
 
 def test_internal_force_error_bounded(runs: dict) -> None:
@@ -62,14 +67,15 @@ def test_theta_inside_bound_and_constraints_hold(runs: dict) -> None:
 
 def test_torques_finite_and_continuous(runs: dict) -> None:
     """Finite everywhere; once the initial transient has died out (t >= 3 s) no
-    step-to-step jump above 1 N m (measured 0.41 N m; no chattering: the law is continuous).
-    The transient itself is violent (peak torques about 3e3 N m): the LMI (39) gains from
-    the sampled Psi bounds give Pm of about 7e4."""
+    step-to-step jump above 1 N m (no chattering: the law is continuous). Peak joint torque
+    over the run: measured 66 N m with kappa chosen for the smallest ||K Lam + Pm|| (3087 N m
+    with the former Psi split and kappa = 8); asserted below 200 N m."""
     s = runs["kf1"]["series"]
     tau = np.stack([s[f"controller.tau[{i}]"] for i in range(1, 7)], axis=1)
     assert np.all(np.isfinite(tau))
     late = s["time"] >= 3.0
     assert np.max(np.abs(np.diff(tau[late], axis=0))) < 1.0
+    assert np.max(np.abs(tau)) < 200.0
 
 
 def test_plots(runs: dict) -> None:
@@ -78,9 +84,15 @@ def test_plots(runs: dict) -> None:
 
 
 def test_design_report(runs: dict) -> None:
-    """LMI (39) was solved over the kappa grid; the chosen gains are positive definite."""
+    """LMI (39) was solved over the kappa grid; the chosen gains are positive definite and
+    the chosen kappa has the smallest ||K Lam + Pm||_2 of the feasible ones (measured:
+    kappa = 2^-2.5 = 0.177, 631 against 4386 at kappa = 1 and 2.6e5 at kappa = 8)."""
     rep = runs["kf1"]["design"]["report"]
     assert rep["kappa"] in rep["kappas_tried"]
+    feasible = [v for v in rep["scores"] if v is not None]
+    assert rep["scores"][rep["kappas_tried"].index(rep["kappa"])] == min(feasible)
+    lam = np.array(rep["Lam"])
+    assert np.linalg.norm(np.array(rep["K"]) @ lam + np.array(rep["Pm"]), 2) == pytest.approx(min(feasible))
     assert np.linalg.eigvalsh(np.array(rep["K"])).min() > 0
     assert np.linalg.eigvalsh(np.array(rep["Pm"])).min() > 0
     assert rep["min_eig"] > 0
