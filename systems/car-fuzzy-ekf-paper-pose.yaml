@@ -1,6 +1,6 @@
 name: car-fuzzy-ekf-paper-pose
 description: >
-  Seed 002: LABMATE car tracking a unicycle reference (ur = 1 m/s, vr = 0) from the pose printed in the paper, (-30, 20, 5.68): the initial error of 36 m asks for about 180 m/s, and the torque law exceeds any physical torque within milliseconds (the other car scenarios start from (-3, 2, 5.68), the likely reading of the garbled print).
+  Seed 002 at the printed initial pose (-30, 20, 5.68) (the text extraction writes decimal points as ":", so this is the printed value, not a garbled (-3, 2)), fuzzy gains and the EKF, at the paper's T = 1e-4 s. Measured: the sampled loop leaves the plant's range at 0.167 s (wheel speeds past 1e4 rad/s) with C = 1e-3, at 0.2 ms with the printed C = 5; the other car scenarios start from the substituted (-3, 2, 5.68).
 stop_time: 20.0
 step_size: 0.0001
 algorithm: gauss-seidel

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from controllers.car import BacksteppingTorque
-from fmus.common.slave import FmuStepError, FuzzySlave, nonnegative, positive
+from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
 
 __all__ = ["CarTorqueControllerSlave"]
 
@@ -33,6 +33,12 @@ class CarTorqueControllerSlave(FuzzySlave):
         self.parameter("p0", 0.8 * np.array(P_TRUE), "1", "initial p_hat (80 % of the LABMATE values, GUESS)")
         self.parameter("theta0", 0.8 * np.array([0.075, 0.1]), "1", "initial theta_hat (80 %, GUESS)")
         self.parameter("tau_f", 0.01, "s", "time constant of the eta_c differentiator", check=positive)
+        self.parameter("adapt_newest", 0, None,
+                       "0: Euler step of the adaptation with the signals at the start of the step "
+                       "(forward rectangle); 1: with the signals just received (backward rectangle, "
+                       "a semi-implicit step that keeps the fast p_hat / wheel-speed oscillation "
+                       "of large C stable at a step about 5 times longer)", kind="Integer",
+                       check=integer_range(0, 1))
         self.input("eta", np.zeros(2), "rad/s", "measured wheel speeds")
         self.input("eta_c", np.zeros(2), "rad/s", "wheel-speed commands")
         self.input("e", np.zeros(3), "1", "kinematic tracking error")
@@ -56,12 +62,17 @@ class CarTorqueControllerSlave(FuzzySlave):
         self.p_hat[:] = self.law.p
 
     def step(self, t: float, h: float) -> None:
-        self.law.adapt(h)
+        newest = int(self.adapt_newest) == 1
+        if not newest:
+            self.law.adapt(h)
         eta_c = np.array(self.eta_c, dtype=float)
         raw = (eta_c - self.prev_eta_c) / h
         self.eta_c_dot = self.eta_c_dot + (h / (self.tau_f + h)) * (raw - self.eta_c_dot)
         self.prev_eta_c = eta_c
         self.compute_outputs()
+        if newest:  # p_hat(t + h) = p_hat(t) - h C Y(t + h)^T eta~(t + h), then the torque with it
+            self.law.adapt(h)
+            self.compute_outputs()
 
     def internal_state(self) -> dict[str, Any]:
         last = getattr(self.law, "_last", None)

@@ -36,7 +36,13 @@ class DiffDriveCarSlave(FuzzySlave):
         self.parameter("eta0", np.zeros(2), "rad/s", "initial wheel speeds")
         self.parameter("n_substeps", 1, None, "RK4 substeps per communication step", kind="Integer",
                        check=integer_range(1, 10000))
-        self.input("tau", np.zeros(2), "N.m", "wheel torques tau_r, tau_l", bound=1e5)
+        self.parameter("tau_max", 1e9, "N.m",
+                       "largest accepted wheel torque |tau_r|, |tau_l| (seed 002 prints no actuator limit; "
+                       "the default is far above what the paper's law commands, a step above it is rejected)",
+                       check=positive)
+        self.parameter("eta_max", 1e4, "rad/s",
+                       "largest wheel speed before a step is rejected as diverged", check=positive)
+        self.input("tau", np.zeros(2), "N.m", "wheel torques tau_r, tau_l")
         self.input("slip", 0.0, "m/s", "lateral slip velocity along world y (disturbance)")
         self.output("pose", np.zeros(3), "1", "pose x (m), y (m), phi (rad)")
         self.output("eta", np.zeros(2), "rad/s", "wheel speeds (right, left)")
@@ -59,9 +65,13 @@ class DiffDriveCarSlave(FuzzySlave):
         self.eta[:] = self.x[3:]
 
     def step(self, t: float, h: float) -> None:
+        for i, side in enumerate(("tau_r", "tau_l")):
+            if abs(float(self.tau[i])) > self.tau_max:
+                raise FmuStepError(f"torque {side} = {float(self.tau[i]):.6g} N m exceeds tau_max = "
+                                   f"{self.tau_max:g} N m; step rejected")
         x = self.integrator.integrate(self.x, float(self.tau[0]), float(self.tau[1]), float(self.slip), h,
                                       self.n_substeps)
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x[3:])) > 1e4:
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[3:])) > self.eta_max:
             raise FmuStepError(f"car diverged: wheel speeds {x[3:]} rad/s; step rejected")
         self.x = x
         self.compute_outputs()

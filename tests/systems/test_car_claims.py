@@ -1,76 +1,178 @@
-"""Seed 002: the paper's qualitative orderings on the car, from true tracking errors.
+"""Seed 002: the paper's claims on the car, each against the paper's own baseline.
 
-The true errors compare the plant's pose with the reference (in the car frame), whatever
-pose the controller is fed (EKF estimate or dead reckoning). Runs are deterministic
-(seeded sensor noise).
+Every test names the figure and the baseline it compares with. Errors are true errors:
+the plant's pose against the reference in the car frame, whatever pose the controller is
+fed (EKF estimate, encoder dead reckoning or raw sensors). Co-simulated runs are
+deterministic (sensor noise seed 11) and start from the substituted pose (-3, 2, 5.68)
+with C = 1e-3 (the printed pose and C = 5 I diverge when sampled: see
+``test_car_loop_reference.py`` and the last test here); the comparison that cannot be
+sampled at the paper's T (linear gains (66)) is made on the continuous-time loop of
+``car_reference.py``.
 """
 
 from __future__ import annotations
 
+import math
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestrator.cli import run_system
+from orchestrator.errors import FMUError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from car_reference import LoopConfig, loop_signals, simulate_continuous  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
 CASES = ["car-fuzzy-ekf", "car-fuzzy-noekf", "car-fuzzy-raw", "car-const-ekf"]
+#: the true kinematic and dynamic parameters as starting estimates (a = 1/r, beta = b/r)
+EXACT_START = {"kinematic.a0": 1 / 0.15, "kinematic.b0": 0.75 / 0.15, "torque.p0[1]": 0.3793,
+               "torque.p0[2]": -0.0143, "torque.p0[3]": 0.0135, "torque.theta0[1]": 0.075,
+               "torque.theta0[2]": 0.1}
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> dict[str, dict]:
     out = tmp_path_factory.mktemp("car")
-    return {n: run_system(n, out_dir=out / n, progress=False) for n in CASES}
+    info = {n: run_system(n, out_dir=out / n, progress=False) for n in CASES}
+    info["exact-start"] = run_system("car-fuzzy-ekf", out_dir=out / "exact", progress=False, sets=EXACT_START)
+    return info
 
 
 def _m(info: dict, key: str) -> float:
     return float(info["metrics"][key]["value"])
 
 
-def test_fuzzy_gains_converge_faster_than_constant(runs: dict) -> None:
-    """Fig. 5a,b: over [0, 8] s the fuzzy-scheduled gains leave smaller true errors than
-    k = 5. Measured (EKF on): ex 0.454 vs 0.494 m, ey 0.197 vs 0.236 m; threshold 0.95."""
-    for key in ("true_rms_ex_0_8", "true_rms_ey_0_8"):
-        assert _m(runs["car-fuzzy-ekf"], key) < 0.95 * _m(runs["car-const-ekf"], key), key
+def test_fig5_fuzzy_against_constant_gains(runs: dict) -> None:
+    """Fig. 5a,b, baseline the constant gains (65), k = 5, both with the EKF: the fuzzy
+    gains leave smaller true errors over [0, 8] s and settle sooner. Measured: ex 0.4545
+    against 0.4936 m, ey 0.1965 against 0.2360 m, below 0.2 m from 1.224 s against
+    1.367 s. Threshold 0.95 (the runs are deterministic; 5 % separates "better" from
+    "equal" with the measured 8-17 % in hand)."""
+    fz, cst = runs["car-fuzzy-ekf"], runs["car-const-ekf"]
+    for key in ("true_rms_ex_0_8", "true_rms_ey_0_8", "settling_time_0p2"):
+        assert _m(fz, key) < 0.95 * _m(cst, key), key
 
 
-def test_ekf_improves_the_steady_state(runs: dict) -> None:
-    """Fig. 5c,d: with the EKF the true lateral error over [15, 20] s is smaller than with
-    encoder dead reckoning. Measured 1.3e-4 m against 1.06e-3 m; threshold: half."""
+def test_fig5_linear_gains_diverge_when_sampled(tmp_path: Path) -> None:
+    """Fig. 5, baseline the linear gains (66): sampled at the paper's T = 1e-4 s (kinematic
+    law at 1 ms) the loop leaves the plant's range at 0.047 s (wheel speeds 1.8e4 rad/s);
+    no torque bound is involved (``tau_max`` = 1e9 N m). The continuous-time loop stays
+    bounded: the comparison is made there (next test)."""
+    with pytest.raises(FMUError, match="diverged"):
+        run_system("car-linear-ekf", out_dir=tmp_path, stop=0.2, progress=False)
+
+
+def test_fig5_fuzzy_against_constant_and_linear_in_continuous_time() -> None:
+    """Fig. 5, baselines (65) and (66), on the continuous-time loop (solve_ivp, true pose fed
+    back, no noise, C = 1e-3, from (-3, 2, 5.68)); the fuzzy gains are the project's
+    scheduler taken as a static map. Measured over [0, 10] s:
+
+    ======== ============ ============ =============== ===============
+    gains    RMS ex 0-8   RMS ey 0-8   below 0.2 m at  peak torque
+    ======== ============ ============ =============== ===============
+    fuzzy    0.452 m      0.195 m      1.213 s         3.9e3 N m
+    (65)     0.492 m      0.236 m      1.371 s         5.4e2 N m
+    (66)     0.479 m      0.389 m      never (ex 0.21) 2.9e5 N m
+    ======== ============ ============ =============== ===============
+
+    Asserted: fuzzy below 0.95 x either baseline on both RMS errors, and the linear gains
+    never settle below 0.2 m (kx = 5 |ex| vanishes with ex, so ex stalls at 0.21 m).
+    """
+    from controllers.car import FuzzyGainScheduler
+
+    sched = FuzzyGainScheduler()
+    t = np.arange(1, 10001) * 1e-3
+    out = {}
+    for name, cfg in (("fuzzy", LoopConfig(pose0=(-3.0, 2.0, 5.68), C=1e-3, gains="custom",
+                                           gain_fn=lambda ex, ey, ef: sched.gains(ex, ey, ef))),
+                      ("constant", LoopConfig(pose0=(-3.0, 2.0, 5.68), C=1e-3)),
+                      ("linear", LoopConfig(pose0=(-3.0, 2.0, 5.68), C=1e-3, gains="linear"))):
+        sig = loop_signals(cfg, t, simulate_continuous(cfg, t, rtol=1e-9, atol=1e-9))
+        w = t <= 8.0
+        dist = np.hypot(sig[:, 0], sig[:, 1])
+        out[name] = (math.sqrt(np.mean(sig[w, 0] ** 2)), math.sqrt(np.mean(sig[w, 1] ** 2)), dist[t >= 9.0].max())
+    for base in ("constant", "linear"):
+        assert out["fuzzy"][0] < 0.95 * out[base][0], (base, out)
+        assert out["fuzzy"][1] < 0.95 * out[base][1], (base, out)
+    assert out["fuzzy"][2] < 0.2 and out["constant"][2] < 0.2 and out["linear"][2] > 0.2, out
+
+
+def test_fig5cd_ekf_against_dead_reckoning_pose_error(runs: dict) -> None:
+    """Figs. 5c,d, baseline the paper's "without EKF" case, encoder dead reckoning: with the
+    EKF the true lateral error over [15, 20] s is smaller. Measured 1.34e-4 m against
+    1.06e-3 m (over 50 noise seeds EKF / dead reckoning has median 0.53, see README);
+    threshold: half."""
     ekf = _m(runs["car-fuzzy-ekf"], "true_rms_ey_steady")
     dr = _m(runs["car-fuzzy-noekf"], "true_rms_ey_steady")
     assert ekf < 0.5 * dr, (ekf, dr)
 
 
-def test_fuzzy_settles_sooner_than_constant_and_linear(runs: dict, tmp_path: Path) -> None:
-    """The true position error stays below 0.2 m from 1.22 s on with fuzzy gains against
-    1.37 s with k = 5 (threshold: at least 5 % sooner); the linear gains (66) never get
-    there from this pose: kx = 5|ex| = 18 at the start drives torques past the plant's
-    1e5 N m bound within 0.02 s."""
-    from orchestrator.errors import FMUError
+def test_fig8_p_hat_with_ekf_against_dead_reckoning(runs: dict) -> None:
+    """Fig. 8, baseline dead reckoning: the paper shows p_hat varying less with the EKF. Here
+    it is the other way round. Standard deviation of p_hat[1] over [5, 20] s: EKF 0.032,
+    dead reckoning 1.2e-8 (raw sensors 0.033). The dead-reckoned pose is smooth, so the
+    commands eta_c are smooth and p_hat (at C = 1e-3) stays put; the EKF passes the position
+    noise through (its gain is about I, next test), the differentiated commands carry it
+    and drive the adaptation. Asserted: the EKF's spread above 1000 times dead reckoning's
+    (the measured ratio is 2.7e6), i.e. the paper's ordering is reversed here."""
+    ekf = _m(runs["car-fuzzy-ekf"], "p_hat1_std_5_20")
+    dr = _m(runs["car-fuzzy-noekf"], "p_hat1_std_5_20")
+    assert ekf > 1e3 * dr, (ekf, dr)
 
-    fuzzy = _m(runs["car-fuzzy-ekf"], "settling_time_0p2")
-    const = _m(runs["car-const-ekf"], "settling_time_0p2")
-    assert fuzzy < 0.95 * const, (fuzzy, const)
-    with pytest.raises(FMUError, match="exceeds its bound"):
-        run_system("car-linear-ekf", out_dir=tmp_path, stop=0.5, progress=False)
 
+def test_ekf_against_raw_sensors_and_the_steady_state_gain(runs: dict) -> None:
+    """Not a figure of the paper: the EKF against feeding back the raw sensors, with the
+    reason. With the printed Q = 0.1 I per step and R = 3e-5 I at T = 1e-4 s the steady
+    Kalman gain is K = P- / (P- + r) with P- = q/2 + sqrt(q^2/4 + q r) (scalar Riccati
+    equation, A = I at standstill): the gain from measurement to pose estimate is
+    H K = 0.99970 I, the estimate is the measurement to 3e-4. Measured from the filter
+    itself after 200 steps: the same to 1e-9 at the origin (where the chained-form H is
+    orthogonal); at (x, y) = (1, 2) m the gain's eigenvalues are 0.99795 .. 0.99996
+    (asserted within 2.5e-3). Hence EKF ~ raw: true lateral error over [15, 20] s
+    1.34e-4 against 1.53e-4 m (over 50 seeds EKF / raw has median 0.998, 0.950 .. 1.075);
+    asserted inside the band [0.8, 1.1] the 50 seeds span; p_hat varies slightly less with
+    the EKF (0.0319 against 0.0330; less in all 50 seeds): asserted strictly less."""
+    from controllers.car_ekf import ChainedEKF, measurement_jacobian
 
-def test_ekf_against_raw_sensor_feedback(runs: dict) -> None:
-    """Against feeding back the raw noisy sensors the EKF does *not* measurably lower the
-    true steady lateral error: over 50 noise seeds (``systems/sweeps/car-noise.yaml``,
-    [5, 10] s) EKF / raw ranges over 0.950 .. 1.075, median 0.998, EKF lower in 25 of 50.
-    This seed over [15, 20] s: 1.30e-4 against 1.53e-4 m. Asserted: within the band
-    [0.8, 1.1] the 50 seeds span (the paper's "EKF better" is not supported). p_hat varies
-    less with the EKF in all 50 seeds (std ratio 0.973 .. 0.995): strictly less here."""
-    ekf, raw = runs["car-fuzzy-ekf"], runs["car-fuzzy-raw"]
-    ratio = _m(ekf, "true_rms_ey_steady") / _m(raw, "true_rms_ey_steady")
+    q, r = 0.1, 3e-5
+    p_minus = q / 2 + math.sqrt(q * q / 4 + q * r)
+    k_ss = p_minus / (p_minus + r)
+    assert k_ss == pytest.approx(0.99970, abs=1e-5)
+    for pose, tol in (((0.0, 0.0, 0.3), 1e-9), ((1.0, 2.0, 0.3), 2.5e-3)):
+        z = np.array(pose)
+        ekf = ChainedEKF(z, np.diag([0.9, 0.7, 0.7]), q * np.eye(3), r * np.eye(3))
+        for _ in range(200):
+            ekf.step(0.0, 0.0, 1e-4, z)
+        H = measurement_jacobian(ekf.x)
+        gain = H @ ekf.P @ H.T / r  # d pose_hat / d z = H K, K = P+ H^T R^-1
+        eig = np.linalg.eigvalsh(0.5 * (gain + gain.T))
+        assert np.all(np.abs(eig - k_ss) < tol), (pose, eig)
+    fe, raw = runs["car-fuzzy-ekf"], runs["car-fuzzy-raw"]
+    ratio = _m(fe, "true_rms_ey_steady") / _m(raw, "true_rms_ey_steady")
     assert 0.8 < ratio < 1.1, ratio
-    assert _m(ekf, "p_hat1_std_5_20") < _m(raw, "p_hat1_std_5_20")
+    assert _m(fe, "p_hat1_std_5_20") < _m(raw, "p_hat1_std_5_20")
+
+
+def test_theorems_1_2_ex_to_zero_needs_exact_starting_estimates(runs: dict) -> None:
+    """Theorems 1-2 (ex -> 0), baseline the exact starting estimates: with the 80 %
+    starting estimates of the kinematic (a, beta) and dynamic (p, theta) parameters and
+    the printed gamma = 0.005, ex keeps an offset (the adaptation (41) is too slow to remove
+    it in 20 s); started at the true values it goes to zero. True RMS ex over [15, 20] s,
+    measured: 80 % 0.0988 m (fuzzy) and 0.0478 m (constant gains), exact 3.0e-3 m (fuzzy).
+    Asserted: exact below 0.01 m and below a tenth of the 80 % case."""
+    ex80 = _m(runs["car-fuzzy-ekf"], "true_rms_ex_steady")
+    ex_exact = _m(runs["exact-start"], "true_rms_ex_steady")
+    assert ex_exact < 0.01 and ex_exact < 0.1 * ex80, (ex_exact, ex80)
+    assert _m(runs["car-const-ekf"], "true_rms_ex_steady") > 0.02  # the offset with (65) too
 
 
 def test_car_runs_bounded(runs: dict) -> None:
+    """Every co-simulated case stays bounded: torques below 1e4 N m (measured peak 6.8e3 N m
+    with exact starting estimates, 3.0e3 fuzzy, 4.1e2 constant) and small steady errors."""
     for n, info in runs.items():
         assert _m(info, "max_abs_tau_r") < 1e4, n
         assert _m(info, "true_rms_ex_steady") < 0.2 and _m(info, "true_rms_ey_steady") < 0.01, n
@@ -101,10 +203,13 @@ def test_lateral_slip_is_compensated(tmp_path: Path) -> None:
     assert np.abs(s["ekf.pose_hat[2]"] - s["plant.pose[2]"])[t >= 4.0].max() < 0.03
 
 
-def test_paper_initial_pose_is_not_physical(tmp_path: Path) -> None:
-    """The printed initial pose (-30, 20) asks for torques beyond any physical actuator:
-    the plant rejects a torque above its 1e5 N m bound within milliseconds, with a message."""
+def test_paper_initial_pose_diverges_when_sampled(tmp_path: Path) -> None:
+    """The printed initial pose (-30, 20, 5.68) with fuzzy gains and the EKF at the paper's
+    T = 1e-4 s (kinematic law at 1 ms) leaves the plant's range: measured, wheel speeds
+    past 1e4 rad/s at 0.167 s (with the guard lifted, torques past 1e9 N m at 0.177 s; with
+    the kinematic law at 1e-4 s as well, at 0.264 s). No torque bound is involved
+    (``tau_max`` = 1e9 N m by default)."""
     from orchestrator.errors import FMUError
 
-    with pytest.raises(FMUError, match="exceeds its bound"):
-        run_system("car-fuzzy-ekf-paper-pose", out_dir=tmp_path, stop=0.1, progress=False)
+    with pytest.raises(FMUError, match="diverged"):
+        run_system("car-fuzzy-ekf-paper-pose", out_dir=tmp_path, stop=0.3, progress=False)
