@@ -87,3 +87,24 @@ def test_printed_adaptation_gain_makes_the_continuous_loop_solver_dependent() ->
         b = simulate_continuous(cfg, t, rtol=1e-12, atol=1e-12)
         d = float(np.abs(a[:, 7:10] - b[:, 7:10]).max())
         assert check(d), (C, d)
+
+
+def test_printed_adaptation_gain_runs_sampled_with_the_newest_signals(tmp_path: Path,
+                                                                      fmu_dir: Path) -> None:
+    """C = 5 I from (-3, 2, 5.68) with the adaptation stepped on the signals just received
+    (``torque.adapt_newest = 1``, backward rectangle) at a base step of 2.5e-5 s (kinematic
+    law at 2.5e-4 s): the sampled loop stays bounded (peak torque 3.2e5 N m) and its pose
+    stays within 1.29e-2 m of the continuous loop over the first second, measured against
+    solve_ivp at rtol 1e-10 and 1e-12 alike. Pointwise the wheel speeds and p_hat differ
+    by 64 rad/s and 52, as the solvers differ among themselves (previous test): at C = 5
+    only the pose is a determined quantity. Tolerance: pose 2.5e-2 m (margin 2)."""
+    from orchestrator.plots import read_results_csv
+
+    run_system("car-const-raw", out_dir=tmp_path, stop=1.0, step=2.5e-5, progress=False,
+               record_decimation=40, sets={**NOISE_OFF, "torque.C": 5.0, "torque.adapt_newest": 1})
+    s = read_results_csv(tmp_path / "results.csv")
+    keep = s["time"] > 0
+    t = s["time"][keep]
+    pose = np.stack([s[f"plant.pose[{i}]"][keep] for i in (1, 2, 3)], axis=1)
+    ref = simulate_continuous(LoopConfig(pose0=(-3.0, 2.0, 5.68), C=5.0), t)
+    assert np.abs(pose - ref[:, :3]).max() < 2.5e-2
