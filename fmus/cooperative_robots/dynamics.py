@@ -25,12 +25,41 @@ import numpy as np
 __all__ = [
     "CoopParams", "KinematicsError", "inverse_kinematics", "A1", "A2", "jacobian", "mass_matrix",
     "coriolis", "gravity", "state_of", "accelerations", "rhs", "energy", "internal_force", "constraint_force",
-    "constraint_residual", "dae_accelerations",
+    "constraint_residual", "dae_accelerations", "SingularConfigurationError", "arm_conditioning",
+    "check_conditioning",
 ]
 
 
 class KinematicsError(ValueError):
     """The object pose is out of reach of an arm (no inverse kinematics)."""
+
+
+class SingularConfigurationError(KinematicsError):
+    """An arm is close to a singular configuration (folded, theta_j2 -> pi, or stretched,
+    theta_j2 -> 0): the constraint Jacobian ``A2`` of that arm loses rank, ``J`` and the
+    reduced inertia ``J^T M J`` blow up, and the fixed elbow branch of the inverse
+    kinematics cannot follow the motion through it."""
+
+
+def arm_conditioning(th: np.ndarray) -> np.ndarray:
+    """Smallest singular value of each arm's block of ``A2`` (2,) (1 for a unit
+    two-link arm in a right-angle elbow; 0 when folded or stretched). For this arm
+    ``sigma_min`` falls as ``|sin theta_j2| / 2`` near the singular elbow angles."""
+    return np.array([float(np.linalg.svd(_A2j(th[3 * j:3 * j + 3]), compute_uv=False).min()) for j in range(2)])
+
+
+def check_conditioning(th: np.ndarray, min_sigma: float) -> None:
+    """Raise :class:`SingularConfigurationError` if an arm's ``sigma_min(A2_j) < min_sigma``."""
+    sv = arm_conditioning(th)
+    for j in range(2):
+        if sv[j] < min_sigma:
+            t2 = float(th[3 * j + 1])
+            kind = "folded" if np.cos(t2) < 0 else "stretched"
+            raise SingularConfigurationError(
+                f"singular configuration: arm {j + 1} is nearly {kind} (theta_{j + 1}2 = {t2:.4g} rad, "
+                f"smallest singular value of its constraint Jacobian A2 = {sv[j]:.3g} < min_sigma = "
+                f"{min_sigma:g})"
+            )
 
 
 @dataclass(frozen=True)

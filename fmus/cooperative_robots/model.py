@@ -13,10 +13,12 @@ from fmus.cooperative_robots.dynamics import (
     CoopParams,
     KinematicsError,
     accelerations,
+    check_conditioning,
     constraint_force,
     constraint_residual,
     energy,
     internal_force,
+    inverse_kinematics,
     rhs,
     state_of,
 )
@@ -47,6 +49,10 @@ class CooperativeRobotsSlave(FuzzySlave):
         self.parameter("q1_dot0", np.zeros(3), "1/s", "initial object velocity")
         self.parameter("n_substeps", 4, None, "RK4 substeps per communication step", kind="Integer",
                        check=integer_range(1, 10000))
+        self.parameter("min_sigma", 0.05, "1",
+                       "smallest accepted singular value of an arm's constraint Jacobian A2 (0.50 .. 0.62 "
+                       "along the scenario; 0 when folded or stretched): a substep ending below it is "
+                       "rejected before the arm reaches the singular configuration", check=positive)
         self.input("tau", np.zeros(6), "N.m", "joint torques tau_11..tau_23", bound=1e5)
         self.input("disturbance", np.zeros(9), "1", "generalised disturbance tau_d (N, N, N.m, N.m...)")
         self.output("q1", np.zeros(3), "1", "object pose x (m), y (m), phi (rad)",
@@ -66,7 +72,8 @@ class CooperativeRobotsSlave(FuzzySlave):
 
     def validate(self) -> list[str]:
         try:
-            state_of(np.array(self.q1_0, dtype=float), np.zeros(3), self._params())
+            cfg = state_of(np.array(self.q1_0, dtype=float), np.zeros(3), self._params())
+            check_conditioning(cfg.th, self.min_sigma)
         except KinematicsError as exc:
             return [f"parameter q1_0: {exc}"]
         return []
@@ -96,8 +103,14 @@ class CooperativeRobotsSlave(FuzzySlave):
     def step(self, t: float, h: float) -> None:
         u = np.concatenate([self.tau, self.disturbance])
         p = self.params
+        n = int(self.n_substeps)
+        hs = h / n
+        x = self.x
         try:
-            x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, p), t, self.x, u, h, self.n_substeps)
+            for k in range(n):  # substep by substep, each end checked for conditioning
+                x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, p), t + k * hs, x, u, hs, 1)
+                if np.all(np.isfinite(x)):
+                    check_conditioning(inverse_kinematics(x[:3], p), self.min_sigma)
         except KinematicsError as exc:
             raise FmuStepError(f"{exc}; step rejected") from exc
         if not np.all(np.isfinite(x)):

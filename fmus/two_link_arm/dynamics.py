@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ArmParams", "mass_matrix", "coriolis", "gravity", "friction", "rhs", "energy"]
+__all__ = ["ArmParams", "mass_matrix", "coriolis", "gravity", "friction", "rhs", "energy",
+           "integrate_switching"]
 
 
 @dataclass(frozen=True)
@@ -84,3 +85,158 @@ def energy(x: np.ndarray, a: ArmParams) -> float:
     q, qd = x[:2], x[2:]
     pot = a.g * (a.p[3] * np.sin(q[0]) + a.p[4] * np.sin(q[0] + q[1]))
     return float(0.5 * qd @ mass_matrix(q, a) @ qd + pot)
+
+
+# --------------------------------------------------------------------------------------
+# Friction switches: integration segment by segment between the switches
+# --------------------------------------------------------------------------------------
+#
+# ``sgn(q')`` makes the right-hand side discontinuous where a joint reverses, and RK4 across
+# the jump is only first-order accurate (measured open loop, 1 ms steps: 2e-4 rad with 4
+# substeps, 7e-6 with 16). Between switches the dynamics are smooth if the sign of each
+# joint's friction is frozen, so each RK4 substep is taken in a *mode*: a frozen sign
+# ``s_i`` for every moving joint and ``stuck_i`` for a joint held by static friction.
+# Events end a mode inside a substep: a moving joint's velocity reaching zero
+# (``s_i q_i'`` crossing 0) or a stuck joint's required friction exceeding the static
+# level (``Fs_i - |F_i|`` crossing 0). The event is located by bisection on the fraction
+# of the substep (to 1e-13 of it), the substep is split there, the mode is re-decided
+# (a joint at rest stays stuck while the friction that keeps it there is within
+# ``+-Fs_i``, else it moves in the direction of that force) and the rest of the substep
+# is integrated in the new mode.
+
+_BISECTIONS = 45
+_MAX_EVENTS = 16
+_HOLD = 1.0 - 1e-9  # a joint at rest stays stuck while |friction needed| <= _HOLD Fs (breakaway not re-held)
+
+
+def _base_force(q: np.ndarray, qd: np.ndarray, u: np.ndarray, a: ArmParams) -> np.ndarray:
+    """``tau + d - C(q, q') q' - g(q)``: every generalized force except friction."""
+    return u[:2] + u[2:] - coriolis(q, qd, a) @ qd - gravity(q, a)
+
+
+def _moving_friction(qd: np.ndarray, s: np.ndarray, a: ArmParams) -> np.ndarray:
+    """Friction with the sign frozen to ``s`` (smooth in ``q'``)."""
+    strib = a.Fc + (a.Fs - a.Fc) * np.exp(-((qd / a.vs) ** 2)) if a.vs > 0 else a.Fc
+    return a.Fv * qd + strib * s
+
+
+def _accel(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray,
+           stuck: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Accelerations in the mode ``(s, stuck)`` and the friction of the stuck joints (0 for
+    moving ones): ``M q'' = b - F`` with ``q_i'' = 0`` and ``F_i`` unknown where stuck."""
+    q, qd = x[:2], x[2:]
+    M = mass_matrix(q, a)
+    b = _base_force(q, qd, u, a)
+    F = np.where(stuck, 0.0, _moving_friction(qd, s, a))
+    if not stuck.any():
+        return np.linalg.solve(M, b - F), np.zeros(2)
+    if stuck.all():
+        return np.zeros(2), b.copy()
+    i = int(np.argmax(stuck))  # the stuck joint
+    j = 1 - i
+    qdd = np.zeros(2)
+    qdd[j] = (b[j] - F[j]) / M[j, j]
+    Freq = np.zeros(2)
+    Freq[i] = b[i] - M[i, j] * qdd[j]
+    return qdd, Freq
+
+
+def _mode(x: np.ndarray, u: np.ndarray, a: ArmParams) -> tuple[np.ndarray, np.ndarray]:
+    """Mode at ``x``: moving joints keep ``sign(q_i')``; for the joints at exactly zero speed
+    the first consistent assignment of {stuck, +1, -1} is taken, in that order: stuck needs
+    the holding friction within ``+-Fs_i``, moving with sign ``s_i`` needs ``s_i q_i'' > 0``
+    (the joint leaves zero speed in the direction its friction opposes)."""
+    qd = x[2:]
+    s0 = np.sign(qd)
+    zero = [i for i in range(2) if qd[i] == 0.0]
+    if not zero:
+        return s0, np.zeros(2, dtype=bool)
+    options = (0.0, 1.0, -1.0)  # 0: stuck
+    best = None
+    for c0 in options:
+        for c1 in options if len(zero) == 2 else (None,):
+            choice = dict(zip(zero, (c0,) if c1 is None else (c0, c1), strict=True))
+            s = s0.copy()
+            stuck = np.zeros(2, dtype=bool)
+            for i, c in choice.items():
+                stuck[i] = c == 0.0
+                s[i] = c
+            qdd, Freq = _accel(x, u, a, s, stuck)
+            ok = all((abs(Freq[i]) <= _HOLD * a.Fs[i]) if c == 0.0 else (c * qdd[i] >= -1e-9)
+                     for i, c in choice.items())
+            if ok:
+                return s, stuck
+            if best is None:
+                best = (s, stuck)
+    return best  # no consistent mode (not met in practice): the first candidate
+
+
+def _rk4_mode(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray, stuck: np.ndarray,
+              h: float) -> np.ndarray:
+    def f(y: np.ndarray) -> np.ndarray:
+        qdd, _ = _accel(y, u, a, s, stuck)
+        return np.concatenate([np.where(stuck, 0.0, y[2:]), qdd])
+
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _events(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray, stuck: np.ndarray) -> np.ndarray:
+    """Event functions (2,): ``s_i q_i'`` for moving joints, ``Fs_i - |F_i|`` for stuck
+    ones; the mode ends where one of them becomes negative."""
+    _, Freq = _accel(x, u, a, s, stuck)
+    return np.where(stuck, a.Fs - np.abs(Freq), s * x[2:])
+
+
+def integrate_switching(x: np.ndarray, u: np.ndarray, h: float, n_sub: int, a: ArmParams) -> np.ndarray:
+    """State after ``h`` with ``n_sub`` RK4 substeps, each split at the friction switches.
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        ``[q1, q2, q1', q2']``.
+    u : ndarray, shape (4,)
+        ``[tau1, tau2, d1, d2]``, held over the step.
+    h : float
+        Step, s.
+    n_sub : int
+        Substeps (the smooth parts are fourth-order accurate in ``h / n_sub``).
+    a : ArmParams
+
+    Returns
+    -------
+    ndarray, shape (4,)
+    """
+    x = np.array(x, dtype=float)
+    hs = h / n_sub
+    for _ in range(n_sub):
+        left = hs
+        for _ in range(_MAX_EVENTS):
+            s, stuck = _mode(x, u, a)
+            x1 = _rk4_mode(x, u, a, s, stuck, left)
+            g1 = _events(x1, u, a, s, stuck)
+            if not (g1 < 0).any():
+                x = x1
+                left = 0.0
+                break
+            lo, hi = 0.0, 1.0  # event between the fractions lo (before) and hi (after)
+            for _ in range(_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                if (_events(_rk4_mode(x, u, a, s, stuck, mid * left), u, a, s, stuck) < 0).any():
+                    hi = mid
+                else:
+                    lo = mid
+            xe = _rk4_mode(x, u, a, s, stuck, hi * left)
+            # a moving joint whose speed crossed zero is put at exactly zero (the mode test
+            # then decides whether it sticks or reverses)
+            ge = s * xe[2:]
+            xe[2:] = np.where(~stuck & (ge <= 0.0), 0.0, xe[2:])
+            x = xe
+            left = (1.0 - hi) * left
+        if left > 0.0:  # too many events in one substep: finish it in the last mode
+            s, stuck = _mode(x, u, a)
+            x = _rk4_mode(x, u, a, s, stuck, left)
+    return x

@@ -8,13 +8,15 @@ import numpy as np
 
 from fmus.common.integrate import rk4_integrate
 from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
-from fmus.two_link_arm.dynamics import ArmParams, energy, friction, rhs
+from fmus.two_link_arm.dynamics import ArmParams, energy, friction, integrate_switching, rhs
 
 __all__ = ["TwoLinkArmSlave"]
 
 
 class TwoLinkArmSlave(FuzzySlave):
-    """Two-link arm; RK4 with ``n_substeps`` substeps per step, inputs held; seeded noise."""
+    """Two-link arm; RK4 with ``n_substeps`` substeps per step, each split at the friction
+    switches (``friction_events = 1``, see ``dynamics.integrate_switching``), inputs held;
+    seeded noise."""
 
     fmu_name = "TwoLinkArm"
     fmu_description = (
@@ -54,6 +56,10 @@ class TwoLinkArmSlave(FuzzySlave):
                        check=positive)
         self.parameter("n_substeps", 4, None, "RK4 substeps per communication step",
                        kind="Integer", check=integer_range(1, 10000))
+        self.parameter("friction_events", 1, None,
+                       "1: split the substeps at the friction switches (velocity reversals, "
+                       "stick and breakaway); 0: plain RK4 across them (first-order there)",
+                       kind="Integer", check=integer_range(0, 1))
         self.input("tau", np.zeros(2), "N.m", "joint torque tau_i", bound=1e5)
         self.input("disturbance", np.zeros(2), "N.m", "external disturbance torque d_i")
         self.output("q", np.zeros(2), "rad", "measured joint angle (with noise if enabled)",
@@ -104,7 +110,10 @@ class TwoLinkArmSlave(FuzzySlave):
     def step(self, t: float, h: float) -> None:
         u = np.concatenate([self.tau, self.disturbance])
         a = self.params
-        x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, a), t, self.x, u, h, self.n_substeps)
+        if int(self.friction_events) == 1:
+            x = integrate_switching(self.x, u, h, int(self.n_substeps), a)
+        else:
+            x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, a), t, self.x, u, h, self.n_substeps)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[2:])) > self.max_speed:
             raise FmuStepError(
                 f"arm diverged: joint speeds {x[2:]} rad/s exceed max_speed = {self.max_speed:g}; "

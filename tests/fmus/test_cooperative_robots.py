@@ -72,7 +72,9 @@ def test_energy_conserved_without_gravity_and_torque() -> None:
 def test_out_of_reach_is_an_error_not_nan(fmu_paths: dict[str, Path]) -> None:
     """An object pose an arm cannot reach: KinematicsError in the model; through FMI the
     initialization fails with a message naming the arm, and a run that drives the object
-    out of reach ends with fmi2Discard and the message, never NaN outputs."""
+    out of reach ends with fmi2Discard and a message naming the cause, never NaN outputs: an
+    arm thrown towards its reach limit is stopped while still nearly stretched (singular
+    configuration), before the pose leaves its reach."""
     with pytest.raises(KinematicsError, match="arm 1"):
         inverse_kinematics(np.array([-1.5, 1.0, 0.0]), P)
     inst = FmuInstance("coop_reach", load_image(fmu_paths["CooperativeRobots"]))
@@ -94,6 +96,37 @@ def test_out_of_reach_is_an_error_not_nan(fmu_paths: dict[str, Path]) -> None:
         for k in range(5000):
             inst2.do_step(k * 1e-3, 1e-3)
             assert np.all(np.isfinite(out.read()))
-    assert info2.value.status == 2 and "cannot reach" in " ".join(inst2.log)
+    log = " ".join(inst2.log)
+    assert info2.value.status == 2 and "singular configuration" in log and "stretched" in log, log
     inst2.terminate()
     inst2.free()
+
+
+def test_folded_configuration_rejected_before_it_is_entered(fmu_paths: dict[str, Path]) -> None:
+    """With zero torques the object falls and arm 2 folds (theta_22 -> pi). Without a check
+    the reduced model passes through the singular configuration, where the fixed elbow
+    branch of the inverse kinematics flips and the energy jumps from 98.9 J to about 1.6e7 J
+    within three steps. The FMU rejects the substep at which an arm's constraint Jacobian
+    A2 has its smallest singular value below ``min_sigma`` = 0.05 (0.50 .. 0.62 along the
+    coop-robots scenario): measured, at about 0.50 s with theta_22 = 3.07 rad; the energy of
+    every accepted step equals the initial 98.89 J to 1e-9 relative (no friction, no torque)
+    and the message names the folded arm."""
+    inst = FmuInstance("coop_fold", load_image(fmu_paths["CooperativeRobots"]))
+    inst.instantiate()
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.exit_initialization_mode()
+    port = inst.make_real_port(["energy", "theta[5]"], "test")
+    e0 = float(port.read()[0])
+    energies, t_fail = [], None
+    with pytest.raises(FMUError) as info:
+        for k in range(3000):
+            t_fail = k * 1e-3
+            inst.do_step(k * 1e-3, 1e-3)
+            energies.append(float(port.read()[0]))
+    log = " ".join(inst.log)
+    assert info.value.status == 2 and "singular configuration: arm 2 is nearly folded" in log, log
+    assert 0.4 < t_fail < 0.6, t_fail
+    assert np.max(np.abs(np.array(energies) - e0)) < 1e-9 * e0
+    inst.terminate()
+    inst.free()
