@@ -58,7 +58,7 @@ design:
   Lam: 5.0
   rho: 1.0
   Q: 1.0
-record: ["plant.q1*", "plant.lambda_I*", "plant.residual", "plant.theta[*", "reference.q1d[*", "controller.*"]
+record: ["plant.q1*", "plant.lambda_I*", "plant.lambda_c*", "plant.residual", "plant.theta[*", "reference.q1d[*", "controller.*"]
 metrics:
   initial_motion_error:
     kind: max_abs

@@ -103,3 +103,29 @@ def test_seed000_table() -> None:
     assert (rows["Mamdani SFA"]["rules"], rows["Mamdani SFA"]["tuning parameters"]) == (32768, 294912)
     assert (rows["Mamdani FFA"]["rules"], rows["Mamdani FFA"]["tuning parameters"]) == (512, 4608)
     assert (rows["TS FFA"]["rules"], rows["TS FFA"]["tuning parameters"]) == (8, 720)
+
+
+def test_internal_force_is_the_multiplier_of_the_transformed_model_21(runs: dict) -> None:
+    """Seed 000 (21) after the transformation has lambda_g = lambda_I, the part of the
+    constraint multiplier in Z = {A1^T lambda_I = 0}, with the motion-inducing part lambda_M
+    = (A1^T)^+ tau_g1 in the range of A1: the orthogonal split, which is what the plant
+    reports (lambda_I = (I - P) lambda, P the projection on range(A1)) and the controller
+    feeds back. Checked along the run: A1^T lambda_I = 0 and lambda - lambda_I in range(A1)
+    to 1e-9 N. The two differ by lambda_M: RMS ||lambda - lambda_I|| over [5, 10] s is
+    6.9 N, mostly the object's weight carried by the arms (4.87 N per arm along y against
+    mo g / 2 = 4.9 N); feeding back the whole multiplier would make the force loop fight
+    the weight (RMS ||lambda_gd - lambda|| 10.8 N against ||lambda_gd - lambda_I|| 8.4 N)."""
+    from fmus.cooperative_robots.dynamics import A1, CoopParams
+
+    s = runs["kf1"]["series"]
+    late = s["time"] >= 5.0
+    lam = np.stack([s[f"plant.lambda_c[{i}]"] for i in range(1, 7)], axis=1)
+    lam_i = np.stack([s[f"plant.lambda_I[{i}]"] for i in range(1, 7)], axis=1)
+    p = CoopParams()
+    for k in range(0, len(s["time"]), 50):
+        a1 = A1(float(s["plant.q1[3]"][k]), p)
+        assert np.max(np.abs(a1.T @ lam_i[k])) < 1e-9
+        resid = (lam[k] - lam_i[k]) - a1 @ np.linalg.lstsq(a1, lam[k] - lam_i[k], rcond=None)[0]
+        assert np.max(np.abs(resid)) < 1e-9
+    lam_m = np.sqrt(np.mean(np.sum((lam - lam_i)[late] ** 2, axis=1)))
+    assert 4.0 < lam_m < 10.0, lam_m

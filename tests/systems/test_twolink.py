@@ -67,17 +67,65 @@ def test_bounded(name: str, runs: dict) -> None:
         assert np.all(s["controller.theta_norm"] ** 2 <= 1e4)
 
 
-def test_theorem3_final_error_below_theorem1(runs: dict) -> None:
-    """Seed 000 Theorem 3 (sign term, eta = 5 N m) drives the error lower than Theorem 1.
+def _wa(info: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``wa = M s' + 1/2 M' s + K s + u_damp + u_robust`` (N m) from the recorded true
+    signals: everything the error dynamics of (11)-(12) leave to the robust terms."""
+    rep = info["design"]["report"]
+    K, Lam = np.array(rep["K"]), np.array(rep["Lam"])
+    s = info["series"]
+    t = s["time"]
+    q = np.stack([s["plant.q_true[1]"], s["plant.q_true[2]"]], axis=1)
+    qdot = np.stack([s["plant.q_dot_true[1]"], s["plant.q_dot_true[2]"]], axis=1)
+    e = np.stack([s["reference.y[1]"], s["reference.y[2]"]], axis=1) - q
+    sv = (np.stack([s["reference.dy[1]"], s["reference.dy[2]"]], axis=1) - qdot) + e @ Lam.T
+    M = np.array([mass_matrix(qq, ArmParams()) for qq in q])
+    w = (np.einsum("nij,nj->ni", M, np.gradient(sv, t, axis=0))
+         + 0.5 * np.einsum("nij,nj->ni", np.gradient(M, t, axis=0), sv) + sv @ K.T)
+    for part in ("u_damp", "u_robust"):
+        w = w + np.stack([s[f"controller.{part}[1]"], s[f"controller.{part}[2]"]], axis=1)
+    return t, w
 
-    Metric: RMS of e_i over the last 2 s. Measured: Theorem 1 2.0e-2 / 5.6e-3 rad,
-    Theorem 3 1.75e-2 / 2.1e-3 rad. Threshold: Theorem 3 at least 5 % below Theorem 1 on
-    each link (deterministic runs).
-    """
-    for link in (1, 2):
-        t1 = _m(runs["twolink-tsffa-thm1"], f"final_rms_error_q{link}")
-        t3 = _m(runs["twolink-tsffa-thm3"], f"final_rms_error_q{link}")
-        assert t3 < 0.95 * t1, (link, t1, t3)
+
+def test_theorem3_eta_covers_the_measured_wa(runs: dict) -> None:
+    """Seed 000 Theorem 3 needs eta >= sup |wa_i| (its proof: s^T wa - eta sum |s_i| <= 0).
+    Measured along Theorem 1's run (the same loop without the sign term) over [1, 20] s:
+    sup |wa_1| = 33.5 N m, sup |wa_2| = 10.0 N m (45.4 and 10.2 including the first
+    second, while the fuzzy parameters are untrained). The scenario's eta = 37 N m is 1.1 x
+    the larger; the former eta = 5 N m was below both. Asserted: eta above the sup over
+    [1, 20] s of both components."""
+    t, wa = _wa(runs["twolink-tsffa-thm1"])
+    sup = np.abs(wa[t >= 1.0]).max(axis=0)
+    eta = 37.0
+    assert np.all(sup < eta), sup
+    assert sup.max() > 25.0, sup  # the former eta = 5 N m was far below
+
+
+def test_theorem3_against_theorem1_and_its_chattering(runs: dict) -> None:
+    """Seed 000 Theorem 3 (sign term, eta = 37 N m) against Theorem 1 (baseline, no sign
+    term), with the chattering of the sampled sign term.
+
+    Final RMS error over [18, 20] s: Theorem 1 2.02e-2 / 5.6e-3 rad, Theorem 3 6.6e-3 /
+    6.0e-3 rad (with eta = 5 N m: 1.75e-2 / 2.1e-3). Theorem 3's e -> 0 is a continuous-time
+    result: sampled at 1 ms with measurement noise on s, sign(s) switches on 50 % (joint 1)
+    and 96 % (joint 2) of the steps over [10, 20] s (499 and 961 per second, against 5.4 and
+    41.5 for Theorem 1 and 19.8 / 567 with eta = 5), and the torque jumps by 53 / 74 N m
+    RMS from step to step (Theorem 1: 0.82 / 0.27 N m; eta = 5: 1.7 / 7.7 N m). Asserted:
+    joint 1's error below half of Theorem 1's; joint 2's within 1.5 times Theorem 1's (not
+    lower: the chattering, not the approximation error, sets it); sign switches above 10
+    times Theorem 1's on both joints and torque steps above 20 N m RMS."""
+    t1, t3 = runs["twolink-tsffa-thm1"], runs["twolink-tsffa-thm3"]
+    assert _m(t3, "final_rms_error_q1") < 0.5 * _m(t1, "final_rms_error_q1")
+    assert _m(t3, "final_rms_error_q2") < 1.5 * _m(t1, "final_rms_error_q2")
+    stats = {}
+    for name, info in (("thm1", t1), ("thm3", t3)):
+        s = info["series"]
+        late = s["time"] >= 10.0
+        sv = np.stack([s["controller.s[1]"], s["controller.s[2]"]], axis=1)[late]
+        u = np.stack([s["controller.u[1]"], s["controller.u[2]"]], axis=1)[late]
+        stats[name] = ((np.diff(np.sign(sv), axis=0) != 0).sum(axis=0) / 10.0,
+                       np.sqrt(np.mean(np.diff(u, axis=0) ** 2, axis=0)))
+    assert np.all(stats["thm3"][0] > 10 * stats["thm1"][0]), stats
+    assert np.all(stats["thm3"][1] > 20.0), stats
 
 
 @pytest.mark.parametrize("name", ["twolink-ffb", "twolink-tsffa-thm1"])
