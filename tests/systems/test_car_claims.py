@@ -101,6 +101,35 @@ def test_fig5_fuzzy_against_constant_and_linear_in_continuous_time() -> None:
     assert out["fuzzy"][2] < 0.2 and out["constant"][2] < 0.2 and out["linear"][2] > 0.2, out
 
 
+def test_fig5_from_the_printed_pose_in_continuous_time() -> None:
+    """Fig. 5 from the printed pose (-30, 20, 5.68), which cannot be sampled at T (see
+    ``test_paper_initial_pose_diverges_when_sampled``), on the continuous-time loop
+    (C = 1e-3, true pose fed back). Measured over [0, 10] s: fuzzy RMS ex, ey over [0, 8] s
+    3.50 / 0.211 m, below 0.2 m from 1.330 s, peak torque 2.6e5 N m; constant gains (65)
+    4.28 / 0.237 m, 1.259 s, 8.7e4 N m; the linear gains (66) blow up (the solver's step
+    underflows). So from the printed pose the fuzzy gains leave the smaller errors but do
+    not settle sooner. Asserted: fuzzy RMS ex below 0.9 x and ey below 0.95 x the
+    constant gains'; fuzzy settling not earlier than the constant gains'; (66) fails."""
+    from controllers.car import FuzzyGainScheduler
+
+    sched = FuzzyGainScheduler()
+    t = np.arange(1, 10001) * 1e-3
+    pose = (-30.0, 20.0, 5.68)
+    out = {}
+    for name, cfg in (("fuzzy", LoopConfig(pose0=pose, C=1e-3, gains="custom",
+                                           gain_fn=lambda ex, ey, ef: sched.gains(ex, ey, ef))),
+                      ("constant", LoopConfig(pose0=pose, C=1e-3))):
+        sig = loop_signals(cfg, t, simulate_continuous(cfg, t, rtol=1e-9, atol=1e-9))
+        w = t <= 8.0
+        above = np.nonzero(np.hypot(sig[:, 0], sig[:, 1]) >= 0.2)[0]
+        out[name] = (math.sqrt(np.mean(sig[w, 0] ** 2)), math.sqrt(np.mean(sig[w, 1] ** 2)), t[above[-1] + 1])
+    assert out["fuzzy"][0] < 0.9 * out["constant"][0], out
+    assert out["fuzzy"][1] < 0.95 * out["constant"][1], out
+    assert out["fuzzy"][2] >= out["constant"][2], out
+    with pytest.raises(RuntimeError):
+        simulate_continuous(LoopConfig(pose0=pose, C=1e-3, gains="linear"), t, rtol=1e-9, atol=1e-9)
+
+
 def test_fig5cd_ekf_against_dead_reckoning_pose_error(runs: dict) -> None:
     """Figs. 5c,d, baseline the paper's "without EKF" case, encoder dead reckoning: with the
     EKF the true lateral error over [15, 20] s is smaller. Measured 1.34e-4 m against
