@@ -207,12 +207,12 @@ def test_car_runs_bounded(runs: dict) -> None:
         assert _m(info, "true_rms_ex_steady") < 0.2 and _m(info, "true_rms_ey_steady") < 0.01, n
 
 
-def test_lateral_slip_is_compensated(tmp_path: Path) -> None:
-    """Fig. 7: a 0.1 m lateral slip at 5, 10 and 15 s (scenario file) is not filtered out
-    by the EKF (the estimate stays within 3 cm of the true y) and the loop compensates
-    each one: the true lateral error jumps to about 0.09 m and is below a third of that
-    from 2 s after the slip on. Measured for each step: 0.0005-0.0015 m before, 0.090-0.092
-    m right after, 0.0115-0.0117 m over [t + 2, t + 3] s."""
+def test_fig7_lateral_slip_is_compensated(tmp_path: Path) -> None:
+    """Fig. 7, baseline the error just before each slip: a 0.1 m lateral slip at 5, 10 and
+    15 s (scenario file) is not filtered out by the EKF (the estimate stays within 3 cm of
+    the true y) and the loop compensates each one: the true lateral error jumps to about
+    0.09 m and is below a third of that from 2 s after the slip on. Measured for each step:
+    0.0005-0.0015 m before, 0.090-0.092 m right after, 0.0115-0.0117 m over [t + 2, t + 3] s."""
     import numpy as np
 
     from orchestrator.metrics import evaluate_signal

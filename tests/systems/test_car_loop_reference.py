@@ -108,3 +108,13 @@ def test_printed_adaptation_gain_runs_sampled_with_the_newest_signals(tmp_path: 
     pose = np.stack([s[f"plant.pose[{i}]"][keep] for i in (1, 2, 3)], axis=1)
     ref = simulate_continuous(LoopConfig(pose0=(-3.0, 2.0, 5.68), C=5.0), t)
     assert np.abs(pose - ref[:, :3]).max() < 2.5e-2
+
+
+def test_printed_adaptation_gain_scenario_runs(tmp_path: Path, fmu_dir: Path) -> None:
+    """``car-fuzzy-ekf-c5`` (C = 5 I, fuzzy gains, EKF, sensor noise, base step 1e-5 s)
+    stays bounded and settles: measured over 20 s, below 0.2 m from 0.974 s, peak torque
+    2.4e5 N m. Run here for 2 s (about 20 s of wall time): asserted settled below 0.2 m
+    before 1.2 s."""
+    info = run_system("car-fuzzy-ekf-c5", out_dir=tmp_path, stop=2.0, progress=False)
+    assert info["status"] == "ok"
+    assert float(info["metrics"]["settling_time_0p2"]["value"]) < 1.2
