@@ -1,43 +1,54 @@
 """Build every FMU source under ``fmus/`` into a compliant FMI 2.0 co-simulation FMU.
 
-pythonfmu provides the runtime (its ``Fmi2Slave`` class and the prebuilt C wrapper
-that embeds the Python interpreter); this module assembles the archive itself so that
-the model description is complete and valid, which pythonfmu's own builder does not
-achieve (fmpy's validator rejects its output: no InitialUnknowns, no units, no
-dependencies).
+The slave classes use pythonfmu's Python API (``Fmi2Slave``, variable declarations);
+the binary is the project's own C runtime (:mod:`fmus.runtime`), compiled per FMU with
+the system C compiler (``runtime="pythonfmu"`` ships pythonfmu 0.7's prebuilt wrapper
+instead). This module assembles the archive itself so that the model description is
+complete and valid, which pythonfmu's own builder does not achieve (fmpy's validator
+rejects its output: no InitialUnknowns, no units, no dependencies).
 
 Layout of a built FMU::
 
-    modelDescription.xml            written from the slave's variable metadata
-    binaries/linux64/<Name>.so      pythonfmu's wrapper (and win64/<Name>.dll)
-    resources/slavemodule.txt       name of the entry module
-    resources/<pkg>.py              generated entry module (see ENTRY_TEMPLATE)
-    resources/<pkg>/controllers/    the project's own code, vendored
-    resources/<pkg>/fmus/...        the FMU's folder and fmus/common
-    resources/pythonfmu/            pythonfmu's Python runtime
-    resources/requirements.txt      third-party packages the code imports
-    resources/build-hash.txt        content hash of everything above
-    documentation/index.html        the FMU's readme
+    modelDescription.xml              written from the slave's variable metadata
+    binaries/linux64/<Name>.so        the runtime, SONAME <Name>.so
+    binaries/win64/<Name>.dll         the runtime cross-compiled with MinGW-w64 when it is
+                                      installed, else pythonfmu's win64 wrapper
+    resources/runtime.cfg             GUID, entry module, the build interpreter (libpython,
+                                      home, module search path) for non-Python hosts
+    resources/fuzzycosim_runtime.py   Python half of the runtime (fmus/runtime/bootstrap.py)
+    resources/slavemodule.txt         name of the entry module (pythonfmu's wrapper reads it)
+    resources/<pkg>_entry.py          generated entry module (see ENTRY_TEMPLATE)
+    resources/<pkg>/controllers/      the project's own code, vendored
+    resources/<pkg>/fmus/...          the FMU's folder and fmus/common
+    resources/<pkg>/pythonfmu/        pythonfmu's Python API
+    resources/requirements.txt        the third-party packages the FMU's code imports
+    resources/build-hash.txt          content hash of everything above
+    documentation/index.html          the FMU's readme
 
-``<pkg>`` is ``fcs_<name>_<hash8>``: unique per FMU and per source version. The entry
-module imports the vendored code with a private ``sys.modules`` view and files the
-loaded modules under ``<pkg>.`` names afterwards, so two FMUs (or two versions of one)
-in one process never share or replace each other's ``controllers`` or ``fmus`` modules.
+``<pkg>`` is ``fcs_<folder>_<hash8>``: unique per FMU and per source version. The vendored
+code is a real package of that name: its absolute imports of the project's packages
+(``from controllers.fuzzy import ...``) are rewritten to ``from <pkg>.controllers.fuzzy
+import ...`` when it is written into the archive (line numbers unchanged), so two FMUs
+(or two versions of one) in one process never share or replace each other's modules,
+and imports made late (inside functions) resolve like the others.
 
 A build is skipped when the content hash of an FMU's inputs is unchanged.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import html
 import importlib
+import importlib.metadata
 import inspect
 import io
 import json
 import logging
 import os
 import re
+import sys
 import uuid
 import zipfile
 from dataclasses import dataclass
@@ -46,16 +57,19 @@ from xml.etree import ElementTree as ET
 
 import pythonfmu
 
+from fmus import runtime as fcs_runtime
 from fmus.common.slave import FuzzySlave
 
 __all__ = [
     "BuildError",
     "BuildResult",
     "FmuSource",
+    "RUNTIMES",
     "build_all",
     "build_fmu",
     "discover_sources",
     "model_description_xml",
+    "requirements",
     "unit_definitions",
 ]
 
@@ -63,8 +77,11 @@ logger = logging.getLogger(__name__)
 
 FMUS_DIR = Path(__file__).resolve().parent
 ROOT = FMUS_DIR.parent
-BUILDER_VERSION = "3"
-REQUIREMENTS = ["numpy", "scipy"]
+BUILDER_VERSION = "4"
+#: the FMU binaries: the project's own C runtime, or pythonfmu 0.7's prebuilt wrapper
+RUNTIMES = ("fuzzycosim", "pythonfmu")
+#: top-level packages of the project that FMUs vendor (their imports are rewritten)
+OWN_PACKAGES = ("controllers", "fmus", "orchestrator", "pythonfmu")
 
 
 class BuildError(RuntimeError):
@@ -198,14 +215,125 @@ def _code_files(src: FmuSource) -> list[tuple[Path, str]]:
             if f.is_file() and "__pycache__" not in f.parts and f.suffix in {".py", ".md", ".json"}:
                 files.append((f, f"{rel}/{f.relative_to(base).as_posix()}"))
     files.append((FMUS_DIR / "__init__.py", "fmus/__init__.py"))
+    api = Path(pythonfmu.__file__).resolve().parent
+    files += [(f, f"pythonfmu/{f.name}") for f in sorted(api.glob("*.py"))]
     return files
 
 
-def source_digest(src: FmuSource) -> str:
-    """Content hash of the FMU's code, the builder and the pythonfmu runtime."""
+_OWN_IMPORT = re.compile(
+    r"^(?P<indent>[ \t]*)from[ \t]+(?P<mod>(?:" + "|".join(OWN_PACKAGES) + r")(?:\.[\w.]+)?)[ \t]+import\b",
+    re.MULTILINE,
+)
+_OWN_PLAIN_IMPORT = re.compile(r"^[ \t]*import[ \t]+(?:" + "|".join(OWN_PACKAGES) + r")\b", re.MULTILINE)
+
+
+def vendor_source(text: str, pkg: str, where: str) -> str:
+    """Rewrite absolute imports of the project's packages to the vendored package ``pkg``.
+
+    ``from controllers.fuzzy import x`` becomes ``from <pkg>.controllers.fuzzy import x``
+    (at any indentation, so imports inside functions are covered); line numbers are
+    unchanged. ``import controllers`` (which would bind a top-level name) is refused.
+
+    Raises
+    ------
+    BuildError
+        If the source uses ``import <own package>``.
+    """
+    plain = _OWN_PLAIN_IMPORT.search(text)
+    if plain:
+        line = text.count("\n", 0, plain.start()) + 1
+        raise BuildError(f"{where}:{line}: use 'from <package> import ...' for the project's own packages "
+                         "(plain 'import' cannot be vendored)")
+    return _OWN_IMPORT.sub(lambda m: f"{m['indent']}from {pkg}.{m['mod']} import", text)
+
+
+def _module_of(arc: str) -> str:
+    return arc[:-3].replace("/", ".").removesuffix(".__init__")
+
+
+def _imports(tree: ast.Module, module: str, is_package: bool) -> tuple[set[str], set[str]]:
+    """(module-level, function-level) absolute module names imported by a parsed module."""
+    eager: set[str] = set()
+    lazy: set[str] = set()
+
+    def visit(node: ast.AST, depth: int) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = depth + isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+            names: list[str] = []
+            if isinstance(child, ast.Import):
+                names = [a.name for a in child.names]
+            elif isinstance(child, ast.ImportFrom):
+                if child.level:
+                    base = module.split(".") if is_package else module.split(".")[:-1]
+                    base = base[: len(base) - (child.level - 1)]
+                    prefix = ".".join(base + ([child.module] if child.module else []))
+                    names = [prefix] + [f"{prefix}.{a.name}" for a in child.names]
+                else:
+                    names = [child.module or ""] + [f"{child.module}.{a.name}" for a in child.names]
+            if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                continue
+            (lazy if inner else eager).update(n for n in names if n)
+            visit(child, inner)
+
+    visit(tree, 0)
+    return eager, lazy
+
+
+def requirements(src: FmuSource) -> list[str]:
+    """The third-party distributions the FMU's code imports, for ``resources/requirements.txt``.
+
+    Follows the project modules reachable from ``fmus/<folder>/model.py`` (imports at
+    module level and inside functions) and collects the third-party packages they
+    import at module level; packages imported only on demand inside a function are
+    listed when the slave class declares them in ``EXTRA_REQUIREMENTS`` (e.g. filterpy
+    for the car EKF's optional filterpy path), so that designing-only imports (cvxpy in
+    the LMI module) do not become requirements of every FMU.
+    """
+    trees = {}
+    for f, arc in _code_files(src):
+        if f.suffix == ".py" and not arc.startswith("pythonfmu/"):
+            trees[_module_of(arc)] = (ast.parse(f.read_bytes(), str(f)), arc.endswith("__init__.py"))
+    third: set[str] = set()
+    seen: set[str] = set()
+    todo = [f"fmus.{src.folder}.model"]
+    while todo:
+        mod = todo.pop()
+        if mod in seen or mod not in trees:
+            continue
+        seen.add(mod)
+        parts = mod.split(".")
+        todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # parent packages run first
+        eager, lazy = _imports(trees[mod][0], mod, trees[mod][1])
+        for name in eager | lazy:
+            top = name.split(".")[0]
+            if top in OWN_PACKAGES:
+                todo.append(name)
+            elif name in eager and top not in sys.stdlib_module_names and top != "__future__":
+                third.add(top)
+    dists = importlib.metadata.packages_distributions()
+    names = {dists.get(t, [t])[0] for t in third}
+    names |= set(getattr(src.cls, "EXTRA_REQUIREMENTS", ()))
+    return sorted(names, key=str.lower)
+
+
+def _interpreter() -> dict[str, str]:
+    """The build interpreter as recorded in ``resources/runtime.cfg``."""
+    return fcs_runtime.interpreter_config()
+
+
+def _win64_runtime_available() -> bool:
+    return fcs_runtime.find_compiler("win64") is not None
+
+
+def source_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
+    """Content hash of the FMU's code, the builder, the runtime and the build interpreter."""
     h = hashlib.sha256()
-    h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__}\n".encode())
+    h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__} runtime {runtime}\n".encode())
     h.update(Path(__file__).read_bytes())
+    if runtime == "fuzzycosim":
+        h.update(fcs_runtime.source_digest().encode())
+        h.update(json.dumps(_interpreter(), sort_keys=True).encode())
+        h.update(b"win64 runtime" if _win64_runtime_available() else b"win64 pythonfmu")
     for f, arc in _code_files(src):
         h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
     for arc, f in sorted(src.resource_files.items()):
@@ -218,7 +346,23 @@ def _indent(el: ET.Element) -> None:
     ET.indent(el, space="  ")
 
 
-def model_description_xml(src: FmuSource, digest: str) -> bytes:
+def generation_tool(runtime: str) -> str:
+    """The ``generationTool`` attribute: builder version and the runtime of the binaries.
+
+    Masters tell the project's own runtime from pythonfmu's wrapper by it (see
+    ``orchestrator.quirks``).
+    """
+    if runtime == "pythonfmu":
+        return f"fuzzycosim builder {BUILDER_VERSION} (pythonfmu {pythonfmu.__version__} wrapper)"
+    return f"fuzzycosim builder {BUILDER_VERSION} (fuzzycosim FMI runtime {fcs_runtime.RUNTIME_VERSION})"
+
+
+def guid_of(src: FmuSource, digest: str) -> str:
+    """The FMU's GUID: derived from its name and content hash (reproducible builds)."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzycosim:{src.name}:{digest}")) + "}"
+
+
+def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosim") -> bytes:
     """The complete ``modelDescription.xml`` of an FMU source.
 
     Every variable gets causality, variability and (except inputs, where FMI 2.0
@@ -228,16 +372,15 @@ def model_description_xml(src: FmuSource, digest: str) -> bytes:
     """
     slave = src.cls(instance_name="builder", resources=str(src.path))
     meta = slave.meta
-    guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzycosim:{src.name}:{digest}"))
     root = ET.Element(
         "fmiModelDescription",
         {
             "fmiVersion": "2.0",
             "modelName": src.name,
-            "guid": "{" + guid + "}",
+            "guid": guid_of(src, digest),
             "description": src.cls.fmu_description,
             "version": src.cls.fmu_version,
-            "generationTool": f"fuzzycosim builder {BUILDER_VERSION} (pythonfmu {pythonfmu.__version__})",
+            "generationTool": generation_tool(runtime),
             "variableNamingConvention": "structured",
             "numberOfEventIndicators": "0",
         },
@@ -247,7 +390,9 @@ def model_description_xml(src: FmuSource, digest: str) -> bytes:
         "CoSimulation",
         {
             "modelIdentifier": src.name,
-            "needsExecutionTool": "false",
+            # the binary runs the model in a CPython interpreter with the packages of
+            # resources/requirements.txt, installed outside the FMU
+            "needsExecutionTool": "true",
             "canHandleVariableCommunicationStepSize": "true",
             "canInterpolateInputs": "false",
             "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -321,43 +466,48 @@ def model_description_xml(src: FmuSource, digest: str) -> bytes:
 # ---------------------------------------------------------------------- archive
 ENTRY_TEMPLATE = '''"""Entry module of the {name} FMU (generated by the fuzzycosim builder).
 
-The project's code is vendored under ``{pkg}/`` and imported with a private view of
-``sys.modules``; afterwards its modules are filed as ``{pkg}.<module>`` so that other
-FMUs in the same process keep their own ``controllers`` and ``fmus`` packages.
-
-pythonfmu's wrapper re-executes this file, with the module's globals, at every
-``fmi2Instantiate`` and releases one reference too many to those globals each time;
-the ``Py_IncRef`` below compensates, and the vendored code is imported only once.
+The project's code is vendored as the package ``{pkg}`` in ``resources/{pkg}/`` (its
+imports of the project's packages rewritten to ``{pkg}.<package>``); this module
+registers that package once per process and names the slave class. The FMU runtime
+(``fuzzycosim_runtime.py``) imports this file and instantiates ``SLAVE_CLASS``.
 """
 
-import ctypes
-import importlib
+import importlib.util
 import pathlib
 import sys
 
+_PKG = "{pkg}"
+
+
+def _package():
+    mod = sys.modules.get(_PKG)
+    if mod is None:
+        root = pathlib.Path(__file__).resolve().parent / _PKG
+        spec = importlib.util.spec_from_file_location(_PKG, root / "__init__.py",
+                                                      submodule_search_locations=[str(root)])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[_PKG] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[_PKG]
+            raise
+    return mod
+
+
+_package()
+from {pkg}.fmus.{folder}.model import {cls} as SLAVE_CLASS  # noqa: E402
+'''
+
+#: appended when pythonfmu's wrapper is shipped (``--runtime pythonfmu``, or its win64
+#: binary without MinGW-w64): that wrapper re-executes this file at every
+#: ``fmi2Instantiate``, releases one reference too many to its globals each time, and
+#: looks the slave class up as a subclass of a module-level ``Fmi2Slave``.
+PYTHONFMU_ENTRY = '''
+import ctypes  # noqa: E402
+
 ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
-
-_ROOT = str(pathlib.Path(__file__).resolve().parent / "{pkg}")
-_OWN = {own!r}
-
-
-def _load():
-    saved = {{k: sys.modules.pop(k) for k in list(sys.modules) if k.split(".")[0] in _OWN}}
-    sys.path.insert(0, _ROOT)
-    try:
-        return importlib.import_module("fmus.{folder}.model")
-    finally:
-        sys.path.remove(_ROOT)
-        for k in list(sys.modules):
-            if k.split(".")[0] in _OWN:
-                sys.modules["{pkg}." + k] = sys.modules.pop(k)
-        sys.modules.update(saved)
-
-
-_IMPL = globals().get("_IMPL") or _load()
-
-# pythonfmu's wrapper locates the slave class by its base class named Fmi2Slave.
-Fmi2Slave = getattr(_IMPL, "{cls}")
+Fmi2Slave = SLAVE_CLASS
 
 
 class {name}(Fmi2Slave):
@@ -383,7 +533,28 @@ def _documentation(src: FmuSource) -> bytes:
     ).encode()
 
 
-def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildResult:
+def _binaries(src: FmuSource, runtime: str) -> dict[str, bytes]:
+    """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime."""
+    wrapper = Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries"
+    prebuilt = {lib.parent.name: lib for lib in sorted(wrapper.rglob("*")) if lib.suffix in {".so", ".dll", ".dylib"}}
+    out: dict[str, bytes] = {}
+    if runtime == "pythonfmu":
+        for plat, lib in prebuilt.items():
+            out[f"binaries/{plat}/{src.name}{lib.suffix}"] = lib.read_bytes()
+        return out
+    try:
+        out[f"binaries/linux64/{src.name}.so"] = fcs_runtime.compile_binary(src.name, "linux64")
+        if _win64_runtime_available():
+            out[f"binaries/win64/{src.name}.dll"] = fcs_runtime.compile_binary(src.name, "win64")
+        elif "win64" in prebuilt:
+            logger.warning("%s: no MinGW-w64 compiler; win64/%s.dll is pythonfmu's wrapper", src.name, src.name)
+            out[f"binaries/win64/{src.name}.dll"] = prebuilt["win64"].read_bytes()
+    except fcs_runtime.RuntimeBuildError as exc:
+        raise BuildError(f"{src.name}: {exc}") from None
+    return out
+
+
+def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim") -> BuildResult:
     """Build ``out_dir/<Name>.fmu`` unless it is up to date.
 
     Parameters
@@ -394,8 +565,17 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildRes
         Destination folder (created).
     force : bool
         Rebuild even when the content hash is unchanged.
+    runtime : {"fuzzycosim", "pythonfmu"}
+        The binaries: the project's C runtime (compiled here) or pythonfmu's wrapper.
+
+    Raises
+    ------
+    BuildError
+        Invalid metadata, or the runtime cannot be compiled (no C compiler).
     """
-    digest = source_digest(src)
+    if runtime not in RUNTIMES:
+        raise BuildError(f"unknown runtime {runtime!r}; choose one of {', '.join(RUNTIMES)}")
+    digest = source_digest(src, runtime)
     target = out_dir / f"{src.name}.fmu"
     if not force and target.exists():
         try:
@@ -406,38 +586,43 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False) -> BuildRes
             pass
     out_dir.mkdir(parents=True, exist_ok=True)
     pkg = f"fcs_{src.folder}_{digest[:8]}"
-    xml = model_description_xml(src, digest)
-    entry = ENTRY_TEMPLATE.format(
-        name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__,
-        description=src.cls.fmu_description, own=("controllers", "fmus", *src.extra_packages),
-    )
-    runtime = Path(pythonfmu.__file__).resolve().parent
-    binaries = runtime / "resources" / "binaries"
+    entry_name = f"{pkg}_entry"
+    xml = model_description_xml(src, digest, runtime)
+    binaries = _binaries(src, runtime)
+    entry = ENTRY_TEMPLATE.format(name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__)
+    if runtime == "pythonfmu" or not _win64_runtime_available():  # some binary is pythonfmu's wrapper
+        entry += PYTHONFMU_ENTRY.format(name=src.name, description=src.cls.fmu_description)
+    reqs = requirements(src)
     tmp = target.with_suffix(f".fmu.{os.getpid()}.part")  # concurrent builders never share a file
     with zipfile.ZipFile(tmp, "w") as zf:
         _write(zf, "modelDescription.xml", xml)
-        for lib in sorted(binaries.rglob("*")):
-            if lib.suffix in {".so", ".dll", ".dylib"}:
-                plat = lib.parent.name
-                _write(zf, f"binaries/{plat}/{src.name}{lib.suffix}", lib.read_bytes())
-        _write(zf, "resources/slavemodule.txt", pkg.encode())
-        _write(zf, f"resources/{pkg}.py", entry.encode())
+        for arc, data in binaries.items():
+            _write(zf, arc, data)
+        if runtime == "fuzzycosim":
+            cfg = fcs_runtime.runtime_config(guid_of(src, digest), entry_name, _interpreter())
+            _write(zf, "resources/runtime.cfg", cfg)
+            _write(zf, "resources/fuzzycosim_runtime.py", fcs_runtime.BOOTSTRAP.read_bytes())
+        _write(zf, "resources/slavemodule.txt", entry_name.encode())
+        _write(zf, f"resources/{entry_name}.py", entry.encode())
+        _write(zf, f"resources/{pkg}/__init__.py",
+               f'"""The {src.name} FMU\'s vendored code (generated by the fuzzycosim builder)."""\n'.encode())
         for f, arc in _code_files(src):
-            _write(zf, f"resources/{pkg}/{arc}", f.read_bytes())
+            data = f.read_bytes()
+            if f.suffix == ".py":
+                data = vendor_source(data.decode("utf-8"), pkg, arc).encode("utf-8")
+            _write(zf, f"resources/{pkg}/{arc}", data)
         for arc, f in sorted(src.resource_files.items()):
             _write(zf, f"resources/{arc}", f.read_bytes())
-        for f in sorted(runtime.glob("*.py")):
-            _write(zf, f"resources/pythonfmu/{f.name}", f.read_bytes())
-        reqs = [*REQUIREMENTS, *getattr(src.cls, "EXTRA_REQUIREMENTS", ())]
         _write(zf, "resources/requirements.txt", ("\n".join(reqs) + "\n").encode())
         _write(zf, "resources/build-hash.txt", digest.encode())
         _write(zf, "documentation/index.html", _documentation(src))
     tmp.replace(target)
-    logger.info("built %s (%s)", target, digest[:8])
+    logger.info("built %s (%s, %s runtime)", target, digest[:8], runtime)
     return BuildResult(src.name, target, True, digest)
 
 
-def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = None) -> list[BuildResult]:
+def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = None,
+              runtime: str = "fuzzycosim") -> list[BuildResult]:
     """Build every FMU source (or those named in ``only``) into ``out_dir``."""
     sources = discover_sources()
     if only:
@@ -445,7 +630,7 @@ def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = No
         if unknown:
             raise BuildError(f"unknown FMU(s) {sorted(unknown)}; known: {[s.name for s in sources]}")
         sources = [s for s in sources if s.name in only]
-    results = [build_fmu(s, out_dir, force=force) for s in sources]
+    results = [build_fmu(s, out_dir, force=force, runtime=runtime) for s in sources]
     index = {r.name: {"path": str(r.path.name), "digest": r.digest} for r in results}
     (out_dir / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
     return results

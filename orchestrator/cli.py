@@ -51,12 +51,12 @@ def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
     return out
 
 
-def ensure_built(fmu_dir: Path, force: bool = False) -> list[Any]:
+def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim") -> list[Any]:
     """Build (incrementally) every FMU into ``fmu_dir``; raise CliError on failure."""
     from fmus.builder import BuildError, build_all
 
     try:
-        return build_all(fmu_dir, force=force)
+        return build_all(fmu_dir, force=force, runtime=runtime)
     except BuildError as exc:
         raise CliError(f"build failed: {exc}") from None
 
@@ -270,7 +270,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     out = Path(args.out)
-    results = ensure_built(out / "fmus", force=args.force)
+    results = ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
     bad = 0
     for r in results:
         problems = validate_fmu(str(r.path))
@@ -488,6 +488,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default=str(ROOT / "build"),
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--runtime", choices=("fuzzycosim", "pythonfmu"), default="fuzzycosim",
+                   help="FMU binaries: the project's C runtime, compiled with the system C compiler "
+                        "(default), or pythonfmu 0.7's prebuilt wrapper (fallback; needs libpython "
+                        "preloaded in non-Python hosts)")
     b.set_defaults(func=_cmd_build)
     d = sub.add_parser("design", help="LMI gain design of a system's controller")
     d.add_argument("system")

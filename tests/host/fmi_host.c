@@ -1,42 +1,140 @@
 /*
- * A minimal non-Python FMI 2.0 co-simulation host, as Dymola, OMSimulator or a C++
- * master drives an FMU: dlopen the FMU's binary, instantiate, setup, initialize, run
- * N steps with inputs set, read outputs, terminate, free.
+ * A non-Python FMI 2.0 co-simulation host, as Dymola, OMSimulator, fmusim or a C++
+ * master drives an FMU: dlopen the FMU's binary, instantiate, setup, initialize, step,
+ * terminate, free, dlclose, and leave main() normally (exit handlers run).
  *
- * usage: fmi_host LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS [IN_OFFSETS]
- *   LIBPYTHON  shared libpython to preload with RTLD_GLOBAL (pythonfmu's wrapper embeds
- *              the interpreter but does not link libpython), or "-" to skip
- *   IN_VRS     comma-separated value references of Real inputs ("" for none); input k
- *              gets IN_OFFSETS[k] + 0.01 * sin(0.001 * step + k)
- *   IN_OFFSETS optional comma-separated constant parts of the inputs (default 0)
- *   OUT_VRS    comma-separated value references of Real outputs printed at the end
- * Prints "ok STEPS" and the final output values; exit status 0 only if every call
- * returned fmi2OK.
+ * An FMU is named by three arguments: UNZIPDIR MODEL_ID GUID.
+ *
+ *   fmi_host run FMU N_STEPS STEP IN_VRS OUT_VRS [IN_OFFSETS]
+ *       N steps with Real inputs set (input k gets IN_OFFSETS[k] + 0.01 sin(0.001 step + k));
+ *       prints "ok N" and the final values of the Real outputs OUT_VRS.
+ *   fmi_host reload FMU CYCLES
+ *       CYCLES times: dlopen, instantiate, 10 steps, terminate, free, dlclose.
+ *   fmi_host error FMU VR VALUE
+ *       sets parameter VR to VALUE in initialization mode: fmi2ExitInitializationMode must
+ *       return fmi2Error; then frees that instance and runs a new one for 10 steps.
+ *   fmi_host multi FMU [FMU ...]
+ *       two instances of every FMU alive at once in one process, stepped in turn 100 times.
+ *   fmi_host threads FMU [FMU ...]
+ *       one host thread per FMU, each with its own instance, 200 steps at the same time.
+ *
+ * Exit status 0 only if every call returned what was expected.
  */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "fmi2Functions.h"
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
     (void)env;
-    fprintf(stderr, "[%d] %s %s: %s\n", (int)status, name ? name : "?", category ? category : "",
-            message ? message : "");
+    char buf[8192];
+    va_list ap;
+    va_start(ap, message);
+    vsnprintf(buf, sizeof buf, message ? message : "", ap);
+    va_end(ap);
+    fprintf(stderr, "[%d] %s %s: %s\n", (int)status, name ? name : "?", category ? category : "", buf);
 }
 
-static void *sym(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(3);
+typedef struct {
+    void *lib;
+    const char *guid;
+    char resources[4200];
+    fmi2InstantiateTYPE *instantiate;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetRealTYPE *get_real;
+    fmi2DoStepTYPE *do_step;
+    fmi2GetBooleanStatusTYPE *get_boolean_status;
+    fmi2TerminateTYPE *terminate;
+    fmi2FreeInstanceTYPE *free_instance;
+} Fmu;
+
+static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+
+static int load(Fmu *f, const char *unzip, const char *model_id, const char *guid) {
+    char lib_path[4096];
+    snprintf(lib_path, sizeof lib_path, "%s/binaries/linux64/%s.so", unzip, model_id);
+    snprintf(f->resources, sizeof f->resources, "file://%s/resources/", unzip);
+    f->guid = guid;
+    f->lib = dlopen(lib_path, RTLD_NOW | RTLD_LOCAL);
+    if (!f->lib) {
+        fprintf(stderr, "dlopen %s: %s\n", lib_path, dlerror());
+        return 0;
     }
-    return f;
+#define SYM(field, name)                                       \
+    *(void **)(&f->field) = dlsym(f->lib, name);               \
+    if (!f->field) {                                           \
+        fprintf(stderr, "missing symbol %s\n", name);          \
+        return 0;                                              \
+    }
+    SYM(instantiate, "fmi2Instantiate");
+    SYM(setup, "fmi2SetupExperiment");
+    SYM(enter, "fmi2EnterInitializationMode");
+    SYM(exit_init, "fmi2ExitInitializationMode");
+    SYM(set_real, "fmi2SetReal");
+    SYM(get_real, "fmi2GetReal");
+    SYM(do_step, "fmi2DoStep");
+    SYM(get_boolean_status, "fmi2GetBooleanStatus");
+    SYM(terminate, "fmi2Terminate");
+    SYM(free_instance, "fmi2FreeInstance");
+#undef SYM
+    return 1;
+}
+
+static int unload(Fmu *f) {
+    if (dlclose(f->lib) != 0) {
+        fprintf(stderr, "dlclose: %s\n", dlerror());
+        return 0;
+    }
+    return 1;
+}
+
+#define CHECK(call, what)                                        \
+    do {                                                         \
+        fmi2Status st_ = (call);                                 \
+        if (st_ != fmi2OK) {                                     \
+            fprintf(stderr, "%s returned %d\n", what, (int)st_); \
+            return 0;                                            \
+        }                                                        \
+    } while (0)
+
+static fmi2Component start(Fmu *f, const char *name, double stop) {
+    fmi2Component c = f->instantiate(name, fmi2CoSimulation, f->guid, f->resources, &callbacks, fmi2False, fmi2True);
+    if (!c) {
+        fprintf(stderr, "fmi2Instantiate failed\n");
+        return NULL;
+    }
+    if (f->setup(c, fmi2False, 0.0, 0.0, fmi2True, stop) != fmi2OK || f->enter(c) != fmi2OK ||
+        f->exit_init(c) != fmi2OK) {
+        fprintf(stderr, "initialization of %s failed\n", name);
+        return NULL;
+    }
+    return c;
+}
+
+static int finish(Fmu *f, fmi2Component c) {
+    fmi2Boolean terminated = fmi2True;
+    CHECK(f->get_boolean_status(c, fmi2Terminated, &terminated), "fmi2GetBooleanStatus");
+    if (terminated) {
+        fprintf(stderr, "the FMU asks to terminate after a normal run\n");
+        return 0;
+    }
+    CHECK(f->terminate(c), "fmi2Terminate");
+    f->free_instance(c);
+    return 1;
+}
+
+static int steps(Fmu *f, fmi2Component c, int n, double h) {
+    for (int k = 0; k < n; k++) CHECK(f->do_step(c, k * h, h, fmi2True), "fmi2DoStep");
+    return 1;
 }
 
 static int parse_vrs(const char *s, fmi2ValueReference *out, int max) {
@@ -49,83 +147,153 @@ static int parse_vrs(const char *s, fmi2ValueReference *out, int max) {
     return n;
 }
 
-#define CHECK(call, what)                                        \
-    do {                                                         \
-        fmi2Status st_ = (call);                                 \
-        if (st_ != fmi2OK) {                                     \
-            fprintf(stderr, "%s returned %d\n", what, (int)st_); \
-            fflush(NULL);                                        \
-            _exit(4);                                            \
-        }                                                        \
-    } while (0)
-
-int main(int argc, char **argv) {
-    if (argc != 9 && argc != 10) {
-        fprintf(stderr, "usage: %s LIBPYTHON UNZIPDIR MODEL_ID GUID N_STEPS STEP IN_VRS OUT_VRS [IN_OFFSETS]\n", argv[0]);
-        return 2;
-    }
-    if (strcmp(argv[1], "-") != 0 && !dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL)) {
-        fprintf(stderr, "cannot preload %s: %s\n", argv[1], dlerror());
-        return 3;
-    }
-    char lib_path[4096], resources[4200];
-    snprintf(lib_path, sizeof lib_path, "%s/binaries/linux64/%s.so", argv[2], argv[3]);
-    snprintf(resources, sizeof resources, "file://%s/resources", argv[2]);
-    void *lib = dlopen(lib_path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen %s: %s\n", lib_path, dlerror());
-        return 3;
-    }
-    fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)sym(lib, "fmi2Instantiate");
-    fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)sym(lib, "fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)sym(lib, "fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE *exit_init = (fmi2ExitInitializationModeTYPE *)sym(lib, "fmi2ExitInitializationMode");
-    fmi2SetRealTYPE *set_real = (fmi2SetRealTYPE *)sym(lib, "fmi2SetReal");
-    fmi2GetRealTYPE *get_real = (fmi2GetRealTYPE *)sym(lib, "fmi2GetReal");
-    fmi2DoStepTYPE *do_step = (fmi2DoStepTYPE *)sym(lib, "fmi2DoStep");
-    fmi2TerminateTYPE *terminate = (fmi2TerminateTYPE *)sym(lib, "fmi2Terminate");
-    fmi2FreeInstanceTYPE *free_instance = (fmi2FreeInstanceTYPE *)sym(lib, "fmi2FreeInstance");
-
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = instantiate("host", fmi2CoSimulation, argv[4], resources, &cb, fmi2False, fmi2True);
-    if (!c) {
-        fprintf(stderr, "fmi2Instantiate failed\n");
-        fflush(NULL);
-        _exit(4);
-    }
-    int n_steps = atoi(argv[5]);
-    double h = atof(argv[6]);
+static int cmd_run(char **argv, int argc) {
+    Fmu f;
+    if (argc < 7 || !load(&f, argv[0], argv[1], argv[2])) return 0;
+    int n_steps = atoi(argv[3]);
+    double h = atof(argv[4]);
     fmi2ValueReference in_vr[64], out_vr[64];
     fmi2Real in_val[64], out_val[64];
-    int n_in = parse_vrs(argv[7], in_vr, 64);
-    int n_out = parse_vrs(argv[8], out_vr, 64);
+    int n_in = parse_vrs(argv[5], in_vr, 64);
+    int n_out = parse_vrs(argv[6], out_vr, 64);
     double offset[64] = {0};
-    if (argc == 10) {
-        const char *p = argv[9];
+    if (argc >= 8) {
+        const char *p = argv[7];
         for (int i = 0; i < 64 && *p; i++) {
             offset[i] = strtod(p, (char **)&p);
             if (*p == ',') p++;
         }
     }
-    CHECK(setup(c, fmi2False, 0.0, 0.0, fmi2True, n_steps * h), "fmi2SetupExperiment");
-    CHECK(enter(c), "fmi2EnterInitializationMode");
-    CHECK(exit_init(c), "fmi2ExitInitializationMode");
+    fmi2Component c = start(&f, "host", n_steps * h);
+    if (!c) return 0;
     for (int k = 0; k < n_steps; k++) {
         for (int i = 0; i < n_in; i++) in_val[i] = offset[i] + 0.01 * sin(0.001 * k + i);
-        if (n_in) CHECK(set_real(c, in_vr, (size_t)n_in, in_val), "fmi2SetReal");
-        CHECK(do_step(c, k * h, h, fmi2True), "fmi2DoStep");
-        if (n_out) CHECK(get_real(c, out_vr, (size_t)n_out, out_val), "fmi2GetReal");
+        if (n_in) CHECK(f.set_real(c, in_vr, (size_t)n_in, in_val), "fmi2SetReal");
+        CHECK(f.do_step(c, k * h, h, fmi2True), "fmi2DoStep");
+        if (n_out) CHECK(f.get_real(c, out_vr, (size_t)n_out, out_val), "fmi2GetReal");
     }
     printf("ok %d", n_steps);
     for (int i = 0; i < n_out; i++) printf(" %.17g", out_val[i]);
     printf("\n");
+    return finish(&f, c) && unload(&f);
+}
+
+static int cmd_reload(char **argv, int argc) {
+    if (argc < 4) return 0;
+    int cycles = atoi(argv[3]);
+    for (int i = 0; i < cycles; i++) {
+        Fmu f;
+        if (!load(&f, argv[0], argv[1], argv[2])) return 0;
+        fmi2Component c = start(&f, "reload", 1.0);
+        if (!c || !steps(&f, c, 10, 1e-3) || !finish(&f, c) || !unload(&f)) {
+            fprintf(stderr, "cycle %d failed\n", i);
+            return 0;
+        }
+    }
+    printf("reloaded %d\n", cycles);
+    return 1;
+}
+
+static int cmd_error(char **argv, int argc) {
+    Fmu f;
+    if (argc < 5 || !load(&f, argv[0], argv[1], argv[2])) return 0;
+    fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[3], NULL, 10);
+    fmi2Real bad = strtod(argv[4], NULL);
+    fmi2Component c = f.instantiate("bad", fmi2CoSimulation, f.guid, f.resources, &callbacks, fmi2False, fmi2True);
+    if (!c) return 0;
+    CHECK(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+    CHECK(f.enter(c), "fmi2EnterInitializationMode");
+    CHECK(f.set_real(c, &vr, 1, &bad), "fmi2SetReal");
+    fmi2Status st = f.exit_init(c);
+    if (st != fmi2Error) {
+        fprintf(stderr, "fmi2ExitInitializationMode with an invalid parameter returned %d, not fmi2Error\n", (int)st);
+        return 0;
+    }
+    f.free_instance(c);
+    fmi2Component good = start(&f, "good", 1.0);
+    if (!good || !steps(&f, good, 10, 1e-3) || !finish(&f, good)) return 0;
+    printf("error then ok\n");
+    return unload(&f);
+}
+
+static int cmd_multi(char **argv, int argc) {
+    int n = argc / 3;
+    Fmu *f = calloc((size_t)n, sizeof(Fmu));
+    fmi2Component *c = calloc((size_t)(2 * n), sizeof(fmi2Component));
+    if (!f || !c || n == 0) return 0;
+    for (int i = 0; i < n; i++) {
+        if (!load(&f[i], argv[3 * i], argv[3 * i + 1], argv[3 * i + 2])) return 0;
+        for (int j = 0; j < 2; j++) {
+            char name[64];
+            snprintf(name, sizeof name, "%s_%d", argv[3 * i + 1], j);
+            c[2 * i + j] = start(&f[i], name, 1.0);
+            if (!c[2 * i + j]) return 0;
+        }
+    }
+    for (int k = 0; k < 100; k++)
+        for (int i = 0; i < 2 * n; i++) CHECK(f[i / 2].do_step(c[i], k * 1e-3, 1e-3, fmi2True), "fmi2DoStep");
+    for (int i = 0; i < 2 * n; i++)
+        if (!finish(&f[i / 2], c[i])) return 0;
+    for (int i = 0; i < n; i++)
+        if (!unload(&f[i])) return 0;
+    printf("multi %d instances of %d FMUs\n", 2 * n, n);
+    free(f);
+    free(c);
+    return 1;
+}
+
+typedef struct {
+    Fmu f;
+    int ok;
+    char name[64];
+} Job;
+
+static void *thread_main(void *arg) {
+    Job *job = (Job *)arg;
+    fmi2Component c = start(&job->f, job->name, 1.0);
+    job->ok = c && steps(&job->f, c, 200, 1e-3) && finish(&job->f, c);
+    return NULL;
+}
+
+static int cmd_threads(char **argv, int argc) {
+    int n = argc / 3;
+    Job *jobs = calloc((size_t)n, sizeof(Job));
+    pthread_t *tid = calloc((size_t)n, sizeof(pthread_t));
+    if (!jobs || !tid || n == 0) return 0;
+    for (int i = 0; i < n; i++) {
+        if (!load(&jobs[i].f, argv[3 * i], argv[3 * i + 1], argv[3 * i + 2])) return 0;
+        snprintf(jobs[i].name, sizeof jobs[i].name, "thread%d", i);
+    }
+    for (int i = 0; i < n; i++) pthread_create(&tid[i], NULL, thread_main, &jobs[i]);
+    int ok = 1;
+    for (int i = 0; i < n; i++) {
+        pthread_join(tid[i], NULL);
+        ok = ok && jobs[i].ok;
+    }
+    for (int i = 0; i < n; i++) ok = ok && unload(&jobs[i].f);
+    if (ok) printf("threads %d\n", n);
+    free(jobs);
+    free(tid);
+    return ok;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 2) {
+        fprintf(stderr, "usage: %s run|reload|error|multi|threads ...\n", argv[0]);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    char **rest = argv + 2;
+    int n = argc - 2, ok;
+    if (!strcmp(cmd, "run")) ok = cmd_run(rest, n);
+    else if (!strcmp(cmd, "reload")) ok = cmd_reload(rest, n);
+    else if (!strcmp(cmd, "error")) ok = cmd_error(rest, n);
+    else if (!strcmp(cmd, "multi")) ok = cmd_multi(rest, n);
+    else if (!strcmp(cmd, "threads")) ok = cmd_threads(rest, n);
+    else {
+        fprintf(stderr, "unknown command %s\n", cmd);
+        return 2;
+    }
     fflush(stdout);
-    CHECK(terminate(c), "fmi2Terminate");
-    free_instance(c);
-    /* pythonfmu 0.7's wrapper destroys its static interpreter state twice at exit
-     * (a C++ static destructor, then the library destructor finalizePythonInterpreter
-     * assigning to the destroyed shared_ptr): a normal exit may abort with heap
-     * corruption after all work is done. End without running exit handlers. */
-    fflush(NULL);
-    _exit(0);
+    return ok ? 0 : 4;
 }

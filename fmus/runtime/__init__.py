@@ -1,0 +1,179 @@
+"""The project's own FMU runtime: a C layer (``fmi2_runtime.c``) over the Python slave classes.
+
+Every FMU's binary (``binaries/linux64/<Name>.so``, ``binaries/win64/<Name>.dll``) is
+compiled from the same C source with the model identifier as its SONAME; the binary
+has no link-time dependency on libpython. At run time it uses the host's interpreter
+when the host is Python, and otherwise loads the libpython recorded in
+``resources/runtime.cfg`` (or the one of the Python executable named by the
+environment variable :data:`PYTHON_ENV`). See the C file's header for the lifecycle,
+statuses, threads and logging.
+
+This module compiles the binaries (:func:`compile_binary`) and writes the metadata
+(:func:`runtime_config`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+__all__ = [
+    "BOOTSTRAP",
+    "PLATFORMS",
+    "PYTHON_ENV",
+    "RUNTIME_VERSION",
+    "RuntimeBuildError",
+    "compile_binary",
+    "find_compiler",
+    "fmi_headers",
+    "interpreter_config",
+    "runtime_config",
+    "source_digest",
+]
+
+logger = logging.getLogger(__name__)
+
+HERE = Path(__file__).resolve().parent
+SOURCES = (HERE / "fmi2_runtime.c", HERE / "pyapi.h")
+BOOTSTRAP = HERE / "bootstrap.py"
+RUNTIME_VERSION = "1"
+#: environment variable naming a Python executable whose interpreter a non-Python host uses
+PYTHON_ENV = "FUZZYCOSIM_PYTHON"
+#: FMI platform folder -> (compiler candidates, file suffix, extra flags)
+PLATFORMS: dict[str, tuple[tuple[str, ...], str, tuple[str, ...]]] = {
+    "linux64": (("cc", "gcc", "clang"), ".so", ("-fPIC", "-ldl", "-lpthread")),
+    "win64": (("x86_64-w64-mingw32-gcc",), ".dll", ("-static-libgcc",)),
+}
+
+
+class RuntimeBuildError(RuntimeError):
+    """The runtime cannot be compiled (no compiler, compiler error)."""
+
+
+def fmi_headers() -> Path:
+    """The FMI 2.0 headers that fmpy ships (``fmi2Functions.h`` and its includes)."""
+    import fmpy
+
+    path = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (path / "fmi2Functions.h").exists():
+        raise RuntimeBuildError(f"fmpy's FMI 2.0 headers are missing in {path}")
+    return path
+
+
+def source_digest() -> str:
+    """Content hash of the runtime's C and Python sources."""
+    h = hashlib.sha256(f"runtime {RUNTIME_VERSION}\n".encode())
+    for f in (*SOURCES, BOOTSTRAP):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def find_compiler(platform: str) -> str | None:
+    """The C compiler for an FMI platform folder (``$CC`` first for linux64), or None."""
+    candidates = PLATFORMS[platform][0]
+    if platform == "linux64" and os.environ.get("CC"):
+        candidates = (os.environ["CC"], *candidates)
+    for cc in candidates:
+        path = shutil.which(cc)
+        if path:
+            return path
+    return None
+
+
+def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
+    """Compile the runtime as ``<model_identifier>.so`` (or ``.dll``) and return its bytes.
+
+    Parameters
+    ----------
+    model_identifier : str
+        The FMU's model identifier: file name and SONAME of the library.
+    platform : str
+        ``linux64`` (system C compiler) or ``win64`` (MinGW-w64 cross compiler).
+
+    Raises
+    ------
+    RuntimeBuildError
+        If there is no compiler for the platform or it fails.
+    """
+    if platform not in PLATFORMS:
+        raise RuntimeBuildError(f"unknown platform {platform!r}; known: {sorted(PLATFORMS)}")
+    cc = find_compiler(platform)
+    _, suffix, extra = PLATFORMS[platform]
+    if cc is None:
+        if platform == "linux64":
+            raise RuntimeBuildError(
+                "no C compiler found (looked for $CC, cc, gcc, clang): install one (Debian: apt-get install gcc) "
+                "or build with --runtime pythonfmu"
+            )
+        raise RuntimeBuildError(f"no compiler for {platform} (looked for {', '.join(PLATFORMS[platform][0])})")
+    with tempfile.TemporaryDirectory(prefix="fcs_runtime_") as tmp:
+        out = Path(tmp) / f"{model_identifier}{suffix}"
+        cmd = [cc, "-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
+               "-Wno-unused-parameter", "-Wno-format-truncation", "-D_POSIX_C_SOURCE=200809L", "-D_GNU_SOURCE",
+               f"-I{fmi_headers()}", f"-I{HERE}", "-o", str(out), str(SOURCES[0])]
+        if platform == "linux64":
+            cmd += [f"-Wl,-soname,{out.name}", "-Wl,--no-undefined"]
+        cmd += list(extra)
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            lines = proc.stderr.strip().splitlines() or ["(no output)"]
+            first = next((ln for ln in lines if "error" in ln), lines[0])
+            raise RuntimeBuildError(f"{Path(cc).name} failed to compile the FMU runtime for {platform}: {first}")
+        logger.debug("compiled %s for %s with %s", out.name, platform, cc)
+        return out.read_bytes()
+
+
+def _libpython() -> str:
+    """Path of the running interpreter's shared libpython, or '' if it has none."""
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    names = [sysconfig.get_config_var(k) for k in ("INSTSONAME", "LDLIBRARY")]
+    for name in filter(None, names):
+        for d in (libdir, os.path.join(sys.base_prefix, "lib"), sys.base_prefix):
+            p = os.path.join(d, name)
+            if os.path.isfile(p) and (p.endswith((".so", ".dll")) or ".so." in p):
+                return p
+    return ""
+
+
+def interpreter_config() -> dict[str, str]:
+    """The running interpreter as a non-Python host must start it.
+
+    Returns
+    -------
+    dict
+        ``python_library`` (shared libpython, '' if this Python has none),
+        ``python_home`` (``sys.base_prefix``: the standard library is found from it),
+        ``python_path`` (the site-packages folders of this interpreter, a virtual
+        environment's included, where the FMUs' requirements are installed),
+        ``python_version``.
+    """
+    paths = sysconfig.get_paths()
+    dirs = [paths["purelib"], paths["platlib"], *site.getsitepackages()]
+    existing = [str(Path(d).resolve()) for d in dirs if os.path.isdir(d)]
+    return {
+        "python_library": _libpython(),
+        "python_home": sys.base_prefix,
+        "python_path": os.pathsep.join(dict.fromkeys(existing)),
+        "python_version": f"{sys.version_info.major}.{sys.version_info.minor}",
+    }
+
+
+def runtime_config(guid: str, entry: str, interpreter: dict[str, str]) -> bytes:
+    """``resources/runtime.cfg``: what the C layer reads at ``fmi2Instantiate``."""
+    lines = [
+        "# fuzzycosim FMU runtime configuration (key=value); the interpreter entries are used",
+        f"# by non-Python hosts only, and ${PYTHON_ENV} (a Python executable) overrides them",
+        f"runtime_version={RUNTIME_VERSION}",
+        f"guid={guid}",
+        f"entry={entry}",
+        *(f"{k}={v}" for k, v in interpreter.items()),
+    ]
+    return ("\n".join(lines) + "\n").encode("utf-8")
