@@ -187,9 +187,6 @@ def _memory_child(steps: int, build_dir: Path) -> None:
         size = (Path(d) / "results.csv").stat().st_size
     print(json.dumps({"steps": steps, "peak_rss_mb": rss, "csv_bytes": size}))
     sys.stdout.flush()
-    from orchestrator.fmu import exit_without_finalization
-
-    exit_without_finalization(0)
 
 
 def bench_memory(build_dir: Path, steps: list[int]) -> list[dict[str, float]]:
@@ -260,7 +257,6 @@ def main(argv: list[str] | None = None) -> int:
         _memory_child(a.memory_child, build)
         return 0
     from orchestrator.cli import ensure_built, pack_systems
-    from orchestrator.fmu import exit_without_finalization
     from orchestrator.structure import load_system
 
     ensure_built(build / "fmus")
@@ -332,7 +328,6 @@ def main(argv: list[str] | None = None) -> int:
     if a.markdown:
         Path(a.markdown).write_text(markdown(report))
     sys.stdout.flush()
-    exit_without_finalization(0)
     return 0
 
 

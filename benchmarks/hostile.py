@@ -156,10 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if args and args[0] == "--one":
         print(json.dumps(run_fmu_cases(Path(args[1]))))
-        from orchestrator.fmu import exit_without_finalization
-
         sys.stdout.flush()
-        exit_without_finalization(0)
         return 0
     fmu_dir = Path(args[0]) if args else ROOT / "build" / "fmus"
     tried = passed = 0

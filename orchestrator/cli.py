@@ -586,12 +586,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def console_main() -> None:
-    """The ``fuzzycosim`` console script: :func:`main`, then exit without interpreter
-    finalization when FMUs were loaded (see ``orchestrator.fmu.exit_without_finalization``)."""
-    from .fmu import exit_without_finalization
+    """The ``fuzzycosim`` console script: :func:`main`, and its status as exit status.
+
+    A process that loaded FMUs built on pythonfmu's wrapper cannot finalize normally;
+    :func:`orchestrator.quirks.exit_process` ends it then (and only then).
+    """
+    from .quirks import exit_process
 
     status = main()
-    exit_without_finalization(status)
+    exit_process(status)
     sys.exit(status)
 
 

@@ -1,7 +1,10 @@
 """One FMU instance driven through FMI 2.0 co-simulation calls (fmpy's ctypes layer).
 
 Values are exchanged through preallocated ctypes arrays addressed by value
-reference; the model description is read with fmpy's reader.
+reference; the model description is read with fmpy's reader. Each instance has its
+own logger callback, and an FMU's library is unloaded when its last instance is
+freed; the workarounds that FMUs built on pythonfmu's wrapper need instead are chosen
+per FMU in :mod:`orchestrator.quirks`.
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import hashlib
+import itertools
 import logging
 import shutil
 import tempfile
@@ -29,9 +33,11 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from . import quirks as runtime_quirks
 from .errors import FMUError, SystemStructureError
+from .quirks import RuntimeQuirks, quirks_for
 
-__all__ = ["FmuInstance", "FmuImage", "load_image", "exit_without_finalization"]
+__all__ = ["FmuInstance", "FmuImage", "load_image", "remove_images"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +59,7 @@ class FmuImage:
     md: ModelDescription
     unzip_dir: Path
     variables: dict[str, ScalarVariable]
+    quirks: RuntimeQuirks
 
     def variable(self, name: str, where: str) -> ScalarVariable:
         try:
@@ -73,44 +80,21 @@ _LIVE: weakref.WeakValueDictionary[str, FmuInstance] = weakref.WeakValueDictiona
 
 
 @atexit.register
-def _remove_images() -> None:
+def remove_images() -> None:
+    """Remove every extracted FMU folder (at exit)."""
     for img in _IMAGES.values():
         shutil.rmtree(img.unzip_dir, ignore_errors=True)
 
 
-def exit_without_finalization(status: int) -> None:
-    """Exit the process at once (``os._exit``) if pythonfmu FMUs were loaded in it.
-
-    pythonfmu 0.7's wrapper library, shared by every FMU of the process, destroys its
-    static interpreter state twice at exit (a C++ static destructor, then the library
-    destructor ``finalizePythonInterpreter``), which can abort the process ("corrupted
-    double-linked list") after all work is done. Callers flush and close their outputs
-    first; this skips the exit handlers. Without loaded FMUs it returns and the caller
-    exits normally.
-    """
-    if not _IMAGES:
-        return
-    import os
-    import sys
-
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    _remove_images()
-    os._exit(status)
+runtime_quirks.at_forced_exit(remove_images)
 
 
 def load_image(path: Path) -> FmuImage:
     """Read and extract an FMU, once per process and FMU content.
 
-    All pythonfmu-based FMUs share one shared-library SONAME, so the dynamic loader
-    maps them onto one library; unloading it (``dlclose``) while the interpreter lives
-    and loading it again corrupts the wrapper's state. Images are therefore extracted
-    once per content hash, their libraries are never unloaded, and the folders are
-    removed when the process exits.
+    The extracted folder is shared by the FMU's instances and removed when the process
+    exits; the library is loaded per instance (fmpy) and unloaded with it, unless the
+    FMU's runtime must stay loaded (:mod:`orchestrator.quirks`).
 
     Raises
     ------
@@ -131,48 +115,69 @@ def load_image(path: Path) -> FmuImage:
     from .ssp import safe_extract
 
     unzip = safe_extract(path, Path(tempfile.mkdtemp(prefix=f"fcs_{md.modelName}_")))
-    img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables})
+    img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables}, quirks_for(md))
     _IMAGES[key] = img
     return img
 
 
-def _on_log(component, instance_name, status, category, message) -> None:  # noqa: ANN001
-    """The one FMI logger of the process; routes each message by its instance name."""
+def _format(status: int, message: bytes | None) -> tuple[str, str]:
     text = message.decode("utf-8", "replace") if message else ""
     label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+    return label, text
+
+
+#: instances by the id they pass as ``componentEnvironment`` (see :func:`_on_log`)
+_BY_ENV: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
+
+
+def _on_log(environment, instance_name, status, category, message) -> None:  # noqa: ANN001
+    """The FMI logger function of every instance.
+
+    fmpy's message-formatting proxy (``addLoggerProxy``, which applies the printf
+    arguments ctypes cannot take) holds one Python target for the whole process; each
+    instance therefore has its own callback structure whose ``componentEnvironment``
+    is its id, and messages go to the instance that id names. Runtimes whose library
+    keeps one callback structure for all instances (pythonfmu's wrapper) are routed by
+    instance name instead.
+    """
+    label, text = _format(status, message)
     name = instance_name.decode("utf-8", "replace") if instance_name else "?"
-    target = _LIVE.get(name)
+    target = _BY_ENV.get(environment or 0) or _LIVE.get(name)
     if target is not None:
         target.log.append(f"[{label}] {text}")
     # the messages travel in FMUError to the user; the log shows them with -v
-    level = logging.INFO if status >= 1 else logging.DEBUG
-    logger.log(level, "%s: [%s] %s", name, label, text)
+    logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
 
 
-_CALLBACKS: list[fmi2CallbackFunctions] = []
+_LOGGER = fmi2CallbackLoggerTYPE(_on_log)  # immortal: fmpy's proxy and pythonfmu keep pointers to it
 
 
-def _callbacks() -> fmi2CallbackFunctions:
-    """The process-wide callback structure, created once and never freed.
+def _callback_structure(environment: int) -> fmi2CallbackFunctions:
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+    cb.componentEnvironment = environment
+    try:
+        from fmpy.logging import addLoggerProxy
 
-    pythonfmu FMUs share one wrapper library, whose logger is the callback structure of
-    the instance created last; a per-instance structure freed with its instance would
-    leave the library calling freed memory. One immortal structure avoids that, and the
-    messages are routed by the instance name they carry.
-    """
-    if not _CALLBACKS:
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(_on_log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
-        try:
-            from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(cb))  # formats the message's printf arguments
+    except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
+        logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+    return cb
 
-            addLoggerProxy(ctypes.byref(cb))
-        except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
-            logger.debug("fmpy logger proxy unavailable; messages are not formatted")
-        _CALLBACKS.append(cb)
-    return _CALLBACKS[0]
+
+_SHARED_CALLBACKS: list[fmi2CallbackFunctions] = []
+
+
+def _shared_callbacks() -> fmi2CallbackFunctions:
+    """The one immortal callback structure for runtimes with a process-wide logger."""
+    if not _SHARED_CALLBACKS:
+        _SHARED_CALLBACKS.append(_callback_structure(0))
+    return _SHARED_CALLBACKS[0]
+
+
+_NEXT_ENV = itertools.count(1)
 
 
 class FmuInstance:
@@ -198,9 +203,16 @@ class FmuInstance:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._callbacks = _callbacks()
+        self.quirks = image.quirks
+        if self.quirks.shared_logger:
+            self._callbacks = _shared_callbacks()
+        else:
+            self._env = next(_NEXT_ENV)
+            _BY_ENV[self._env] = self
+            self._callbacks = _callback_structure(self._env)
         self._do_step_fn = self._raw("fmi2DoStep")
         self.fatal = False
+        self._library_loaded = True  # fmpy loads the library in FMU2Slave's constructor
         self._instantiated = False
         self._terminated = False
 
@@ -229,7 +241,8 @@ class FmuInstance:
         if not f.component:
             raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log)
         self._instantiated = True
-        _LIVE[self.name] = self
+        if self.quirks.shared_logger:
+            _LIVE[self.name] = self
 
     def setup_experiment(self, start: float, stop: float | None) -> None:
         self.time = start
@@ -299,18 +312,21 @@ class FmuInstance:
             self._call("fmi2Terminate", self._fmu.terminate)
 
     def free(self) -> None:
-        """``fmi2FreeInstance``; the library stays loaded (see :func:`load_image`).
+        """``fmi2FreeInstance``, then unload the library (fmpy loaded it for this instance).
 
-        An instance that reported ``fmi2Fatal`` is not freed: pythonfmu's wrapper corrupts
-        the heap when an instance whose Python side raised is freed, so it is leaked.
+        What a runtime with quirks needs instead (an instance kept after ``fmi2Fatal``, a
+        library kept loaded) is decided by :mod:`orchestrator.quirks`.
         """
-        if self._instantiated and self.fatal:
-            logger.debug("%s: not freed after a fatal status (leaked on purpose)", self.name)
-            self._instantiated = False
-            return
         if self._instantiated:
             self._instantiated = False
+            if self.fatal and self.quirks.leak_after_fatal:
+                logger.debug("%s: not freed after a fatal status (%s)", self.name, self.quirks.name)
+                self._library_loaded = False  # the leaked instance still uses the library
+                return
             self._fmu.fmi2FreeInstance(self._fmu.component)
+        if self._library_loaded and not self.quirks.keep_loaded:
+            self._library_loaded = False
+            self._fmu.freeLibrary()
 
     # ------------------------------------------------------------------ values
     def make_real_port(self, names: list[str], where: str) -> RealPort:

@@ -27,7 +27,6 @@ run index, so each run appears exactly once.
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import itertools
 import json
@@ -411,15 +410,6 @@ def expand_runs(spec: SweepSpec, fmu_dir: Path) -> list[dict[str, Any]]:
 
 # ---------------------------------------------------------------------- worker side
 _RUN_LOCK = threading.Lock()
-_EXIT_GUARD = False
-
-
-def _exit_guard() -> None:
-    from .fmu import exit_without_finalization
-
-    exit_without_finalization(0)
-
-
 def _peak_rss_mb() -> float:
     import resource
 
@@ -441,15 +431,9 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
     parameters, every metric value, ``status``, ``error``, ``wall_time_s``, ``worker``
     (host:pid) and ``worker_peak_rss_mb``.
     """
-    global _EXIT_GUARD
     from .cli import run_system
 
     with _RUN_LOCK:
-        if not _EXIT_GUARD:
-            # pythonfmu's wrapper may abort at interpreter teardown; a worker process that
-            # has loaded FMUs ends without finalization (see orchestrator.fmu)
-            atexit.register(_exit_guard)
-            _EXIT_GUARD = True
         row = _row_head(task)
         keep = task.get("trajectory_dir")
         run_dir = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="fcs-sweep-"))

@@ -50,7 +50,7 @@ PYTHON_ENV = "FUZZYCOSIM_PYTHON"
 #: FMI platform folder -> (compiler candidates, file suffix, extra flags)
 PLATFORMS: dict[str, tuple[tuple[str, ...], str, tuple[str, ...]]] = {
     "linux64": (("cc", "gcc", "clang"), ".so", ("-fPIC", "-ldl", "-lpthread")),
-    "win64": (("x86_64-w64-mingw32-gcc",), ".dll", ("-static-libgcc",)),
+    "win64": (("x86_64-w64-mingw32-gcc",), ".dll", ("-static-libgcc", "-s", "-Wl,--no-insert-timestamp")),
 }
 
 
@@ -69,9 +69,9 @@ def fmi_headers() -> Path:
 
 
 def source_digest() -> str:
-    """Content hash of the runtime's C and Python sources."""
+    """Content hash of the runtime's C and Python sources and of this module (the compiler flags)."""
     h = hashlib.sha256(f"runtime {RUNTIME_VERSION}\n".encode())
-    for f in (*SOURCES, BOOTSTRAP):
+    for f in (*SOURCES, BOOTSTRAP, Path(__file__)):
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
@@ -118,11 +118,12 @@ def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
         out = Path(tmp) / f"{model_identifier}{suffix}"
         cmd = [cc, "-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
                "-Wno-unused-parameter", "-Wno-format-truncation", "-D_POSIX_C_SOURCE=200809L", "-D_GNU_SOURCE",
-               f"-I{fmi_headers()}", f"-I{HERE}", "-o", str(out), str(SOURCES[0])]
+               f"-I{fmi_headers()}", f"-I{HERE}", "-o", out.name, str(SOURCES[0])]
         if platform == "linux64":
             cmd += [f"-Wl,-soname,{out.name}", "-Wl,--no-undefined"]
         cmd += list(extra)
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        # relative output name: nothing of the temporary folder's name enters the binary
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=tmp)
         if proc.returncode != 0:
             lines = proc.stderr.strip().splitlines() or ["(no output)"]
             first = next((ln for ln in lines if "error" in ln), lines[0])

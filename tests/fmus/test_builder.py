@@ -43,7 +43,71 @@ def test_vendored_code_uses_private_package_names(fmu_dir: Path) -> None:
     names = set()
     for fmu in fmu_dir.glob("*.fmu"):
         with zipfile.ZipFile(fmu) as zf:
-            pkg = zf.read("resources/slavemodule.txt").decode().strip()
+            entry = zf.read("resources/slavemodule.txt").decode().strip()
+            pkg = entry.removesuffix("_entry")
             assert pkg.startswith("fcs_") and f"resources/{pkg}/controllers/__init__.py" in zf.namelist()
+            assert zf.read("resources/runtime.cfg").decode().count(f"entry={entry}\n") == 1
             names.add(pkg)
     assert len(names) == len(list(fmu_dir.glob("*.fmu")))
+
+
+def test_vendored_imports_are_rewritten() -> None:
+    """Absolute imports of the project's packages, also inside functions, go to the vendored
+    package; line numbers stay; plain ``import <own package>`` is refused."""
+    from fmus.builder import vendor_source
+
+    text = ("from controllers.fuzzy import x\nimport numpy as np\n\n\ndef f():\n"
+            "    from orchestrator.execution import Execution\n    from fmus import common\n")
+    out = vendor_source(text, "fcs_p_1234", "m.py")
+    assert out.splitlines()[0] == "from fcs_p_1234.controllers.fuzzy import x"
+    assert "    from fcs_p_1234.orchestrator.execution import Execution" in out
+    assert "    from fcs_p_1234.fmus import common" in out
+    assert "import numpy as np" in out and out.count("\n") == text.count("\n")
+    with pytest.raises(BuildError, match="m.py:2"):
+        vendor_source("x = 1\nimport controllers.fuzzy\n", "fcs_p", "m.py")
+
+
+def test_requirements_are_what_the_code_imports() -> None:
+    """requirements.txt lists the third-party packages each FMU imports: numpy for every
+    component, filterpy for the EKF (imported on demand, declared), never the design-only
+    cvxpy/scipy of the controllers package."""
+    from fmus.builder import requirements
+
+    reqs = {s.name: requirements(s) for s in discover_sources()}
+    assert reqs["InvertedPendulum"] == ["numpy"]
+    assert reqs["CarEKF"] == ["filterpy", "numpy"]
+    assert all("cvxpy" not in r and "scipy" not in r for r in reqs.values())
+    assert all("numpy" in r for r in reqs.values())
+
+
+def test_runtime_binary_has_no_python_dependency(fmu_dir: Path, tmp_path: Path) -> None:
+    """The Linux binary links only libc (no libpython, no C++ runtime), resolves no Python
+    symbol at load time, and has the FMU's own SONAME."""
+    import shutil
+    import subprocess
+
+    if shutil.which("readelf") is None or shutil.which("nm") is None:
+        pytest.skip("binutils not installed")
+    for fmu in sorted(fmu_dir.glob("*.fmu")):
+        with zipfile.ZipFile(fmu) as zf:
+            lib = tmp_path / f"{fmu.stem}.so"
+            lib.write_bytes(zf.read(f"binaries/linux64/{fmu.stem}.so"))
+        dyn = subprocess.run(["readelf", "-d", str(lib)], capture_output=True, text=True, check=True).stdout
+        assert f"Library soname: [{fmu.stem}.so]" in dyn
+        needed = [ln.split("[")[1].rstrip("]") for ln in dyn.splitlines() if "(NEEDED)" in ln]
+        assert needed == ["libc.so.6"], needed
+        undef = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True,
+                               check=True).stdout
+        assert "Py" not in undef and "_Z" not in undef
+
+
+def test_no_c_compiler_is_one_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Without a C compiler the build fails with one line that says what to do."""
+    from fmus import runtime
+    from fmus.builder import build_fmu
+
+    monkeypatch.setattr(runtime, "find_compiler", lambda platform: None)
+    src = next(s for s in discover_sources() if s.name == "ReferenceGenerator")
+    with pytest.raises(BuildError, match=r"no C compiler found .*apt-get install gcc.*--runtime pythonfmu") as info:
+        build_fmu(src, tmp_path, force=True)
+    assert "\n" not in str(info.value)

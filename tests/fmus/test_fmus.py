@@ -1,17 +1,12 @@
-"""Each FMU alone, driven through fmpy (FMI 2.0 co-simulation).
+"""Each FMU alone, driven through fmpy (FMI 2.0 co-simulation) in this process.
 
-Process constraint: every pythonfmu FMU uses one shared library (same SONAME), which
-must never be unloaded while the interpreter lives. These tests therefore never call
-``freeLibrary``/``freeInstance``/``simulate_fmu``; instances are freed with
-``fmi2FreeInstance`` only (``FmuInstance.free``), and every instance is kept referenced
-for the whole session so that its ctypes logger callback is never garbage collected.
+The FMUs' binary is the project's own runtime (``fmus/runtime``): instances are freed
+and libraries unloaded as in any host (``FmuInstance.free``, ``fmpy.simulate_fmu``).
 """
 
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -374,53 +369,43 @@ def test_invalid_parameter_fails_initialization(
         inst.exit_initialization_mode()
     inst.init_failed = True  # type: ignore[attr-defined]
     assert info.value.function == "fmi2ExitInitializationMode"
-    assert info.value.status >= 3  # error or fatal (pythonfmu reports fatal)
+    assert info.value.status == 3  # fmi2Error: the interpreter goes on, the instance can be freed
     msgs = [m for m in inst.log if f"parameter {param} =" in m]
     assert msgs, inst.log
     assert reason in msgs[0]
-
-
-FREE_AFTER_FAILURE = """
-import gc, sys
-from pathlib import Path
-from orchestrator.errors import FMUError
-from orchestrator.fmu import FmuInstance, load_image
-img = load_image(Path(sys.argv[1]))
-keep = []
-for i in range(10):
-    inst = FmuInstance(f"p{i}", img)
-    keep.append(inst)
-    inst.instantiate()
-    inst.setup_experiment(0.0, None)
-    inst.enter_initialization_mode()
-    inst.set_start("m", -1.0, "test")
-    try:
-        inst.exit_initialization_mode()
-    except FMUError:
-        pass
-    inst.free()
-    gc.collect()
-junk = [{"a": bytearray(100)} for _ in range(100000)]
-gc.collect()
-print("survived")
-"""
+    # the runtime adds the exception: type, message, innermost frame
+    exc = [m for m in inst.log if "FmuParameterError:" in m]
+    assert exc and "(at slave.py:" in exc[0] and "in exit_initialization_mode)" in exc[0], inst.log
 
 
 def test_free_after_failed_initialization(fmu_paths: dict[str, Path]) -> None:
-    """Failed initializations never crash the host.
+    """An instance whose initialization failed (fmi2Error) is freed, the library unloaded,
+    and new instances work; memory churn and garbage collection afterwards are harmless."""
+    import gc
 
-    pythonfmu 0.7.0 reports the exception of a failed initialization as fmi2Fatal, and
-    freeing such an instance corrupts the heap (a later garbage collection segfaults).
-    FmuInstance therefore refuses further calls after a fatal status and does not free
-    the instance (it is leaked on purpose). The failure mode is a crash: run in a child.
-    """
-    proc = subprocess.run(
-        [sys.executable, "-c", FREE_AFTER_FAILURE, str(fmu_paths["InvertedPendulum"])],
-        capture_output=True, text=True, timeout=60, check=False,
-        cwd=Path(__file__).resolve().parents[2],
-    )
-    assert proc.returncode == 0, f"child exited with {proc.returncode}"
-    assert "survived" in proc.stdout
+    img = load_image(fmu_paths["InvertedPendulum"])
+    for i in range(10):
+        inst = FmuInstance(f"failed{i}", img)
+        inst.instantiate()
+        inst.setup_experiment(0.0, None)
+        inst.enter_initialization_mode()
+        inst.set_start("m", -1.0, "test")
+        with pytest.raises(FMUError) as info:
+            inst.exit_initialization_mode()
+        assert info.value.status == 3 and not inst.fatal
+        inst.free()
+        gc.collect()
+        good = FmuInstance(f"good{i}", img)
+        good.instantiate()
+        good.setup_experiment(0.0, None)
+        good.enter_initialization_mode()
+        good.exit_initialization_mode()
+        good.do_step(0.0, H)
+        good.terminate()
+        good.free()
+    junk = [{"a": bytearray(100)} for _ in range(100000)]
+    del junk
+    gc.collect()
 
 
 # ---------------------------------------------------------------------- 5. FMU state
@@ -542,28 +527,17 @@ def test_non_positive_step_size(new: Callable[..., FmuInstance], name: str, h: f
 
 
 # ---------------------------------------------------------------------- simulate_fmu
-SIMULATE = """
-import sys
-import numpy as np
-from fmpy import simulate_fmu
-res = simulate_fmu(sys.argv[1], stop_time=0.1, step_size=1e-3, output_interval=1e-3,
-                   start_values={"angle0": 0.05}, output=["angle", "angular_velocity"])
-np.save(sys.argv[2], np.stack([res["time"], res["angle"], res["angular_velocity"]], axis=1))
-"""
+def test_simulate_fmu_cross_check(fmu_paths: dict[str, Path], new: Callable[..., FmuInstance]) -> None:
+    """fmpy's own simulate_fmu (which unloads the library at its end) in this process,
+    twice, against our instance stepped by hand."""
+    from fmpy import simulate_fmu
 
-
-def test_simulate_fmu_cross_check(
-    fmu_paths: dict[str, Path], new: Callable[..., FmuInstance], tmp_path: Path
-) -> None:
-    # simulate_fmu unloads the shared library at its end: run it in a child process
-    out = tmp_path / "sim.npy"
-    proc = subprocess.run(
-        [sys.executable, "-c", SIMULATE, str(fmu_paths["InvertedPendulum"]), str(out)],
-        capture_output=True, text=True, timeout=60, check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
-    sim = np.load(out)
-    assert sim.shape == (101, 3)
+    for _ in range(2):
+        res = simulate_fmu(str(fmu_paths["InvertedPendulum"]), stop_time=0.1, step_size=1e-3,
+                           output_interval=1e-3, start_values={"angle0": 0.05},
+                           output=["angle", "angular_velocity"])
+        sim = np.stack([res["time"], res["angle"], res["angular_velocity"]], axis=1)
+        assert sim.shape == (101, 3)
 
     inst = initialized(new, "InvertedPendulum", {"angle0": 0.05})
     y = inst.make_real_port(["angle", "angular_velocity"], "test")
