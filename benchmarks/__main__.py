@@ -6,7 +6,7 @@
    and the same models without FMI. Overhead = ours - raw FMI, per FMU step.
 2. Every paper scenario: the monolithic limit (:mod:`benchmarks.direct`: the same model
    classes in one process, no FMI), our orchestrator with the FMUs, and libcosim on the
-   same ``.ssp`` (child process, ``simulate_until``): wall time, steps per second,
+   same ``.ssp`` (in this process, ``simulate_until``): wall time, steps per second,
    real-time factor, microseconds per FMU step, ours / monolithic, ours / libcosim.
 3. Memory: peak RSS of a fresh process after 10^5 and 10^6 base steps of the no-op
    pair with decimated recording (every 100th step streamed to CSV).
@@ -31,8 +31,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -74,13 +72,10 @@ def _direct(system, fmu_dir: Path, overrides: dict[str, float], stop: float,  # 
 
 
 def _libcosim(ssp: Path, stop: float) -> float:
-    with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "t.npz"
-        proc = subprocess.run([sys.executable, "-m", "benchmarks.libcosim_run", str(ssp), str(out), "--stop",
-                               repr(stop), "--time-only"], cwd=str(ROOT), capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"libcosim failed on {ssp.name}: {proc.stderr.strip()[-500:]}")
-        return float(np.load(out)["wall_time"])
+    """libcosim's ``simulate_until`` on the same ``.ssp``, in this process."""
+    from benchmarks.libcosim_run import time_libcosim
+
+    return time_libcosim(ssp, stop)
 
 
 # ---------------------------------------------------------------------- 1. no-op pair

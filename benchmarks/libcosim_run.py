@@ -1,41 +1,65 @@
 """Run an ``.ssp`` in libcosim (``libcosimpy``) and record outputs at every base step.
 
-libcosim unloads FMU libraries when its execution ends, which must not happen in a
-process that keeps pythonfmu FMUs loaded (see ``orchestrator.fmu.load_image``); the
-run therefore happens in a child process: ``python -m benchmarks.libcosim_run SSP OUT.npz
---stop T --var instance.variable ...``.
+libcosim runs in this process, beside our orchestrator and the same FMUs: it loads
+the FMU libraries itself, calls them from its worker threads and unloads them when its
+execution is destroyed. ``python -m benchmarks.libcosim_run SSP OUT.npz --stop T --var
+instance.variable ...`` does the same from the command line.
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
+import contextlib
+import gc
+import shutil
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_libcosim", "run_libcosim_subprocess"]
+__all__ = ["run_libcosim", "time_libcosim"]
+
+
+@contextlib.contextmanager
+def _unpacked(ssp: Path) -> Iterator[Path]:
+    """The ``.ssp`` extracted into a temporary folder, removed after the execution is gone."""
+    from orchestrator.ssp import safe_extract
+
+    work = Path(tempfile.mkdtemp(prefix="fcs_libcosim_"))
+    try:
+        safe_extract(ssp, work)
+        yield work
+    finally:
+        gc.collect()  # destroys the execution (and unloads its FMUs) before its files go
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def run_libcosim(
     ssp: Path, stop: float, variables: list[str], scenario: Path | None = None
 ) -> dict[str, np.ndarray]:
     """Run in this process; return ``{"time": ..., var: ...}`` sampled after every base step."""
-    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    from orchestrator.ssp import safe_extract
+    from orchestrator.ssp import read_ssd
 
     log_output_level(CosimLogLevel.ERROR)
-    work = Path(tempfile.mkdtemp(prefix="fcs_libcosim_"))
-    safe_extract(ssp, work)
-    ex = CosimExecution.from_ssp_file(str(work))
-    obs = CosimObserver.create_last_value()
+    with _unpacked(ssp) as work:
+        ex = CosimExecution.from_ssp_file(str(work))
+        try:
+            return _record(ex, CosimObserver, read_ssd(work / "SystemStructure.ssd"), stop, variables, scenario)
+        finally:
+            del ex
+
+
+def _record(ex, observer_cls, system, stop: float, variables: list[str],  # noqa: ANN001
+            scenario: Path | None) -> dict[str, np.ndarray]:
+    from libcosimpy.CosimEnums import CosimVariableType
+
+    obs = observer_cls.create_last_value()
     ex.add_observer(observer=obs)
     if scenario is not None:
         from libcosimpy.CosimManipulator import CosimManipulator
@@ -52,10 +76,6 @@ def run_libcosim(
         d = descs[name]
         assert d.type == CosimVariableType.REAL.value
         refs.append((idx[inst], d.reference))
-    # base step from the SSD
-    from orchestrator.ssp import read_ssd
-
-    system = read_ssd(work / "SystemStructure.ssd")
     n = round(stop / system.step_size)
     out = np.zeros((n + 1, len(variables) + 1))
     t0 = time.perf_counter()
@@ -82,35 +102,17 @@ def time_libcosim(ssp: Path, stop: float) -> float:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
-    from orchestrator.ssp import safe_extract
-
     log_output_level(CosimLogLevel.ERROR)
-    work = Path(tempfile.mkdtemp(prefix="fcs_libcosim_"))
-    safe_extract(ssp, work)
-    ex = CosimExecution.from_ssp_file(str(work))
-    t0 = time.perf_counter()
-    if not ex.simulate_until(target_time=round(stop * 1e9)):
-        raise RuntimeError(f"libcosim failed: {ex.status()}")
-    return time.perf_counter() - t0
-
-
-def run_libcosim_subprocess(
-    ssp: Path, stop: float, variables: list[str], timeout: float = 600.0, scenario: Path | None = None
-) -> dict[str, np.ndarray]:
-    """Run :func:`run_libcosim` in a child process and load its results."""
-    with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "libcosim.npz"
-        cmd = [sys.executable, "-m", "benchmarks.libcosim_run", str(ssp), str(out), "--stop", repr(stop)]
-        for v in variables:
-            cmd += ["--var", v]
-        if scenario is not None:
-            cmd += ["--scenario", str(scenario)]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                              cwd=str(Path(__file__).resolve().parent.parent))
-        if proc.returncode != 0:
-            raise RuntimeError(f"libcosim run failed: {proc.stderr.strip().splitlines()[-5:]}")
-        data = np.load(out)
-        return {k: data[k] for k in data.files}
+    with _unpacked(ssp) as work:
+        ex = CosimExecution.from_ssp_file(str(work))
+        t0 = time.perf_counter()
+        ok = ex.simulate_until(target_time=round(stop * 1e9))
+        wall = time.perf_counter() - t0
+        status = ex.status()
+        del ex
+    if not ok:
+        raise RuntimeError(f"libcosim failed: {status}")
+    return wall
 
 
 def main() -> None:

@@ -128,7 +128,7 @@ def test_every_fmu_in_one_process(fmu_paths: dict[str, Path]) -> None:
 @pytest.mark.slow
 def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path: Path, fmu_dir: Path) -> None:
     """All FMUs (two instances of the pendulum) in one libcosim execution, as in ours."""
-    from benchmarks.libcosim_run import run_libcosim_subprocess
+    from benchmarks.libcosim_run import run_libcosim
     from orchestrator.execution import Execution
     from orchestrator.observer import Recorder
     from orchestrator.ssp import write_ssp
@@ -142,7 +142,7 @@ def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path:
     signals = ["c_InvertedPendulum.angle", "c_second_pendulum.angle", "c_ReferenceGenerator.y[1]",
                "c_FFBController.u[1]", "c_TwoLinkArm.q_true[1]", "c_ArmFFBController.u[1]",
                "c_ArmFBController.u[2]", "c_TSFFAController.u[1]"]
-    lc = run_libcosim_subprocess(ssp, 0.1, signals)
+    lc = run_libcosim(ssp, 0.1, signals)
     ex = Execution(system, fmu_dir, algorithm="jacobi")
     rec = Recorder(signals)
     ex.add_observer(rec)

@@ -10,7 +10,7 @@ import pytest
 from lxml import etree
 from ssd_samples import GOOD_SSD
 
-from benchmarks.libcosim_run import run_libcosim_subprocess
+from benchmarks.libcosim_run import run_libcosim
 from orchestrator.cli import pack_systems
 from orchestrator.errors import AlgebraicLoopError, FMUError, SystemStructureError
 from orchestrator.execution import Execution
@@ -81,7 +81,7 @@ def test_ssp_run_equals_yaml_run(ssps: dict[str, Path], fmu_dir: Path) -> None:
 
 @pytest.fixture(scope="module")
 def libcosim_run(ssps: dict[str, Path]) -> dict[str, np.ndarray]:
-    return run_libcosim_subprocess(ssps["pendulum-ffb"], 2.0, SIGNALS)
+    return run_libcosim(ssps["pendulum-ffb"], 2.0, SIGNALS)
 
 
 def _ours(ssp: Path, fmu_dir: Path, algorithm: str, stop: float = 2.0,
@@ -138,7 +138,7 @@ def test_scenario_file_runs_identically_in_libcosim(ssps: dict[str, Path], fmu_d
         "  - {time: 0.8, model: controller, variable: 'x[1]', action: override, value: 0.01}\n"
         "  - {time: 1.0, model: controller, variable: 'x[1]', action: reset}\n"
     )
-    lc = run_libcosim_subprocess(ssps["pendulum-ffb"], 2.0, SIGNALS, scenario=sc)
+    lc = run_libcosim(ssps["pendulum-ffb"], 2.0, SIGNALS, scenario=sc)
     ours = _ours(ssps["pendulum-ffb"], fmu_dir, "jacobi", scenario=sc)
     for sig in SIGNALS:
         assert np.max(np.abs(ours.series(sig)[1:] - lc[sig])) <= 1e-9, sig
@@ -418,3 +418,29 @@ def test_realtime_pacing(tmp_path: Path, fmu_dir: Path) -> None:
     info = run_system("pendulum-ffb", out_dir=tmp_path, stop=0.2, progress=False, realtime=0.5)
     assert info["realtime_achieved"] <= 0.5 * 1.02
     assert info["wall_time_s"] >= 0.4
+
+
+def test_libcosim_in_this_process_on_every_system(ssps: dict[str, Path], fmu_dir: Path) -> None:
+    """libcosim runs every paper system in the orchestrator's own process, twice in a row,
+    after our Jacobi run of the same .ssp (same FMUs loaded in both): 10 base steps, the two
+    libcosim runs identical, and on the seed 001 / seed 000 arm systems every connected
+    output equal to ours to 1e-9. (The car's 1 ms kinematic controller under a 0.1 ms base
+    step is sampled on libcosim's own multirate schedule, and coop-robots differs from the
+    first step on, where libcosim and we start the plant from different initial inputs.)"""
+    for name, ssp in sorted(ssps.items()):
+        system = load_system(ssp)
+        signals = sorted({c.source for c in system.connections})
+        stop = 10 * system.step_size
+        ex = Execution(system, fmu_dir, stop_time=stop, algorithm="jacobi")
+        rec = Recorder(signals)
+        ex.add_observer(rec)
+        ex.run()
+        first = run_libcosim(ssp, stop, signals)
+        second = run_libcosim(ssp, stop, signals)
+        for sig in signals:
+            np.testing.assert_array_equal(first[sig], second[sig], err_msg=f"{name} {sig}")
+            assert np.all(np.isfinite(first[sig]))
+            if not name.startswith(("pendulum", "twolink")):
+                continue
+            d = np.max(np.abs(rec.series(sig)[1:] - first[sig]))
+            assert d < 1e-9, f"{name}: {sig} differs from libcosim by {d:g}"
