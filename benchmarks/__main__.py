@@ -136,6 +136,29 @@ def _fmpy_naive_loop(fmu_dir: Path, n: int, h: float) -> float:
     return wall
 
 
+def _wrapper_child(fmu_dir: str, n: int, repeat: int) -> None:
+    """The raw FMI loop on pythonfmu's wrapper (printed as JSON); its own process, which ends
+    with ``os._exit`` (the wrapper cannot be torn down, see ``orchestrator.quirks``)."""
+    from orchestrator.quirks import exit_process
+
+    walls = [_raw_fmi_loop(Path(fmu_dir), n, 1e-3) for _ in range(repeat)]
+    print(json.dumps(walls))
+    sys.stdout.flush()
+    exit_process(0)
+
+
+def _wrapper_raw_fmi(build_dir: Path, n: int, repeat: int) -> list[float]:
+    from benchmarks.noop import build_noop
+
+    fmu_dir = build_noop(build_dir, runtime="pythonfmu")
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--wrapper-child", str(fmu_dir), "--repeat",
+                           str(repeat), "--wrapper-steps", str(n)], cwd=str(ROOT), capture_output=True, text=True,
+                          check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"pythonfmu wrapper run failed: {proc.stderr.strip()[-300:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float]:
     """Microseconds per FMU step of each way of running the no-op pair (medians)."""
     from benchmarks.noop import build_noop, noop_system
@@ -151,9 +174,11 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     ssp = build_dir / "bench" / "noop-pair.ssp"
     write_ssp(system, {"NoOp": fmu_dir / "NoOp.fmu"}, ssp)
     fmu_steps = 2 * n
-    res: dict[str, list[float]] = {k: [] for k in ("raw FMI", "fmpy naive", "ours", "libcosim", "no FMI")}
+    res: dict[str, list[float]] = {k: [] for k in ("raw FMI", "raw FMI, pythonfmu wrapper", "fmpy naive", "ours",
+                                                    "libcosim", "no FMI")}
     for k in range(max(7, repeat)):  # cheap runs: more repetitions against the machine's noise
         res["raw FMI"].append(_raw_fmi_loop(fmu_dir, n, h))
+        res["raw FMI, pythonfmu wrapper"] += _wrapper_raw_fmi(build_dir, n, 1)
         res["fmpy naive"].append(_fmpy_naive_loop(fmu_dir, n, h))
         res["ours"].append(_ours(system, fmu_dir, {}, n * h)[0])
         if k < repeat:
@@ -214,10 +239,13 @@ def markdown(report: dict) -> str:
     noop = report.get("noop")
     if noop:
         out += ["| two no-op FMUs | us per FMU step | / raw FMI |", "|---|---|---|"]
-        for k in ("no FMI", "raw FMI", "fmpy naive", "ours", "libcosim"):
+        for k in ("no FMI", "raw FMI", "raw FMI, pythonfmu wrapper", "fmpy naive", "ours", "libcosim"):
             out.append(f"| {k} | {noop[k]:.2f} | {noop[k] / noop['raw FMI']:.2f} |")
         out += ["", f"Orchestration overhead (ours - raw FMI): {noop['overhead_us']:.2f} us per FMU step "
-                f"(target <= {TARGETS['overhead_us']:g}); ours / libcosim {noop['ours'] / noop['libcosim']:.2f}.", ""]
+                f"(target <= {TARGETS['overhead_us']:g}); ours / libcosim {noop['ours'] / noop['libcosim']:.2f}.",
+                f"FMU runtime cost (raw FMI - no FMI): {noop['runtime_us']:.2f} us per FMU step against "
+                f"{noop['pythonfmu_wrapper_us']:.2f} us for pythonfmu's wrapper "
+                f"(ratio {noop['runtime_us'] / noop['pythonfmu_wrapper_us']:.2f}, target <= 0.5).", ""]
     rows = report.get("scenarios") or []
     if rows:
         out += ["| scenario | ours / monolithic | ours / libcosim | real-time factor | us per FMU step |",
@@ -245,11 +273,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", help="also write the results to this JSON file")
     p.add_argument("--markdown", help="also write the results as Markdown tables to this file")
     p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--wrapper-child", help=argparse.SUPPRESS)
+    p.add_argument("--wrapper-steps", type=int, default=20_000, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     build = ROOT / "build"
     if a.memory_child:
         _memory_child(a.memory_child, build)
+        return 0
+    if a.wrapper_child:
+        _wrapper_child(a.wrapper_child, a.wrapper_steps, a.repeat)
         return 0
     from orchestrator.cli import ensure_built, pack_systems
     from orchestrator.structure import load_system
@@ -264,10 +297,16 @@ def main(argv: list[str] | None = None) -> int:
         report["noop"]["overhead_us"] = overhead
         print("\n1. two no-op FMUs, 20,000 steps: microseconds per FMU step")
         for k, v in noop.items():
-            if k != "overhead_us":
+            if k not in ("overhead_us", "runtime_us", "pythonfmu_wrapper_us"):
                 print(f"   {k:12s} {v:8.2f}")
         print(f"   orchestration overhead (ours - raw FMI): {overhead:.2f} us per FMU step "
               f"(target <= {TARGETS['overhead_us']:g}); ours / libcosim {noop['ours'] / noop['libcosim']:.2f}")
+        own = noop["raw FMI"] - noop["no FMI"]
+        wrapper = noop["raw FMI, pythonfmu wrapper"] - noop["no FMI"]
+        report["noop"]["runtime_us"] = own
+        report["noop"]["pythonfmu_wrapper_us"] = wrapper
+        print(f"   FMU runtime cost (raw FMI - no FMI, 3 FMI calls per FMU step): ours {own:.2f} us, "
+              f"pythonfmu's wrapper {wrapper:.2f} us, ratio {own / wrapper:.2f} (target <= 0.5)")
     names = a.systems or list(SCENARIOS)
     ssps = {s.stem: s for s in pack_systems(build, names)}
     print("\n2. scenarios (mono = same model classes, no FMI)")

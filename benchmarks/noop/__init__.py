@@ -9,14 +9,15 @@ __all__ = ["build_noop", "noop_system"]
 HERE = Path(__file__).resolve().parent
 
 
-def build_noop(build_dir: Path) -> Path:
-    """Build ``NoOp.fmu`` into ``build_dir/bench/fmus`` (incrementally); return the folder."""
+def build_noop(build_dir: Path, runtime: str = "fuzzycosim") -> Path:
+    """Build ``NoOp.fmu`` into ``build_dir/bench/fmus`` (``bench/fmus-pythonfmu`` for pythonfmu's
+    wrapper), incrementally; return the folder."""
     from fmus.builder import FmuSource, build_fmu
 
     from .model import NoOpSlave
 
-    out = Path(build_dir) / "bench" / "fmus"
-    build_fmu(FmuSource("noop", NoOpSlave, HERE), out)
+    out = Path(build_dir) / "bench" / ("fmus" if runtime == "fuzzycosim" else f"fmus-{runtime}")
+    build_fmu(FmuSource("noop", NoOpSlave, HERE), out, runtime=runtime)
     return out
 
 

@@ -8,7 +8,8 @@ Lifecycle contract (the order a master calls, FMI 2.0 co-simulation)
    parameters and inputs (``initial="calculated"`` outputs, listed in InitialUnknowns).
 3. ``fmi2ExitInitializationMode``: every parameter is validated. A non-finite or
    out-of-range parameter is logged with its name and the reason, and the call fails
-   (pythonfmu reports an exception as ``fmi2Fatal``; the instance must be freed).
+   with ``fmi2Error`` (the FMU runtime reports any exception so, with its type, message
+   and innermost frame); the instance can be freed and a new one instantiated.
    Then :meth:`FuzzySlave.setup` builds the internal state.
 4. ``fmi2DoStep(t, h)``: inputs are checked first; a NaN, an infinity or a magnitude
    above the input's bound is logged and the step returns ``fmi2Discard`` with the
@@ -17,7 +18,10 @@ Lifecycle contract (the order a master calls, FMI 2.0 co-simulation)
 5. ``fmi2GetFMUstate`` / ``fmi2SetFMUstate`` / serialization cover the registered
    variables and everything :meth:`FuzzySlave.internal_state` returns (adaptive
    parameters, integrator state, random generator state).
-6. ``fmi2Reset`` re-creates the instance; ``fmi2Terminate`` ends it.
+6. ``fmi2Reset`` re-creates the instance; ``fmi2Terminate`` ends it. Calls out of order
+   (:class:`FmuCallError`) return ``fmi2Error``.
+7. A step may set :attr:`FuzzySlave.stop_requested`; the master learns it from
+   ``fmi2GetBooleanStatus(fmi2Terminated)``.
 
 Every variable carries its unit, description, causality, variability and initial; the
 builder writes the model description from this metadata (see ``fmus.builder``).
@@ -64,7 +68,7 @@ class FmuStepError(RuntimeError):
 
 
 class FmuCallError(RuntimeError):
-    """An FMI function called out of order or with invalid arguments (reported fatal)."""
+    """An FMI function called out of order or with invalid arguments (reported as fmi2Error)."""
 
 
 def is_spd(a: np.ndarray) -> bool:
@@ -119,6 +123,8 @@ class VariableMeta:
     getter: Callable[[], Any] = field(default=lambda: 0.0, repr=False)
     check: Check | None = field(default=None, repr=False)
     bound: float = 1e9
+    attr: str = ""  # attribute holding the value
+    flat: int = -1  # index into the attribute's (C-ordered) array, -1 for a scalar attribute
 
 
 def _encode(obj: Any) -> Any:
@@ -203,6 +209,9 @@ class FuzzySlave(Fmi2Slave):
         self._terminated = False
         self._dirty = True
         self.start_time = 0.0
+        #: set to True in :meth:`step` to ask the master to end the simulation there
+        #: (``fmi2GetBooleanStatus(fmi2Terminated)`` reports it)
+        self.stop_requested = False
         self.declare()
 
     # ------------------------------------------------------------------ declarations
@@ -233,8 +242,8 @@ class FuzzySlave(Fmi2Slave):
         name: str,
         value: float | int | np.ndarray,
         kind: str,
-    ) -> list[tuple[str, Callable[[], Any], Callable[[Any], None]]]:
-        """Store ``value`` as attribute ``name`` and return (fmi name, getter, setter) per entry."""
+    ) -> list[tuple[str, Callable[[], Any], Callable[[Any], None], int]]:
+        """Store ``value`` as attribute ``name``; return (fmi name, getter, setter, flat index) per entry."""
         attr = name
         if np.ndim(value) == 0:
             setattr(self, attr, int(value) if kind == "Integer" else float(value))
@@ -246,11 +255,11 @@ class FuzzySlave(Fmi2Slave):
                 setattr(self, a, int(v) if kind == "Integer" else float(v))
                 self._dirty = True
 
-            return [(name, getter, setter)]
+            return [(name, getter, setter, -1)]
         arr = np.array(value, dtype=float)
         setattr(self, attr, arr)
         entries = []
-        for index in np.ndindex(arr.shape):
+        for flat, index in enumerate(np.ndindex(arr.shape)):
 
             def getter_i(a: str = attr, i: tuple[int, ...] = index) -> float:
                 return float(getattr(self, a)[i])
@@ -259,7 +268,7 @@ class FuzzySlave(Fmi2Slave):
                 getattr(self, a)[i] = v
                 self._dirty = True
 
-            entries.append((_structured(name, index), getter_i, setter_i))
+            entries.append((_structured(name, index), getter_i, setter_i, flat))
         return entries
 
     def parameter(
@@ -288,8 +297,10 @@ class FuzzySlave(Fmi2Slave):
         check : callable, optional
             ``check(v) -> None | reason`` applied to every entry at initialization.
         """
-        for fname, getter, setter in self._array_or_scalar(name, value, kind):
+        for fname, getter, setter, flat in self._array_or_scalar(name, value, kind):
             meta = VariableMeta(
+                attr=name,
+                flat=flat,
                 name=fname,
                 vr=-1,
                 kind=kind,
@@ -314,8 +325,10 @@ class FuzzySlave(Fmi2Slave):
         bound: float = 1e9,
     ) -> None:
         """Declare a continuous Real input (held over each step); ``bound`` is the largest accepted magnitude."""
-        for fname, getter, setter in self._array_or_scalar(name, value, "Real"):
+        for fname, getter, setter, flat in self._array_or_scalar(name, value, "Real"):
             meta = VariableMeta(
+                attr=name,
+                flat=flat,
                 name=fname,
                 vr=-1,
                 kind="Real",
@@ -351,8 +364,10 @@ class FuzzySlave(Fmi2Slave):
             Variables the initial value depends on (``InitialUnknowns``); defaults to
             ``depends_on``.
         """
-        for fname, getter, _setter in self._array_or_scalar(name, value, "Real"):
+        for fname, getter, _setter, flat in self._array_or_scalar(name, value, "Real"):
             meta = VariableMeta(
+                attr=name,
+                flat=flat,
                 name=fname,
                 vr=-1,
                 kind="Real",
@@ -533,6 +548,32 @@ class FuzzySlave(Fmi2Slave):
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self.set_real(vrs, values)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ runtime fast path
+    def fmi_fast_access(self) -> list[tuple[str, int, bool]] | None:
+        """Where the FMU runtime may read and write Real variables directly while stepping.
+
+        Returns
+        -------
+        list of (attribute, flat index, settable) or None
+            One entry per value reference: the attribute holding the value, the index into
+            its C-ordered float64 array (-1 for a float attribute, -2 for a variable the
+            runtime must leave to :meth:`get_real`/:meth:`set_real`, e.g. an Integer), and
+            whether the runtime may write it between steps (inputs only). None when a
+            subclass overrides ``get_real`` or ``set_real``: every call then goes through
+            them. Between ``fmi2ExitInitializationMode`` and ``fmi2Terminate`` (see
+            :meth:`fmi_fast_ready`) a direct read equals ``get_real`` and a direct write
+            equals ``set_real`` on these entries, which is what makes the shortcut exact.
+        """
+        cls = type(self)
+        if cls.get_real is not FuzzySlave.get_real or cls.set_real is not FuzzySlave.set_real:
+            return None
+        return [(m.attr, m.flat, m.causality == "input") if m.kind == "Real" and m.attr else ("", -2, False)
+                for m in self.meta]
+
+    def fmi_fast_ready(self) -> bool:
+        """True while stepping (initialized, not terminated): the runtime's fast path applies."""
+        return self._initialized and not self._initializing and not self._terminated
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self) -> dict[str, Any]:

@@ -187,6 +187,11 @@ static int resolve_api(void *lib, char *err, size_t errlen) {
     R(ErrClear, "PyErr_Clear");
     R(ErrGivenExceptionMatches, "PyErr_GivenExceptionMatches");
     R(ErrSetInterrupt, "PyErr_SetInterrupt");
+    R(GetAttr, "PyObject_GetAttr");
+    R(SetAttr, "PyObject_SetAttr");
+    *(void **)(&a.GetBuffer) = lib_sym(lib, "PyObject_GetBuffer");
+    *(void **)(&a.BufferRelease) = lib_sym(lib, "PyBuffer_Release");
+    if (!a.GetBuffer || !a.BufferRelease) a.GetBuffer = NULL, a.BufferRelease = NULL;
     R(ExcKeyboardInterrupt, "PyExc_KeyboardInterrupt");
     R(None, "_Py_NoneStruct");
 #undef R
@@ -374,6 +379,12 @@ typedef struct {
     VrCache get_cache, set_cache;
     PyObject *strings; /* keeps the strings of the last fmi2GetString alive */
     double last_time;
+    /* fast path (slave.fmi_fast_access): Real variables read and written directly while stepping */
+    size_t n_fast;
+    PyObject **fast_attr; /* attribute name per value reference (NULL: not direct) */
+    long *fast_flat;      /* -1 float attribute, >= 0 index into a float64 array */
+    char *fast_settable;
+    int stepping; /* slave.fmi_fast_ready() after the last lifecycle call */
 } Instance;
 
 typedef struct {
@@ -520,7 +531,127 @@ static void clear_ref(PyObject **p) {
     }
 }
 
+static void drop_fast(Instance *in) {
+    for (size_t i = 0; i < in->n_fast; ++i)
+        if (in->fast_attr[i]) py.DecRef(in->fast_attr[i]);
+    free(in->fast_attr);
+    free(in->fast_flat);
+    free(in->fast_settable);
+    in->fast_attr = NULL;
+    in->fast_flat = NULL;
+    in->fast_settable = NULL;
+    in->n_fast = 0;
+    in->stepping = 0;
+}
+
+/* Read the slave's fast-access table (GIL held); without one every call goes to Python. */
+static void load_fast(Instance *in) {
+    PyObject *m = attr(in->slave, "fmi_fast_access");
+    PyObject *table = m ? py.CallFunctionObjArgs(m, NULL) : NULL;
+    if (m) py.DecRef(m);
+    if (!table || table == py.None) {
+        if (table) py.DecRef(table);
+        py.ErrClear();
+        return;
+    }
+    fcs_ssize_t n = py.SequenceSize(table);
+    if (n > 0) {
+        in->fast_attr = (PyObject **)calloc((size_t)n, sizeof(PyObject *));
+        in->fast_flat = (long *)calloc((size_t)n, sizeof(long));
+        in->fast_settable = (char *)calloc((size_t)n, 1);
+    }
+    if (n <= 0 || !in->fast_attr || !in->fast_flat || !in->fast_settable) {
+        py.DecRef(table);
+        py.ErrClear();
+        drop_fast(in);
+        return;
+    }
+    in->n_fast = (size_t)n;
+    for (fcs_ssize_t i = 0; i < n; ++i) {
+        PyObject *e = py.SequenceGetItem(table, i);
+        PyObject *name = e ? py.SequenceGetItem(e, 0) : NULL;
+        PyObject *flat = e ? py.SequenceGetItem(e, 1) : NULL;
+        PyObject *set = e ? py.SequenceGetItem(e, 2) : NULL;
+        long f = flat ? py.LongAsLong(flat) : -2;
+        if (name && f >= -1) {
+            in->fast_attr[i] = name;
+            name = NULL;
+            in->fast_flat[i] = f;
+            in->fast_settable[i] = set && py.ObjectIsTrue(set) > 0;
+        }
+        if (name) py.DecRef(name);
+        if (flat) py.DecRef(flat);
+        if (set) py.DecRef(set);
+        if (e) py.DecRef(e);
+        py.ErrClear();
+    }
+    py.DecRef(table);
+}
+
+/* After a lifecycle call: may the fast path be used now? (GIL held) */
+static void update_stepping(Instance *in) {
+    in->stepping = 0;
+    if (!in->n_fast || !in->slave) return;
+    PyObject *m = attr(in->slave, "fmi_fast_ready");
+    PyObject *r = m ? py.CallFunctionObjArgs(m, NULL) : NULL;
+    if (m) py.DecRef(m);
+    in->stepping = r && py.ObjectIsTrue(r) > 0;
+    if (r) py.DecRef(r);
+    py.ErrClear();
+}
+
+/* One direct read (write when `value_in`): 1 done, 0 leave it to Python (GIL held, no error pending). */
+static int fast_value(Instance *in, fmi2ValueReference vr, double *value_out, const double *value_in) {
+    if (vr >= in->n_fast || !in->fast_attr[vr] || (value_in && !in->fast_settable[vr])) return 0;
+    long flat = in->fast_flat[vr];
+    if (flat < 0) {
+        if (value_in) {
+            PyObject *v = py.FloatFromDouble(*value_in);
+            int ok = v && py.SetAttr(in->slave, in->fast_attr[vr], v) == 0;
+            if (v) py.DecRef(v);
+            if (!ok) py.ErrClear();
+            return ok;
+        }
+        PyObject *v = py.GetAttr(in->slave, in->fast_attr[vr]);
+        if (!v) {
+            py.ErrClear();
+            return 0;
+        }
+        double d = py.FloatAsDouble(v);
+        py.DecRef(v);
+        if (d == -1.0 && py.ErrOccurred()) {
+            py.ErrClear();
+            return 0;
+        }
+        *value_out = d;
+        return 1;
+    }
+    if (!py.GetBuffer) return 0;
+    PyObject *arr = py.GetAttr(in->slave, in->fast_attr[vr]);
+    if (!arr) {
+        py.ErrClear();
+        return 0;
+    }
+    fcs_Py_buffer view;
+    int ok = 0;
+    if (py.GetBuffer(arr, &view, FCS_PyBUF_FORMAT | (value_in ? FCS_PyBUF_WRITABLE : 0)) == 0) {
+        const char *fmt = view.format ? view.format : "B";
+        if (fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') fmt++;
+        if (view.itemsize == (fcs_ssize_t)sizeof(double) && fmt[0] == 'd' && fmt[1] == '\0' &&
+            (flat + 1) * (fcs_ssize_t)sizeof(double) <= view.len) {
+            if (value_in) ((double *)view.buf)[flat] = *value_in;
+            else *value_out = ((double *)view.buf)[flat];
+            ok = 1;
+        }
+        py.BufferRelease(&view);
+    }
+    py.DecRef(arr);
+    py.ErrClear();
+    return ok;
+}
+
 static void drop_slave(Instance *in) {
+    drop_fast(in);
     clear_ref(&in->m_do_step);
     clear_ref(&in->m_get_real);
     clear_ref(&in->m_set_real);
@@ -558,6 +689,7 @@ static int make_slave(Instance *in) {
     in->m_get_integer = attr(in->slave, "get_integer");
     in->m_set_integer = attr(in->slave, "set_integer");
     in->log_queue = attr(in->slave, "log_queue");
+    load_fast(in);
     return in->m_do_step && in->m_get_real && in->m_set_real && in->m_get_integer && in->m_set_integer &&
            in->log_queue;
 }
@@ -793,9 +925,14 @@ static fmi2Status call_method(Instance *in, const char *function, const char *me
     PyObject *m = attr(in->slave, method);
     PyObject *r = m ? py.CallFunctionObjArgs(m, a, b, d, NULL) : NULL;
     if (m) py.DecRef(m);
-    if (!r) return report_exception(in, function);
+    if (!r) {
+        fmi2Status st = report_exception(in, function);
+        update_stepping(in);
+        return st;
+    }
     py.DecRef(r);
     flush_log(in);
+    update_stepping(in);
     return fmi2OK;
 }
 
@@ -837,6 +974,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
         LEAVE(s == fmi2OK ? fmi2Error : s);
     }
     flush_log(in);
+    update_stepping(in);
     LEAVE(fmi2OK);
 }
 
@@ -882,6 +1020,11 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
     ENTER(fn);
     if (!nvr_ok(in, fn_, vr, nvr, value)) LEAVE(fmi2Error);
     if (nvr == 0) LEAVE(fmi2OK);
+    if (type == T_REAL && in->stepping) {
+        size_t i = 0;
+        while (i < nvr && fast_value(in, vr[i], &((fmi2Real *)value)[i], NULL)) ++i;
+        if (i == nvr) LEAVE(fmi2OK);
+    }
     PyObject *m = type == T_REAL ? in->m_get_real : type == T_INTEGER ? in->m_get_integer : NULL;
     PyObject *owned = NULL;
     if (!m) m = owned = attr(in->slave, method);
@@ -943,6 +1086,15 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
     ENTER(fn);
     if (!nvr_ok(in, fn_, vr, nvr, value)) LEAVE(fmi2Error);
     if (nvr == 0) LEAVE(fmi2OK);
+    if (type == T_REAL && in->stepping) {
+        /* all-or-nothing: every reference must be a directly writable input */
+        int all = 1;
+        for (size_t i = 0; all && i < nvr; ++i)
+            all = vr[i] < in->n_fast && in->fast_attr[vr[i]] && in->fast_settable[vr[i]];
+        size_t i = 0;
+        while (all && i < nvr && fast_value(in, vr[i], NULL, &((const fmi2Real *)value)[i])) ++i;
+        if (all && i == nvr) LEAVE(fmi2OK);
+    }
     PyObject *m = type == T_REAL ? in->m_set_real : type == T_INTEGER ? in->m_set_integer : NULL;
     PyObject *owned = NULL;
     if (!m) m = owned = attr(in->slave, method);

@@ -23,6 +23,24 @@ typedef ssize_t fcs_ssize_t;
 
 typedef struct fcs_PyObject PyObject; /* opaque */
 
+/* Py_buffer of the stable ABI (3.11+; the same layout since Python 3.3) */
+typedef struct {
+    void *buf;
+    PyObject *obj;
+    fcs_ssize_t len;
+    fcs_ssize_t itemsize;
+    int readonly;
+    int ndim;
+    char *format;
+    fcs_ssize_t *shape;
+    fcs_ssize_t *strides;
+    fcs_ssize_t *suboffsets;
+    void *internal;
+} fcs_Py_buffer;
+
+#define FCS_PyBUF_WRITABLE 0x0001
+#define FCS_PyBUF_FORMAT 0x0004
+
 /* Py_file_input of Include/compile.h (stable since Python 2) */
 #define FCS_PY_FILE_INPUT 257
 
@@ -65,6 +83,11 @@ typedef struct {
     void (*ErrClear)(void);
     int (*ErrGivenExceptionMatches)(PyObject *, PyObject *);
     void (*ErrSetInterrupt)(void);
+    PyObject *(*GetAttr)(PyObject *, PyObject *);
+    int (*SetAttr)(PyObject *, PyObject *, PyObject *);
+    /* optional (NULL before Python 3.11): direct access to numpy arrays' data */
+    int (*GetBuffer)(PyObject *, fcs_Py_buffer *, int);
+    void (*BufferRelease)(fcs_Py_buffer *);
     PyObject **ExcKeyboardInterrupt; /* address of the PyObject* data symbol */
     PyObject *None;                  /* address of _Py_NoneStruct */
 } fcs_PyApi;

@@ -1,0 +1,123 @@
+"""The FMU runtime (``fmus/runtime``) in a Python host: statuses, messages, interrupts,
+per-instance logging, status queries, and the direct read/write path against the slaves'
+own methods."""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmus.builder import FmuSource, build_fmu
+from orchestrator.errors import FMUError
+from orchestrator.fmu import FmuInstance, load_image
+
+HERE = Path(__file__).resolve().parent
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The Faulty test FMU (``tests/fmus/faulty``), built with the project's runtime."""
+    spec = importlib.util.spec_from_file_location("faulty_model", HERE / "faulty" / "model.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path_factory.mktemp("faulty")
+    return build_fmu(FmuSource("faulty", module.FaultySlave, HERE / "faulty"), out).path
+
+
+def _started(path: Path, name: str) -> FmuInstance:
+    inst = FmuInstance(name, load_image(path))
+    inst.instantiate()
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.exit_initialization_mode()
+    return inst
+
+
+def test_exception_in_step_is_error_with_type_message_and_frame(faulty: Path) -> None:
+    inst = _started(faulty, "div")
+    x = inst.make_real_port(["x"], "test")
+    x.write([13.0])
+    with pytest.raises(FMUError) as info:
+        inst.do_step(0.0, 1e-3)
+    assert info.value.status == 3 and not inst.fatal  # fmi2Error, not fatal
+    line = next(m for m in inst.log if "ZeroDivisionError" in m)
+    assert line == "[ERROR] fmi2DoStep: ZeroDivisionError: float division by zero (at model.py:16 in _divide)"
+    inst.free()
+    again = _started(faulty, "div2")  # a new instance of the same FMU works
+    again.do_step(0.0, 1e-3)
+    again.terminate()
+    again.free()
+
+
+def test_keyboard_interrupt_is_handed_back_to_the_host(faulty: Path) -> None:
+    inst = _started(faulty, "intr")
+    inst.make_real_port(["x"], "test").write([7.0])
+    with pytest.raises(KeyboardInterrupt):
+        inst.do_step(0.0, 1e-3)
+    assert any("interrupted; the interrupt is handed back to the host" in m for m in inst.log)
+    inst.free()
+
+
+def test_messages_go_to_the_instance_that_logged_them(faulty: Path) -> None:
+    a, b = _started(faulty, "same"), _started(faulty, "same")  # one name, two instances
+    a.make_real_port(["x"], "test").write([math.nan])
+    with pytest.raises(FMUError):
+        a.do_step(0.0, 1e-3)
+    b.do_step(0.0, 1e-3)
+    assert any("not finite" in m for m in a.log)
+    assert not any("not finite" in m for m in b.log)
+    for inst in (a, b):
+        inst.free()
+
+
+def test_status_queries(faulty: Path) -> None:
+    """fmi2GetRealStatus(fmi2LastSuccessfulTime) and fmi2GetBooleanStatus(fmi2Terminated),
+    which fmusim asks after a discarded step."""
+    inst = _started(faulty, "status")
+    fns = inst._fmu._functions
+    real = ctypes.c_double()
+    flag = ctypes.c_int()
+    get_real_status = fns["fmi2GetRealStatus"]
+    get_bool_status = fns["fmi2GetBooleanStatus"]
+    inst.do_step(0.0, 1e-3)
+    assert get_real_status(inst.handle, 2, ctypes.byref(real)) == 0 and real.value == 1e-3  # lastSuccessfulTime
+    assert get_bool_status(inst.handle, 3, ctypes.byref(flag)) == 0 and flag.value == 0  # terminated
+    inst.make_real_port(["x"], "test").write([5.0])
+    inst.do_step(1e-3, 1e-3)
+    assert get_bool_status(inst.handle, 3, ctypes.byref(flag)) == 0 and flag.value == 1
+    inst.terminate()
+    inst.free()
+
+
+def test_direct_access_equals_the_slave_methods(faulty: Path) -> None:
+    """Reads and writes the runtime makes directly while stepping (fmi_fast_access) give what
+    the slave's get_real/set_real give; writing an output or reading an unknown reference
+    still fails through the slave."""
+    inst = _started(faulty, "fast")
+    x = inst.make_real_port(["x"], "test")
+    out = inst.make_real_port(["y", "v[1]", "v[2]", "v[3]"], "test")
+    for k in range(20):
+        x.write([0.37 * k - 1.1])
+        inst.do_step(k * 1e-3, 1e-3)
+        xv = 0.37 * k - 1.1
+        np.testing.assert_array_equal(out.read(), [2 * xv, xv, 2 * xv, 3 * xv])
+    with pytest.raises(FMUError, match="fmi2SetReal"):
+        inst.make_real_port(["y"], "test").write([1.0])
+    bad = (ctypes.c_uint * 1)(999)
+    buf = (ctypes.c_double * 1)()
+    assert inst._fmu._functions["fmi2GetReal"](inst.handle, bad, 1, buf) == 3
+    inst.free()
+
+
+def test_fixed_parameter_after_initialization_is_refused(faulty: Path) -> None:
+    inst = _started(faulty, "fixed")
+    with pytest.raises(FMUError) as info:
+        inst.make_real_port(["gain"], "test").write([3.0])
+    assert info.value.status == 3
+    assert any("parameter gain is fixed" in m for m in inst.log)
+    inst.free()
