@@ -398,7 +398,8 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
             "canBeInstantiatedOnlyOncePerProcess": "false",
             "canNotUseMemoryManagementFunctions": "true",
             "canGetAndSetFMUstate": "true" if getattr(src.cls, "CAN_SAVE_STATE", True) else "false",
-            "canSerializeFMUstate": "true" if getattr(src.cls, "CAN_SAVE_STATE", True) else "false",
+            "canSerializeFMUstate": "true" if getattr(src.cls, "CAN_SERIALIZE_STATE",
+                                                      getattr(src.cls, "CAN_SAVE_STATE", True)) else "false",
             "providesDirectionalDerivative": "false",
         },
     )

@@ -351,16 +351,25 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
     system = load_system(name)
     ensure_built(build_dir / "fmus")
     (ssp,) = pack_systems(build_dir, [system.name])
+    packed = load_system(ssp)  # parameters as packed: designed gains included
     outputs: list[tuple[str, str, str]] = []
+    parameters: list[tuple[str, str, str, str, float, bool]] = []
     available = []
     meta = {}
     for cname, comp in system.components.items():
         img = load_image(build_dir / "fmus" / f"{comp.fmu}.fmu")
+        values = packed.components[cname].parameters
         for v in img.md.modelVariables:
+            desc = f"{cname}: {(v.description or v.name)}".replace('"', "'")
             if v.causality == "output" and v.type == "Real":
                 ref = f"{cname}.{v.name}"
                 available.append(ref)
                 meta[ref] = (v.unit or "1", (v.description or v.name).replace('"', "'"))
+            elif v.causality == "parameter" and v.type in ("Real", "Integer"):
+                start = values.get(v.name, v.start)
+                value = float(start) if v.type == "Real" else int(float(start))
+                parameters.append((f"{cname}.{v.name}", v.type, v.unit or "1", desc, value,
+                                   v.variability == "tunable"))
     for ref in select_variables(available, patterns or system.record):
         outputs.append((ref, *meta[ref]))
     model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
@@ -381,6 +390,7 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
         f"    SYSTEM_SSP = 'system.ssp'\n"
         f"    RESOURCE_FILES = {{'system.ssp': {str(ssp)!r}}}\n"
         f"    OUTPUTS = {tuple(outputs)!r}\n"
+        f"    PARAMETERS = {tuple(parameters)!r}\n"
     )
     spec = importlib.util.spec_from_file_location(f"_fcs_export_{folder}", src_dir / "model.py")
     assert spec is not None and spec.loader is not None

@@ -646,9 +646,15 @@ class Execution:
 
     def free_state(self, state: SystemState) -> None:
         """Release a saved state (``fmi2FreeFMUstate``)."""
-        for n, c in self._comps.items():
-            c.inst.free_state(state.fmu_states[n])
-        state.fmu_states.clear()
+        self.free_fmu_states(state.fmu_states)
+
+    def free_fmu_states(self, fmu_states: dict[str, Any]) -> None:
+        """Release the components' FMU states of a saved state (no-op once closed)."""
+        if not self._closed:
+            for n, c in self._comps.items():
+                if n in fmu_states:
+                    c.inst.free_state(fmu_states[n])
+        fmu_states.clear()
 
     # ------------------------------------------------------------------ access
     def get(self, ref: str) -> float:

@@ -133,17 +133,19 @@ _BY_ENV: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictio
 def _on_log(environment, instance_name, status, category, message) -> None:  # noqa: ANN001
     """The FMI logger function of every instance.
 
-    fmpy's message-formatting proxy (``addLoggerProxy``, which applies the printf
-    arguments ctypes cannot take) holds one Python target for the whole process; each
-    instance therefore has its own callback structure whose ``componentEnvironment``
-    is its id, and messages go to the instance that id names. Runtimes whose library
-    keeps one callback structure for all instances (pythonfmu's wrapper) are routed by
-    instance name instead.
+    Each instance has its own callback structure whose ``componentEnvironment`` is its
+    id, and messages go to the instance that id names (fmpy's message-formatting proxy,
+    used for FMUs that send printf formats, holds one Python target for the whole
+    process, so the target cannot be per instance). Runtimes whose library keeps one
+    callback structure for all instances (pythonfmu's wrapper) are routed by instance
+    name instead.
     """
     label, text = _format(status, message)
     name = instance_name.decode("utf-8", "replace") if instance_name else "?"
     target = _BY_ENV.get(environment or 0) or _LIVE.get(name)
     if target is not None:
+        if not target.quirks.printf_messages:
+            text = text.replace("%%", "%")  # a complete message with '%' doubled (the project's runtime)
         target.log.append(f"[{label}] {text}")
     # the messages travel in FMUError to the user; the log shows them with -v
     logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
@@ -152,12 +154,14 @@ def _on_log(environment, instance_name, status, category, message) -> None:  # n
 _LOGGER = fmi2CallbackLoggerTYPE(_on_log)  # immortal: fmpy's proxy and pythonfmu keep pointers to it
 
 
-def _callback_structure(environment: int) -> fmi2CallbackFunctions:
+def _callback_structure(environment: int, printf_messages: bool = True) -> fmi2CallbackFunctions:
     cb = fmi2CallbackFunctions()
     cb.logger = _LOGGER
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
     cb.componentEnvironment = environment
+    if not printf_messages:
+        return cb
     try:
         from fmpy.logging import addLoggerProxy
 
@@ -209,7 +213,7 @@ class FmuInstance:
         else:
             self._env = next(_NEXT_ENV)
             _BY_ENV[self._env] = self
-            self._callbacks = _callback_structure(self._env)
+            self._callbacks = _callback_structure(self._env, self.quirks.printf_messages)
         self._do_step_fn = self._raw("fmi2DoStep")
         self.fatal = False
         self._library_loaded = True  # fmpy loads the library in FMU2Slave's constructor

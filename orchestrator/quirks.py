@@ -1,8 +1,14 @@
 """Workarounds for defects of foreign FMU runtimes, in one place, chosen per FMU.
 
 The project's own FMUs (built with ``fuzzycosim build``) and FMUs from C tools need
-none: each instance gets its own logger callback, a library is unloaded when its last
-instance is freed, any instance can be freed, and the process exits normally.
+none of the workarounds below: each instance gets its own logger callback, a library is
+unloaded when its last instance is freed, any instance can be freed, and the process
+exits normally. They differ in one respect, ``printf_messages``: an FMU's log message is
+a printf format whose arguments ctypes cannot pass to Python, so messages of foreign FMUs
+go through fmpy's formatting proxy (``fmpy.logging.addLoggerProxy``); the project's
+runtime sends complete messages (``%`` doubled) and needs no proxy, whose one
+process-wide target would otherwise be shared with the orchestrator copy inside an
+exported loop.
 
 FMUs whose binary is pythonfmu 0.7's prebuilt wrapper (pythonfmu's own builder, or
 ``fuzzycosim build --runtime pythonfmu``; recognised by ``generationTool``) need four
@@ -36,7 +42,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["NO_QUIRKS", "PYTHONFMU_WRAPPER", "RuntimeQuirks", "at_forced_exit", "exit_process", "loaded_quirks",
+__all__ = ["NO_QUIRKS", "OWN_RUNTIME", "PYTHONFMU_WRAPPER", "RuntimeQuirks", "at_forced_exit", "exit_process", "loaded_quirks",
            "quirks_for"]
 
 logger = logging.getLogger(__name__)
@@ -47,6 +53,7 @@ class RuntimeQuirks:
     """What the master must do differently for one FMU runtime."""
 
     name: str
+    printf_messages: bool = True
     shared_logger: bool = False
     keep_loaded: bool = False
     leak_after_fatal: bool = False
@@ -54,6 +61,7 @@ class RuntimeQuirks:
 
 
 NO_QUIRKS = RuntimeQuirks("standard")
+OWN_RUNTIME = RuntimeQuirks("fuzzycosim FMI runtime", printf_messages=False)
 PYTHONFMU_WRAPPER = RuntimeQuirks("pythonfmu 0.7 wrapper", shared_logger=True, keep_loaded=True,
                                   leak_after_fatal=True, exit_without_finalization=True)
 
@@ -75,8 +83,13 @@ def quirks_for(model_description: Any) -> RuntimeQuirks:
         The FMU's model description.
     """
     tool = (getattr(model_description, "generationTool", None) or "").lower()
-    quirks = PYTHONFMU_WRAPPER if "pythonfmu" in tool else NO_QUIRKS
-    if quirks is not NO_QUIRKS and quirks not in _LOADED:
+    if "fuzzycosim fmi runtime" in tool:
+        quirks = OWN_RUNTIME
+    elif "pythonfmu" in tool:
+        quirks = PYTHONFMU_WRAPPER
+    else:
+        quirks = NO_QUIRKS
+    if quirks is PYTHONFMU_WRAPPER and quirks not in _LOADED:
         logger.debug("%s: %s workarounds in use", getattr(model_description, "modelName", "?"), quirks.name)
     _LOADED.add(quirks)
     return quirks

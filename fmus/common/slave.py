@@ -596,12 +596,10 @@ class FuzzySlave(Fmi2Slave):
         self._dirty = False
 
     def _restore_output(self, m: VariableMeta, value: float) -> None:
-        base, _, idx = m.name.partition("[")
-        if idx:
-            index = tuple(int(i) - 1 for i in idx.rstrip("]").split(","))
-            getattr(self, base)[index] = value
+        if m.flat >= 0:
+            getattr(self, m.attr).flat[m.flat] = value
         else:
-            setattr(self, base, value)
+            setattr(self, m.attr, value)
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:

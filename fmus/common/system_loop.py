@@ -9,15 +9,20 @@ same base step, whatever communication step the host uses (a multiple of the bas
 step). The inner FMUs are loaded in the host process through fmpy, so the host's
 Python environment needs fmpy, lxml and PyYAML besides numpy and scipy.
 
-Limitations: no inputs and no FMU state (``canGetAndSetFMUstate="false"``); the
-communication step must be a multiple of the system's base step; the inner FMUs'
-log messages go to Python logging, not to the host's logger.
+Every parameter of every component is a parameter of the loop FMU, named
+``instance.variable`` (start value: the system's, designed gains included; fixed ones
+can be set before the end of initialization, tunable ones also between steps). The
+FMU state (get/set, not serialization) is the whole inner system's state.
+
+Limitations: no inputs; the communication step must be a multiple of the system's base
+step; the inner FMUs' log messages go to Python logging, not to the host's logger.
 """
 
 from __future__ import annotations
 
 import math
 import tempfile
+import weakref
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -35,21 +40,28 @@ class SystemLoopSlave(FuzzySlave):
         Name of the system archive inside ``resources/``.
     OUTPUTS : tuple of (name, unit, description)
         The system's outputs exposed by the FMU.
+    PARAMETERS : tuple of (name, kind, unit, description, start, tunable)
+        The components' parameters exposed by the FMU (``kind`` "Real" or "Integer").
     BASE_STEP : float
         The system's base step, s.
     """
 
     SYSTEM_SSP: ClassVar[str] = "system.ssp"
     OUTPUTS: ClassVar[tuple[tuple[str, str, str], ...]] = ()
+    PARAMETERS: ClassVar[tuple[tuple[str, str, str, str, float, bool], ...]] = ()
     BASE_STEP: ClassVar[float] = 1e-3
-    CAN_SAVE_STATE: ClassVar[bool] = False
+    CAN_SAVE_STATE: ClassVar[bool] = True
+    CAN_SERIALIZE_STATE: ClassVar[bool] = False  # the inner FMUs' states stay in memory
     EXTRA_PACKAGES: ClassVar[tuple[str, ...]] = ("orchestrator",)
-    EXTRA_REQUIREMENTS: ClassVar[tuple[str, ...]] = ("fmpy", "lxml", "pyyaml")
+    EXTRA_REQUIREMENTS: ClassVar[tuple[str, ...]] = ("fmpy",)
 
     def declare(self) -> None:
+        for name, kind, unit, desc, start, tunable in self.PARAMETERS:
+            self.parameter(name, start, unit if kind == "Real" else None, desc, kind=kind, tunable=tunable)
         for name, unit, desc in self.OUTPUTS:
             self.output(name, 0.0, unit, desc)
         self.execution: Any = None
+        self._pushed: dict[str, float] = {}
 
     def setup(self) -> None:
         if self.execution is not None:
@@ -61,8 +73,10 @@ class SystemLoopSlave(FuzzySlave):
             raise FmuStepError("the FMU was instantiated without a resource location")
         work = Path(tempfile.mkdtemp(prefix="fcs_loop_"))
         system = read_ssp(Path(self.resources) / self.SYSTEM_SSP, work)
-        self.execution = Execution(system, work, stop_time=1e9 * system.step_size)
+        values = {p[0]: getattr(self, p[0]) for p in self.PARAMETERS}
+        self.execution = Execution(system, work, stop_time=1e9 * system.step_size, parameter_overrides=values)
         self.execution.initialize()
+        self._pushed = {p[0]: values[p[0]] for p in self.PARAMETERS if p[5]}
 
     def compute_outputs(self) -> None:
         if self.execution is None:
@@ -79,11 +93,31 @@ class SystemLoopSlave(FuzzySlave):
         from orchestrator.errors import OrchestratorError
 
         try:
+            for name, last in self._pushed.items():  # tunable parameters set since the last step
+                value = getattr(self, name)
+                if value != last:
+                    self.execution.set_input(name, value)
+                    self._pushed[name] = value
             for _ in range(n):
                 self.execution.step()
         except OrchestratorError as exc:
             raise FmuStepError(f"inner system failed: {exc}") from exc
         self.compute_outputs()
+
+    def internal_state(self) -> dict[str, Any]:
+        if self.execution is None:
+            return {}
+        state = self.execution.save_state()
+        # the inner FMUs' states are released when this state is dropped (fmi2FreeFMUstate)
+        weakref.finalize(state, self.execution.free_fmu_states, state.fmu_states)
+        return {"system": state, "pushed": dict(self._pushed)}
+
+    def set_internal_state(self, state: dict[str, Any]) -> None:
+        if "system" in state:
+            if self.execution is None:
+                self.setup()
+            self.execution.restore_state(state["system"])
+            self._pushed = dict(state["pushed"])
 
     def terminate(self) -> None:
         super().terminate()

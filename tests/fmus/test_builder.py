@@ -111,3 +111,26 @@ def test_no_c_compiler_is_one_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_p
     with pytest.raises(BuildError, match=r"no C compiler found .*apt-get install gcc.*--runtime pythonfmu") as info:
         build_fmu(src, tmp_path, force=True)
     assert "\n" not in str(info.value)
+
+
+def test_win64_binary_is_the_runtime(fmu_dir: Path, tmp_path: Path) -> None:
+    """With MinGW-w64 installed the win64 DLL is the project's runtime: a PE32+ DLL exporting
+    the FMI 2.0 co-simulation API and importing only KERNEL32 and msvcrt (no Python)."""
+    import shutil
+    import subprocess
+
+    from fmus.runtime import find_compiler
+
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    if find_compiler("win64") is None or objdump is None:
+        pytest.skip("MinGW-w64 is not installed: the win64 binary is pythonfmu's wrapper")
+    with zipfile.ZipFile(fmu_dir / "InvertedPendulum.fmu") as zf:
+        dll = tmp_path / "InvertedPendulum.dll"
+        dll.write_bytes(zf.read("binaries/win64/InvertedPendulum.dll"))
+    info = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
+    assert "pei-x86-64" in subprocess.run([objdump, "-f", str(dll)], capture_output=True, text=True,
+                                          check=True).stdout
+    imports = sorted({ln.split(":", 1)[1].strip() for ln in info.splitlines() if "DLL Name:" in ln})
+    assert imports == ["KERNEL32.dll", "msvcrt.dll"], imports
+    for fn in ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SerializeFMUstate", "fmi2GetBooleanStatus"):
+        assert fn in info
