@@ -16,22 +16,40 @@ dynamics are::
 and its feed-forward value (it vanishes at ``eo = 0``; the ``(1/2) M' s`` term is
 included in it), and ``wa`` lumps the fuzzy approximation error and the disturbance.
 Assume the linear bound ``||Delta||^2 <= eo^T Psi_e eo`` (see
-:func:`estimate_mismatch_bound`).  Young's inequality gives
+:func:`estimate_mismatch_bound`).
 
-* ``s^T Delta <= 1/2 ||s||^2 + 1/2 eo^T Psi_e eo``,
-* ``s^T wa <= c(rho1) ||s||^2 + (rho1^2 / 2) ||wa||^2`` with ``c(rho1) = 1/(2 rho1^2)``.
+The attenuation constant ``c(rho1)`` (papers' convention)
+~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~
+Both papers state the result as "``wa`` is attenuated to a prescribed level
+``1/rho``": the L2 gain from ``wa`` to the weighted error is at most ``1/rho1``, so the
+criterion carries ``(1/rho1^2) int ||wa||^2`` (seed 000 (16)-(17), seed 001 (28)), and a
+larger ``rho1`` is a *stronger* attenuation.  Seed 000 Theorem 4 prints the same
+convention explicitly in ``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I - Psi_s`` (39).  The
+constant follows from Young's inequality ``a^T b <= alpha ||a||^2 + ||b||^2/(4 alpha)``
+with ``alpha`` chosen so that the ``wa`` term has weight ``1/rho1^2``:
+
+1. ``s^T wa <= alpha ||s||^2 + (1/(4 alpha)) ||wa||^2``          (Young, any alpha > 0)
+2. ``1/(4 alpha) = 1/rho1^2``  =>  ``alpha = rho1^2 / 4``
+3. hence ``s^T wa <= c(rho1) ||s||^2 + (1/rho1^2) ||wa||^2`` with
+   ``c(rho1) = rho1^2 / 4``, the ``rho^2/4`` of Theorem 4's ``Ka``.
+
+(An earlier version used ``c = 1/(2 rho1^2)`` with ``(rho1^2/2) int ||wa||^2``, i.e. the
+level ``rho1`` instead of ``1/rho1``; at the pendulum's ``rho1 = 0.5`` that is
+``c = 2`` against ``0.0625`` and raised ``K`` from about 17.06 to 18.93.)  The
+mismatch term takes ``s^T Delta <= 1/2 ||s||^2 + 1/2 eo^T Psi_e eo`` (Young with
+``alpha = 1/2``).
 
 With ``V = 1/2 e^T P e + 1/2 s^T M s`` and a damper with non-negative scalar gain,
-``V' <= eo^T N eo + (rho1^2/2) ||wa||^2`` where::
+``V' <= eo^T N eo + (1/rho1^2) ||wa||^2`` where::
 
     N = [[-(1/2)(P Lam + Lam^T P), (1/2) P                  ],
          [ (1/2) P,                -K + (c(rho1) + 1/2) I    ]] + (1/2) Psi_e.
 
 Design LMI: find ``P = P^T >> 0``, ``K = K^T >> 0`` with ``N + Q << 0``.  Then
-``V' <= -eo^T Q eo + (rho1^2/2) ||wa||^2`` and integrating gives the H-infinity
+``V' <= -eo^T Q eo + (1/rho1^2) ||wa||^2`` and integrating gives the H-infinity
 tracking criterion (seed 001 (28)/(32), seed 000 (16))::
 
-    int_0^T eo^T Q eo dt <= V(0) + (rho1^2 / 2) int_0^T ||wa||^2 dt.
+    int_0^T eo^T Q eo dt <= V(0) + (1 / rho1^2) int_0^T ||wa||^2 dt.
 
 In the notation of seed 000 LMI (15) the s-s block is ``-Kr`` with
 ``Kr = K - Psi_s - c(rho1) I`` (here ``Psi_s`` collects the ``1/2 I`` and the s-s
@@ -94,7 +112,7 @@ class HinfDesign:
     rho1 : float
         Attenuation level.
     c_rho : float
-        ``c(rho1) = 1 / (2 rho1^2)``.
+        ``c(rho1) = rho1^2 / 4`` (attenuation level ``1/rho1``, module docstring).
     Q : ndarray, shape (2m, 2m)
         Performance weight on ``eo``.
     Psi_e : ndarray, shape (2m, 2m)
@@ -137,7 +155,8 @@ class HinfDesign:
 
 
 def _c_rho(rho1: float) -> float:
-    return 1.0 / (2.0 * rho1 * rho1)
+    """``c(rho1) = rho1^2 / 4``: Young's inequality with the ``wa`` weight ``1/rho1^2``."""
+    return 0.25 * rho1 * rho1
 
 
 def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
@@ -198,7 +217,7 @@ def lmi_matrix(
     -------
     ndarray, shape (2m, 2m)
         ``[[-(P Lam + Lam^T P)/2, P/2], [P/2, -K + (c(rho1) + 1/2) I]] + Psi_e/2 + Q``,
-        with ``c(rho1) = 1/(2 rho1^2)``; the design requires it negative definite.
+        with ``c(rho1) = rho1^2/4``; the design requires it negative definite.
     """
     Kn = np.atleast_2d(np.asarray(K, dtype=float))
     Pn = np.atleast_2d(np.asarray(P, dtype=float))
@@ -243,7 +262,7 @@ def design_hinf_gain(
     """Solve the H-infinity gain LMI: ``P >> 0, K >> 0, N + Q << 0`` (reconstructed).
 
     See the module docstring for the derivation; the result guarantees
-    ``int eo^T Q eo dt <= V(t0) + (rho1^2/2) int ||wa||^2 dt`` (seed 001 (28)/(32),
+    ``int eo^T Q eo dt <= V(t0) + (1/rho1^2) int ||wa||^2 dt`` (seed 001 (28)/(32),
     seed 000 (16)) under the mismatch bound ``||Delta||^2 <= eo^T Psi_e eo``.
 
     Parameters
@@ -251,8 +270,8 @@ def design_hinf_gain(
     Lam : ndarray, shape (m, m)
         Sliding-surface matrix; ``-Lam`` must be Hurwitz.
     rho1 : float
-        Attenuation level, > 0.  Smaller ``rho1`` means stronger attenuation and a
-        larger gain (``c(rho1) = 1/(2 rho1^2)`` enters the s-s block).
+        Attenuation parameter, > 0 (level ``1/rho1``).  Larger ``rho1`` means stronger
+        attenuation and a larger gain (``c(rho1) = rho1^2/4`` enters the s-s block).
     Q : ndarray, shape (2m, 2m)
         Symmetric positive semidefinite weight on ``eo = [e; s]``.
     Psi_e : ndarray, shape (2m, 2m)
@@ -303,7 +322,7 @@ def design_hinf_gain(
         cons.append(K << k_max * eye_m)
     prob = cp.Problem(cp.Minimize(cp.trace(K) + 1e-3 * cp.trace(P)), cons)
 
-    hint = "try a larger rho1 or smaller Q" + (" or a larger k_max" if k_max is not None else "")
+    hint = "try a smaller rho1 or smaller Q" + (" or a larger k_max" if k_max is not None else "")
     last_problem = ""
     for name in _solver_candidates(solver):
         try:
@@ -465,7 +484,23 @@ def sample_mismatch_jacobians(
 
 @dataclass(frozen=True)
 class MotionForceDesign:
-    """Result of :func:`design_motion_force_gains` (LMI (39) of seed 000, reconstructed)."""
+    """Result of :func:`design_motion_force_gains` (LMI (39) of seed 000).
+
+    Attributes
+    ----------
+    K, Pm : ndarray, shape (n - m, n - m)
+        Motion gain and the ``Pm`` of the auxiliary input (38).
+    kappa : float
+        The ``kappa`` of (37) chosen by the criterion (smallest ``||K Lam + Pm||_2``).
+    min_eig : float
+        Smallest eigenvalue of the left-hand side of (39) at the solution (>= 0).
+    kappas_tried : tuple of float
+        The ``kappa`` grid.
+    traces : tuple of (float or None)
+        ``trace(K)`` per ``kappa`` (None: infeasible).
+    scores : tuple of (float or None)
+        The criterion ``||K Lam + Pm||_2`` per ``kappa`` (None: infeasible).
+    """
 
     K: np.ndarray
     Pm: np.ndarray
@@ -473,10 +508,12 @@ class MotionForceDesign:
     min_eig: float
     kappas_tried: tuple[float, ...]
     traces: tuple[float | None, ...]
+    scores: tuple[float | None, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"K": self.K.tolist(), "Pm": self.Pm.tolist(), "kappa": self.kappa, "min_eig": self.min_eig,
-                "kappas_tried": list(self.kappas_tried), "traces": list(self.traces)}
+                "kappas_tried": list(self.kappas_tried), "traces": list(self.traces),
+                "scores": list(self.scores), "criterion": "min ||K Lam + Pm||_2"}
 
 
 def lmi39_matrix(K: np.ndarray, Pm: np.ndarray, Lam: np.ndarray, rho: float, kappa: float, Q: np.ndarray,
@@ -502,15 +539,44 @@ def design_motion_force_gains(
     Psi_e: np.ndarray,
     Psi_s: np.ndarray,
     Psi_J: np.ndarray,
-    kappas: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+    kappas: tuple[float, ...] = tuple(2.0 ** (k / 2) for k in range(-8, 7)),
     *,
     eps: float = 1e-6,
 ) -> MotionForceDesign:
     """Solve LMI (39) of seed 000 for ``K, Pm >> 0`` over a grid of ``kappa`` (cvxpy).
 
     For fixed ``kappa`` the LMI is linear in ``(K, Pm)`` (``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I
-    - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``); among the feasible ``kappa``
-    the one with the smallest ``trace(K)`` is kept (``trace(K) + 1e-3 trace(Pm)`` minimised).
+    - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``) and is solved with
+    ``trace(K) + 1e-3 trace(Pm)`` minimised.
+
+    Choice of ``kappa`` (a criterion over ``K`` and ``Pm`` together): ``kappa`` trades the
+    two against each other through (37): a small ``kappa`` raises ``K`` (``1/(2 kappa^2)``
+    in ``Ka``), a large one raises ``Pm`` (``kappa^2/2 Psi_J`` in ``Upsilon = Lam^T Pm +
+    Pm Lam - Psi_e - kappa^2/2 Psi_J``). The control law (32), (38) applies
+    ``K s + Pm em = (K Lam + Pm) em + K em'``, so the gain from the motion error to the
+    torque is ``K Lam + Pm``; the ``kappa`` kept is the one with the smallest
+    ``||K Lam + Pm||_2``, which sets the peak torque of the transient (an earlier version
+    kept the smallest ``trace(K)``, which pushes ``kappa`` to the top of any grid because
+    ``K`` only falls as ``1/(2 kappa^2)`` while ``Pm`` grows as ``kappa^2``).
+
+    Parameters
+    ----------
+    Lam : ndarray, shape (n - m, n - m)
+        ``Lam_m``.
+    rho : float
+        Attenuation parameter of (40) (level ``1/rho``).
+    Q : ndarray, shape (2(n - m), 2(n - m))
+        Weight of (39).
+    Psi_e, Psi_s, Psi_J : ndarray, shape (n - m, n - m)
+        The bounds of (37).
+    kappas : tuple of float, optional
+        Grid of ``kappa`` (default ``2^(k/2)``, ``k = -8 .. 6``: 1/16 .. 8).
+    eps : float, optional
+        Margin of the strict inequalities.
+
+    Returns
+    -------
+    MotionForceDesign
 
     Raises
     ------
@@ -525,6 +591,7 @@ def design_motion_force_gains(
     sq = v @ np.diag(np.sqrt(np.clip(w, 0, None))) @ v.T
     best = None
     traces: list[float | None] = []
+    scores: list[float | None] = []
     for kappa in kappas:
         K = cp.Variable((m, m), symmetric=True)
         Pm = cp.Variable((m, m), symmetric=True)
@@ -546,16 +613,19 @@ def design_motion_force_gains(
                 continue
         if status not in _OK_STATUSES or K.value is None:
             traces.append(None)
+            scores.append(None)
             continue
         Kv, Pv = 0.5 * (K.value + K.value.T), 0.5 * (Pm.value + Pm.value.T)
-        tr = float(np.trace(Kv))
-        traces.append(tr)
-        if best is None or tr < best[0]:
-            best = (tr, Kv, Pv, kappa)
+        traces.append(float(np.trace(Kv)))
+        score = float(np.linalg.norm(Kv @ Lam + Pv, 2))
+        scores.append(score)
+        if best is None or score < best[0]:
+            best = (score, Kv, Pv, kappa)
     if best is None:
         raise DesignError(f"LMI (39) infeasible for every kappa in {kappas} (rho={rho})")
     _, Kv, Pv, kappa = best
     lhs = lmi39_matrix(Kv, Pv, Lam, rho, kappa, Q, Psi_e, Psi_s, Psi_J)
     min_eig = float(np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min())
-    logger.info("LMI (39): kappa=%g, trace K=%g, min eig %.3g", kappa, np.trace(Kv), min_eig)
-    return MotionForceDesign(Kv, Pv, kappa, min_eig, tuple(kappas), tuple(traces))
+    logger.info("LMI (39): kappa=%g, trace K=%g, ||K Lam + Pm|| = %g, min eig %.3g", kappa, np.trace(Kv),
+                best[0], min_eig)
+    return MotionForceDesign(Kv, Pv, kappa, min_eig, tuple(kappas), tuple(traces), tuple(scores))
