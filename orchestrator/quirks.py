@@ -42,8 +42,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["NO_QUIRKS", "OWN_RUNTIME", "PYTHONFMU_WRAPPER", "RuntimeQuirks", "at_forced_exit", "exit_process", "loaded_quirks",
-           "quirks_for"]
+__all__ = ["NO_QUIRKS", "OWN_RUNTIME", "PYTHONFMU_WRAPPER", "RuntimeQuirks", "at_forced_exit", "exit_process",
+           "loaded_quirks", "quirks_for"]
 
 logger = logging.getLogger(__name__)
 
