@@ -90,12 +90,13 @@ class DirectRun:
         period = int(np.lcm.reduce(list(self.decimation.values())))
         schedule = [[c for c in self.order if k % self.decimation[c] == 0] for k in range(period)]
         h = self.h
+        h_ns = round(h * 1e9)  # time as the orchestrator computes it: integer nanoseconds
         for n in range(self.n_steps):
-            t = n * h
+            t = n * h_ns / 1e9
             for name in schedule[n % period]:
                 self._feed(name)
                 sl = self.slaves[name]
-                if not sl.do_step(t, self.decimation[name] * h):
+                if not sl.do_step(t, self.decimation[name] * h_ns / 1e9):
                     raise RuntimeError(f"{name}: doStep failed at t = {t:g} s: "
                                        f"{[m.msg for m in sl.log_queue[-3:]]}")
                 self._read(name)

@@ -43,9 +43,14 @@ def test_quirks_are_chosen_by_generation_tool(wrapper_fmu: Path, fmu_paths: dict
     assert quirks_for(read_model_description(str(fmu_paths["InvertedPendulum"]))) is OWN_RUNTIME
 
 
-def test_own_runtime_is_unloaded_with_its_last_instance(fmu_paths: dict[str, Path]) -> None:
-    """No quirk: each instance has its own callbacks and the library goes with the instances."""
-    img = load_image(fmu_paths["ReferenceGenerator"])
+def test_own_runtime_is_unloaded_with_its_last_instance(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
+    """No quirk: each instance has its own callbacks and the library goes with the instances
+    (a private copy of the FMU, so that no other test's instance holds the library)."""
+    import shutil
+
+    copy = tmp_path / "ReferenceGenerator.fmu"
+    shutil.copy(fmu_paths["ReferenceGenerator"], copy)
+    img = load_image(copy)
     lib = str(img.unzip_dir / "binaries" / "linux64" / "ReferenceGenerator.so")
     insts = [FmuInstance(f"unload{i}", img) for i in range(2)]
     for inst in insts:
