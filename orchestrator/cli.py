@@ -51,12 +51,12 @@ def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
     return out
 
 
-def ensure_built(fmu_dir: Path, force: bool = False) -> list[Any]:
+def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim") -> list[Any]:
     """Build (incrementally) every FMU into ``fmu_dir``; raise CliError on failure."""
     from fmus.builder import BuildError, build_all
 
     try:
-        return build_all(fmu_dir, force=force)
+        return build_all(fmu_dir, force=force, runtime=runtime)
     except BuildError as exc:
         raise CliError(f"build failed: {exc}") from None
 
@@ -270,7 +270,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     out = Path(args.out)
-    results = ensure_built(out / "fmus", force=args.force)
+    results = ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
     bad = 0
     for r in results:
         problems = validate_fmu(str(r.path))
@@ -351,16 +351,25 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
     system = load_system(name)
     ensure_built(build_dir / "fmus")
     (ssp,) = pack_systems(build_dir, [system.name])
+    packed = load_system(ssp)  # parameters as packed: designed gains included
     outputs: list[tuple[str, str, str]] = []
+    parameters: list[tuple[str, str, str, str, float, bool]] = []
     available = []
     meta = {}
     for cname, comp in system.components.items():
         img = load_image(build_dir / "fmus" / f"{comp.fmu}.fmu")
+        values = packed.components[cname].parameters
         for v in img.md.modelVariables:
+            desc = f"{cname}: {(v.description or v.name)}".replace('"', "'")
             if v.causality == "output" and v.type == "Real":
                 ref = f"{cname}.{v.name}"
                 available.append(ref)
                 meta[ref] = (v.unit or "1", (v.description or v.name).replace('"', "'"))
+            elif v.causality == "parameter" and v.type in ("Real", "Integer"):
+                start = values.get(v.name, v.start)
+                value = float(start) if v.type == "Real" else int(float(start))
+                parameters.append((f"{cname}.{v.name}", v.type, v.unit or "1", desc, value,
+                                   v.variability == "tunable"))
     for ref in select_variables(available, patterns or system.record):
         outputs.append((ref, *meta[ref]))
     model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
@@ -381,6 +390,7 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
         f"    SYSTEM_SSP = 'system.ssp'\n"
         f"    RESOURCE_FILES = {{'system.ssp': {str(ssp)!r}}}\n"
         f"    OUTPUTS = {tuple(outputs)!r}\n"
+        f"    PARAMETERS = {tuple(parameters)!r}\n"
     )
     spec = importlib.util.spec_from_file_location(f"_fcs_export_{folder}", src_dir / "model.py")
     assert spec is not None and spec.loader is not None
@@ -488,6 +498,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default=str(ROOT / "build"),
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--runtime", choices=("fuzzycosim", "pythonfmu"), default="fuzzycosim",
+                   help="FMU binaries: the project's C runtime, compiled with the system C compiler "
+                        "(default), or pythonfmu 0.7's prebuilt wrapper (fallback; needs libpython "
+                        "preloaded in non-Python hosts)")
     b.set_defaults(func=_cmd_build)
     d = sub.add_parser("design", help="LMI gain design of a system's controller")
     d.add_argument("system")
@@ -582,12 +596,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def console_main() -> None:
-    """The ``fuzzycosim`` console script: :func:`main`, then exit without interpreter
-    finalization when FMUs were loaded (see ``orchestrator.fmu.exit_without_finalization``)."""
-    from .fmu import exit_without_finalization
+    """The ``fuzzycosim`` console script: :func:`main`, and its status as exit status.
+
+    A process that loaded FMUs built on pythonfmu's wrapper cannot finalize normally;
+    :func:`orchestrator.quirks.exit_process` ends it then (and only then).
+    """
+    from .quirks import exit_process
 
     status = main()
-    exit_without_finalization(status)
+    exit_process(status)
     sys.exit(status)
 
 
