@@ -45,13 +45,13 @@ TARGETS = {"overhead_us": 3.0, "ours/mono": 1.3, "ours/libcosim": 0.25, "car_rtf
 
 
 def _design_overrides(system, build_dir: Path) -> dict[str, float]:  # noqa: ANN001
-    from orchestrator.cli import design_overrides, ensure_design
+    from fuzzycosim.app import design_overrides, ensure_design
 
     return design_overrides(ensure_design(system, build_dir)) if system.design else {}
 
 
 def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tuple[float, int, int]:  # noqa: ANN001
-    from orchestrator.execution import Execution
+    from fuzzycosim.orchestrator.execution import Execution
 
     ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=overrides)
     ex.initialize()  # instantiation (module imports inside the FMUs) is not timed, as for the others
@@ -81,7 +81,7 @@ def _libcosim(ssp: Path, stop: float) -> float:
 # ---------------------------------------------------------------------- 1. no-op pair
 def _noop_pair(fmu_dir: Path, prefix: str) -> tuple[object, list[object]]:
     """Two initialized NoOp instances for the hand-written loops."""
-    from orchestrator.fmu import FmuInstance, load_image
+    from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
     img = load_image(fmu_dir / "NoOp.fmu")
     insts = [FmuInstance(f"{prefix}{i}", img) for i in range(2)]
@@ -139,7 +139,7 @@ def _fmpy_naive_loop(fmu_dir: Path, n: int, h: float) -> float:
 def _wrapper_child(fmu_dir: str, n: int, repeat: int) -> None:
     """The raw FMI loop on pythonfmu's wrapper (printed as JSON); its own process, which ends
     with ``os._exit`` (the wrapper cannot be torn down, see ``orchestrator.quirks``)."""
-    from orchestrator.quirks import exit_process
+    from fuzzycosim.orchestrator.quirks import exit_process
 
     walls = [_raw_fmi_loop(Path(fmu_dir), n, 1e-3) for _ in range(repeat)]
     print(json.dumps(walls))
@@ -163,9 +163,9 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     """Microseconds per FMU step of each way of running the no-op pair (medians)."""
     from benchmarks.noop import build_noop, noop_system
     from benchmarks.noop.model import NoOpSlave
-    from orchestrator.cli import ensure_built
-    from orchestrator.ssp import write_ssp
-    from orchestrator.structure import load_system
+    from fuzzycosim.app import ensure_built
+    from fuzzycosim.orchestrator.ssp import write_ssp
+    from fuzzycosim.orchestrator.structure import load_system
 
     ensure_built(build_dir / "fmus")
     fmu_dir = build_noop(build_dir)
@@ -192,9 +192,9 @@ def _memory_child(steps: int, build_dir: Path) -> None:
     import resource
 
     from benchmarks.noop import build_noop, noop_system
-    from orchestrator.execution import Execution
-    from orchestrator.observer import Recorder
-    from orchestrator.structure import load_system
+    from fuzzycosim.orchestrator.execution import Execution
+    from fuzzycosim.orchestrator.observer import Recorder
+    from fuzzycosim.orchestrator.structure import load_system
 
     fmu_dir = build_noop(build_dir)
     h = 1e-3
@@ -284,8 +284,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.wrapper_child:
         _wrapper_child(a.wrapper_child, a.wrapper_steps, a.repeat)
         return 0
-    from orchestrator.cli import ensure_built, pack_systems
-    from orchestrator.structure import load_system
+    from fuzzycosim.app import ensure_built, pack_systems
+    from fuzzycosim.orchestrator.structure import load_system
 
     ensure_built(build / "fmus")
     report: dict[str, object] = {"machine": _machine(), "repeat": a.repeat}

@@ -26,9 +26,9 @@ class DirectRun:
 
     def __init__(self, system: Any, fmu_dir: Path, overrides: dict[str, float] | None = None,
                  stop: float | None = None, classes: dict[str, type] | None = None) -> None:
-        from fmus.builder import discover_sources
-        from orchestrator.execution import schedule_order
-        from orchestrator.fmu import load_image
+        from fuzzycosim.fmus.builder import discover_sources
+        from fuzzycosim.orchestrator.execution import schedule_order
+        from fuzzycosim.orchestrator.fmu import load_image
 
         classes = {**{s.name: s.cls for s in discover_sources()}, **(classes or {})}
         images = {n: load_image(Path(fmu_dir) / f"{c.fmu}.fmu") for n, c in system.components.items()}

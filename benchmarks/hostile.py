@@ -24,7 +24,7 @@ Case = tuple[str, Callable[..., None], str]  # (name, action(inst), word the log
 
 
 def _fresh(img, tag: str):  # noqa: ANN001, ANN202
-    from orchestrator.fmu import FmuInstance
+    from fuzzycosim.orchestrator.fmu import FmuInstance
 
     inst = FmuInstance(f"hostile_{tag}", img)
     inst.instantiate()
@@ -125,8 +125,8 @@ def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
 
 def run_fmu_cases(fmu: Path) -> dict:
     """Run every case of one FMU in this process; return counts and failures."""
-    from orchestrator.errors import FMUError
-    from orchestrator.fmu import load_image
+    from fuzzycosim.orchestrator.errors import FMUError
+    from fuzzycosim.orchestrator.fmu import load_image
 
     img = load_image(fmu)
     results = {"fmu": img.md.modelName, "tried": 0, "passed": 0, "failures": []}

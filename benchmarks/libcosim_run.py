@@ -25,7 +25,7 @@ __all__ = ["run_libcosim", "time_libcosim"]
 @contextlib.contextmanager
 def _unpacked(ssp: Path) -> Iterator[Path]:
     """The ``.ssp`` extracted into a temporary folder, removed after the execution is gone."""
-    from orchestrator.ssp import safe_extract
+    from fuzzycosim.orchestrator.ssp import safe_extract
 
     work = Path(tempfile.mkdtemp(prefix="fcs_libcosim_"))
     try:
@@ -44,7 +44,7 @@ def run_libcosim(
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    from orchestrator.ssp import read_ssd
+    from fuzzycosim.orchestrator.ssp import read_ssd
 
     log_output_level(CosimLogLevel.ERROR)
     with _unpacked(ssp) as work:

@@ -13,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.integrate import rk4_integrate
-from fmus.common.slave import FuzzySlave
-from fmus.fb_controller.model import FBControllerSlave
-from fmus.ffb_controller.model import FFBControllerSlave
-from fmus.inverted_pendulum.dynamics import PendulumParams, rhs
-from fmus.inverted_pendulum.model import InvertedPendulumSlave
-from fmus.reference_generator.model import ReferenceGeneratorSlave
-from fmus.reference_generator.signals import sinusoid
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.fb_controller.model import FBControllerSlave
+from fuzzycosim.fmus.ffb_controller.model import FFBControllerSlave
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.fmus.inverted_pendulum.model import InvertedPendulumSlave
+from fuzzycosim.fmus.reference_generator.model import ReferenceGeneratorSlave
+from fuzzycosim.fmus.reference_generator.signals import sinusoid
 
 __all__ = ["run_pendulum", "configured_slave"]
 

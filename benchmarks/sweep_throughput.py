@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, nargs="*", default=[1, 2])
     p.add_argument("--json", help="also write the results to this JSON file")
     a = p.parse_args(argv)
-    from orchestrator.sweep import SweepSpec, parse_range, read_table, run_sweep
+    from fuzzycosim.sweep import SweepSpec, parse_range, read_table, run_sweep
 
     spec = SweepSpec((a.system,), (parse_range(f"{a.param}:{a.runs}"),), stop=a.stop)
     results = []

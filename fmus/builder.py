@@ -57,8 +57,8 @@ from xml.etree import ElementTree as ET
 
 import pythonfmu
 
-from fmus import runtime as fcs_runtime
-from fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus import runtime as fcs_runtime
+from fuzzycosim.fmus.common.slave import FuzzySlave
 
 __all__ = [
     "BuildError",
@@ -181,7 +181,7 @@ def discover_sources() -> list[FmuSource]:
         folder = model.parent.name
         if folder == "common":
             continue
-        modname = f"fmus.{folder}.model"
+        modname = f"fuzzycosim.fmus.{folder}.model"
         try:
             module = importlib.import_module(modname)
         except Exception as exc:  # noqa: BLE001 - report any import failure of user code
@@ -221,29 +221,39 @@ def _code_files(src: FmuSource) -> list[tuple[Path, str]]:
 
 
 _OWN_IMPORT = re.compile(
-    r"^(?P<indent>[ \t]*)from[ \t]+(?P<mod>(?:" + "|".join(OWN_PACKAGES) + r")(?:\.[\w.]+)?)[ \t]+import\b",
+    r"^(?P<indent>[ \t]*)from[ \t]+(?:fuzzycosim\.)?(?P<mod>(?:" + "|".join(OWN_PACKAGES)
+    + r")(?:\.[\w.]+)?)[ \t]+import\b",
     re.MULTILINE,
 )
-_OWN_PLAIN_IMPORT = re.compile(r"^[ \t]*import[ \t]+(?:" + "|".join(OWN_PACKAGES) + r")\b", re.MULTILINE)
+_OWN_PLAIN_IMPORT = re.compile(r"^[ \t]*import[ \t]+(?:fuzzycosim\b|(?:" + "|".join(OWN_PACKAGES) + r")\b)",
+                               re.MULTILINE)
+#: the application layer (fuzzycosim.app, .cli, .sweep) is never vendored
+_APP_IMPORT = re.compile(r"^[ \t]*from[ \t]+fuzzycosim(?:\.(?!(?:controllers|fmus|orchestrator)\b)\w+)?[ \t]+import\b",
+                         re.MULTILINE)
 
 
 def vendor_source(text: str, pkg: str, where: str) -> str:
     """Rewrite absolute imports of the project's packages to the vendored package ``pkg``.
 
-    ``from controllers.fuzzy import x`` becomes ``from <pkg>.controllers.fuzzy import x``
-    (at any indentation, so imports inside functions are covered); line numbers are
-    unchanged. ``import controllers`` (which would bind a top-level name) is refused.
+    ``from fuzzycosim.controllers.fuzzy import x`` becomes ``from <pkg>.controllers.fuzzy
+    import x`` (at any indentation, so imports inside functions are covered; the bare
+    ``controllers.fuzzy`` form too); line numbers are unchanged. ``import
+    fuzzycosim.controllers`` (which would bind a top-level name) and imports of the
+    application layer (``fuzzycosim.app``, which is not vendored) are refused.
 
     Raises
     ------
     BuildError
-        If the source uses ``import <own package>``.
+        If the source uses ``import <own package>`` or imports the application layer.
     """
-    plain = _OWN_PLAIN_IMPORT.search(text)
-    if plain:
-        line = text.count("\n", 0, plain.start()) + 1
-        raise BuildError(f"{where}:{line}: use 'from <package> import ...' for the project's own packages "
-                         "(plain 'import' cannot be vendored)")
+    for pattern, why in ((_OWN_PLAIN_IMPORT, "use 'from <package> import ...' for the project's own packages "
+                                            "(plain 'import' cannot be vendored)"),
+                         (_APP_IMPORT, "FMU code cannot import the application layer (fuzzycosim.app, "
+                                       "fuzzycosim.cli, ...): it is not vendored")):
+        found = pattern.search(text)
+        if found:
+            line = text.count("\n", 0, found.start()) + 1
+            raise BuildError(f"{where}:{line}: {why}")
     return _OWN_IMPORT.sub(lambda m: f"{m['indent']}from {pkg}.{m['mod']} import", text)
 
 
@@ -272,6 +282,7 @@ def _imports(tree: ast.Module, module: str, is_package: bool) -> tuple[set[str],
                     names = [child.module or ""] + [f"{child.module}.{a.name}" for a in child.names]
             if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
                 continue
+            names = [n.removeprefix("fuzzycosim.") for n in names]
             (lazy if inner else eager).update(n for n in names if n)
             visit(child, inner)
 

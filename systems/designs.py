@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from controllers import design_hinf_gain, estimate_mismatch_bound, sample_mismatch_jacobians
-from fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
-from fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
+from fuzzycosim.controllers import design_hinf_gain, estimate_mismatch_bound, sample_mismatch_jacobians
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
 
 __all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf"]
 
@@ -181,8 +181,8 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     by :func:`controllers.design_motion_force_gains` (smallest ``||K Lam + Pm||_2``);
     ``Q = q I`` sets the required decay and hence the size of ``K``.
     """
-    from controllers import design_motion_force_gains
-    from fmus.cooperative_robots.dynamics import CoopParams, state_of
+    from fuzzycosim.controllers import design_motion_force_gains
+    from fuzzycosim.fmus.cooperative_robots.dynamics import CoopParams, state_of
 
     p = CoopParams()
     lam = float(spec.get("Lam", 5.0))

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from fmus.two_link_arm.dynamics import ArmParams
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams
 
 __all__ = ["ARM_PARAMETERS", "draw_parameters", "robustness_study"]
 
@@ -57,9 +57,9 @@ def robustness_study(
         ``runs`` (parameters, status, metrics per run) and ``summary`` (min, median,
         max of each metric over the successful runs).
     """
-    from orchestrator.cli import run_system
-    from orchestrator.errors import OrchestratorError
-    from orchestrator.plots import read_results_csv
+    from fuzzycosim.app import run_system
+    from fuzzycosim.orchestrator.errors import OrchestratorError
+    from fuzzycosim.orchestrator.plots import read_results_csv
 
     rng = np.random.default_rng(seed)
     runs = []

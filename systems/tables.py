@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from controllers import AdaptiveFuzzyController, TSFFAController
-from fmus.arm_fb_controller.model import ArmFBControllerSlave
-from fmus.arm_ffb_controller.model import ArmFFBControllerSlave
-from fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
-from fmus.fb_controller.model import FBControllerSlave
-from fmus.ffb_controller.model import FFBControllerSlave
-from fmus.tsffa_controller.model import TSFFAControllerSlave
+from fuzzycosim.controllers import AdaptiveFuzzyController, TSFFAController
+from fuzzycosim.fmus.arm_fb_controller.model import ArmFBControllerSlave
+from fuzzycosim.fmus.arm_ffb_controller.model import ArmFFBControllerSlave
+from fuzzycosim.fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
+from fuzzycosim.fmus.fb_controller.model import FBControllerSlave
+from fuzzycosim.fmus.ffb_controller.model import FFBControllerSlave
+from fuzzycosim.fmus.tsffa_controller.model import TSFFAControllerSlave
 
 __all__ = ["TABLES", "seed001_rows", "format_table"]
 
@@ -77,7 +77,7 @@ def seed000_rows() -> list[dict[str, object]]:
     singleton per output and rule, TS consequents ``Theta_l chi`` with ``chi`` of 10
     entries. The TS FFA row is the implemented controller (``MotionForceController``).
     """
-    from controllers import GaussianPartition, MotionForceConfig, MotionForceController, ProductRuleBase
+    from fuzzycosim.controllers import GaussianPartition, MotionForceConfig, MotionForceController, ProductRuleBase
 
     two = GaussianPartition((0.0, 1.0), 1.0)
     m = 9

@@ -15,7 +15,7 @@ if str(ROOT) not in sys.path:
 @pytest.fixture(scope="session")
 def fmu_dir() -> Path:
     """Folder with every built FMU (``<Name>.fmu``)."""
-    from fmus.builder import build_all
+    from fuzzycosim.fmus.builder import build_all
 
     out = ROOT / "build" / "fmus"
     build_all(out)

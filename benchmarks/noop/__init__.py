@@ -12,7 +12,7 @@ HERE = Path(__file__).resolve().parent
 def build_noop(build_dir: Path, runtime: str = "fuzzycosim") -> Path:
     """Build ``NoOp.fmu`` into ``build_dir/bench/fmus`` (``bench/fmus-pythonfmu`` for pythonfmu's
     wrapper), incrementally; return the folder."""
-    from fmus.builder import FmuSource, build_fmu
+    from fuzzycosim.fmus.builder import FmuSource, build_fmu
 
     from .model import NoOpSlave
 

@@ -3,7 +3,7 @@ trivial model: what remains of a step's cost is FMI and orchestration)."""
 
 from __future__ import annotations
 
-from fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.common.slave import FuzzySlave
 
 __all__ = ["NoOpSlave"]
 

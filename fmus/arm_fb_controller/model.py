@@ -7,7 +7,7 @@ the paper's FB design (seed 001 Remark 4).
 
 from __future__ import annotations
 
-from fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
+from fuzzycosim.fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
 
 __all__ = ["ArmFBControllerSlave"]
 

@@ -5,7 +5,7 @@ M = 2; the paper's three rules over (qd1, qd2): "Rule i: qd1 is X_i and qd2 is X
 
 from __future__ import annotations
 
-from fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
+from fuzzycosim.fmus.common.adaptive_fuzzy_slave import ARM_DEFAULTS, AdaptiveFuzzySlave
 
 __all__ = ["ArmFFBControllerSlave"]
 

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.car_ekf import CarEKF, ChainedEKF
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, positive
+from fuzzycosim.controllers.car_ekf import CarEKF, ChainedEKF
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, positive
 
 __all__ = ["CarEKFSlave"]
 

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.car import (
+from fuzzycosim.controllers.car import (
     AdaptiveKinematics,
     FuzzyGainScheduler,
     constant_gains,
@@ -14,7 +14,7 @@ from controllers.car import (
     linear_gains,
     tracking_error,
 )
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
 
 __all__ = ["CarKinematicControllerSlave"]
 

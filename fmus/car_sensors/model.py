@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.slave import FuzzySlave, integer_range, nonnegative, positive
+from fuzzycosim.fmus.common.slave import FuzzySlave, integer_range, nonnegative, positive
 
 __all__ = ["CarSensorsSlave"]
 

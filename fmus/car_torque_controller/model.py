@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.car import BacksteppingTorque
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+from fuzzycosim.controllers.car import BacksteppingTorque
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
 
 __all__ = ["CarTorqueControllerSlave"]
 

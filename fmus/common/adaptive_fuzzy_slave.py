@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import (
+from fuzzycosim.controllers import (
     AdaptiveFuzzyConfig,
     AdaptiveFuzzyController,
     ControllerError,
@@ -23,8 +23,8 @@ from controllers import (
     ParameterError,
     ProductRuleBase,
 )
-from fmus.common.controller_slave import ControllerSlave
-from fmus.common.slave import FmuParameterError, FmuStepError, is_spd, nonnegative, positive
+from fuzzycosim.fmus.common.controller_slave import ControllerSlave
+from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, is_spd, nonnegative, positive
 
 __all__ = ["AdaptiveFuzzySlave", "ARM_DEFAULTS"]
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from controllers import ControllerError
-from fmus.common.slave import FmuStepError, FuzzySlave
+from fuzzycosim.controllers import ControllerError
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave
 
 __all__ = ["ControllerSlave"]
 

@@ -26,7 +26,7 @@ import weakref
 from pathlib import Path
 from typing import Any, ClassVar
 
-from fmus.common.slave import FmuStepError, FuzzySlave
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave
 
 __all__ = ["SystemLoopSlave"]
 
@@ -66,8 +66,8 @@ class SystemLoopSlave(FuzzySlave):
     def setup(self) -> None:
         if self.execution is not None:
             return
-        from orchestrator.execution import Execution
-        from orchestrator.ssp import read_ssp
+        from fuzzycosim.orchestrator.execution import Execution
+        from fuzzycosim.orchestrator.ssp import read_ssp
 
         if self.resources is None:
             raise FmuStepError("the FMU was instantiated without a resource location")
@@ -90,7 +90,7 @@ class SystemLoopSlave(FuzzySlave):
             raise FmuStepError(
                 f"communication step {h!r} s is not a multiple of the system's base step {self.BASE_STEP!r} s"
             )
-        from orchestrator.errors import OrchestratorError
+        from fuzzycosim.orchestrator.errors import OrchestratorError
 
         try:
             for name, last in self._pushed.items():  # tunable parameters set since the last step

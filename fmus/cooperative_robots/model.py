@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.integrate import rk4_integrate
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
-from fmus.cooperative_robots.dynamics import (
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+from fuzzycosim.fmus.cooperative_robots.dynamics import (
     CoopParams,
     KinematicsError,
     accelerations,

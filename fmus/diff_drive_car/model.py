@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, integer_range, positive
-from fmus.diff_drive_car.dynamics import CarIntegrator, CarParams
+from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, FuzzySlave, integer_range, positive
+from fuzzycosim.fmus.diff_drive_car.dynamics import CarIntegrator, CarParams
 
 __all__ = ["DiffDriveCarSlave"]
 

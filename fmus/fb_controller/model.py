@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
+from fuzzycosim.fmus.common.adaptive_fuzzy_slave import AdaptiveFuzzySlave
 
 __all__ = ["FBControllerSlave"]
 

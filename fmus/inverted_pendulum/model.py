@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.integrate import rk4_integrate
-from fmus.common.slave import FmuStepError, FuzzySlave, at_least, integer_range, positive
-from fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, at_least, integer_range, positive
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
 
 __all__ = ["InvertedPendulumSlave"]
 

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import (
+from fuzzycosim.controllers import (
     ControllerError,
     MotionForceConfig,
     MotionForceController,
     ParameterError,
     constraint_jacobians,
 )
-from fmus.common.controller_slave import ControllerSlave
-from fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
+from fuzzycosim.fmus.common.controller_slave import ControllerSlave
+from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
 
 __all__ = ["MotionForceControllerSlave"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmus.common.slave import FuzzySlave, nonnegative
+from fuzzycosim.fmus.common.slave import FuzzySlave, nonnegative
 
 __all__ = ["ObjectReferenceSlave"]
 

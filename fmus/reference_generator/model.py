@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmus.common.slave import FuzzySlave, nonnegative
-from fmus.reference_generator.signals import sinusoid
+from fuzzycosim.fmus.common.slave import FuzzySlave, nonnegative
+from fuzzycosim.fmus.reference_generator.signals import sinusoid
 
 __all__ = ["ReferenceGeneratorSlave", "N_CHANNELS"]
 

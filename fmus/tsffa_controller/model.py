@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import (
+from fuzzycosim.controllers import (
     ControllerError,
     DiagonalRuleBase,
     GaussianPartition,
@@ -17,8 +17,8 @@ from controllers import (
     TSFFAConfig,
     TSFFAController,
 )
-from fmus.common.controller_slave import ControllerSlave
-from fmus.common.slave import FmuParameterError, FmuStepError, integer_range, is_spd, nonnegative, positive
+from fuzzycosim.fmus.common.controller_slave import ControllerSlave
+from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, integer_range, is_spd, nonnegative, positive
 
 __all__ = ["TSFFAControllerSlave"]
 

@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.integrate import rk4_integrate
-from fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
-from fmus.two_link_arm.dynamics import ArmParams, energy, friction, integrate_switching, rhs
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, energy, friction, integrate_switching, rhs
 
 __all__ = ["TwoLinkArmSlave"]
 

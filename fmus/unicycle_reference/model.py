@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.common.slave import FuzzySlave
 
 __all__ = ["UnicycleReferenceSlave"]
 

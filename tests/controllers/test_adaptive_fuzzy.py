@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controllers import (
+from fuzzycosim.controllers import (
     AdaptiveFuzzyConfig,
     AdaptiveFuzzyController,
     ControllerError,

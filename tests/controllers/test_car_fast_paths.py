@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.car import BacksteppingTorque
-from controllers.car_ekf import CarEKF, ChainedEKF, _inv3
-from fmus.common.integrate import rk4_integrate
-from fmus.diff_drive_car.dynamics import CarIntegrator, CarParams, rhs
+from fuzzycosim.controllers.car import BacksteppingTorque
+from fuzzycosim.controllers.car_ekf import CarEKF, ChainedEKF, _inv3
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.diff_drive_car.dynamics import CarIntegrator, CarParams, rhs
 
 
 def test_car_integrator_equals_rk4_of_the_reference_rhs():

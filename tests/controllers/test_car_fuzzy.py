@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.car import (
+from fuzzycosim.controllers.car import (
     RULES,
     FuzzyGainScheduler,
     constant_gains,

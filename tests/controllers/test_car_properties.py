@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.car import FuzzyGainScheduler
+from fuzzycosim.controllers.car import FuzzyGainScheduler
 
 S = FuzzyGainScheduler()
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers import (
+from fuzzycosim.controllers import (
     ControllerError,
     DiagonalRuleBase,
     GaussianPartition,

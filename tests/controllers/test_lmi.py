@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from controllers import (
+from fuzzycosim.controllers import (
     DesignError,
     HinfDesign,
     ParameterError,

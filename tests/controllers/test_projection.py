@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from controllers import (
+from fuzzycosim.controllers import (
     ParameterError,
     clip_to_ball,
     project_min_eigenvalue,

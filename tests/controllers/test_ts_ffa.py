@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import (
+from fuzzycosim.controllers import (
     ControllerError,
     DiagonalRuleBase,
     GaussianPartition,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from fmus.builder import BuildError, _unit_exponents, build_all, discover_sources, source_digest
+from fuzzycosim.fmus.builder import BuildError, _unit_exponents, build_all, discover_sources, source_digest
 
 
 def test_incremental_build_skips_unchanged(fmu_dir: Path) -> None:
@@ -22,7 +22,7 @@ def test_incremental_build_skips_unchanged(fmu_dir: Path) -> None:
 def test_forced_build_is_byte_identical(fmu_dir: Path, tmp_path: Path) -> None:
     """Builds are deterministic: forcing a rebuild into another folder gives the same bytes."""
     src = next(s for s in discover_sources() if s.name == "InvertedPendulum")
-    from fmus.builder import build_fmu
+    from fuzzycosim.fmus.builder import build_fmu
 
     r = build_fmu(src, tmp_path, force=True)
     assert r.rebuilt
@@ -54,7 +54,7 @@ def test_vendored_code_uses_private_package_names(fmu_dir: Path) -> None:
 def test_vendored_imports_are_rewritten() -> None:
     """Absolute imports of the project's packages, also inside functions, go to the vendored
     package; line numbers stay; plain ``import <own package>`` is refused."""
-    from fmus.builder import vendor_source
+    from fuzzycosim.fmus.builder import vendor_source
 
     text = ("from controllers.fuzzy import x\nimport numpy as np\n\n\ndef f():\n"
             "    from orchestrator.execution import Execution\n    from fmus import common\n")
@@ -71,7 +71,7 @@ def test_requirements_are_what_the_code_imports() -> None:
     """requirements.txt lists the third-party packages each FMU imports: numpy for every
     component, filterpy for the EKF (imported on demand, declared), never the design-only
     cvxpy/scipy of the controllers package."""
-    from fmus.builder import requirements
+    from fuzzycosim.fmus.builder import requirements
 
     reqs = {s.name: requirements(s) for s in discover_sources()}
     assert reqs["InvertedPendulum"] == ["numpy"]
@@ -103,8 +103,8 @@ def test_runtime_binary_has_no_python_dependency(fmu_dir: Path, tmp_path: Path) 
 
 def test_no_c_compiler_is_one_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """Without a C compiler the build fails with one line that says what to do."""
-    from fmus import runtime
-    from fmus.builder import build_fmu
+    from fuzzycosim.fmus import runtime
+    from fuzzycosim.fmus.builder import build_fmu
 
     monkeypatch.setattr(runtime, "find_compiler", lambda platform: None)
     src = next(s for s in discover_sources() if s.name == "ReferenceGenerator")
@@ -119,7 +119,7 @@ def test_win64_binary_is_the_runtime(fmu_dir: Path, tmp_path: Path) -> None:
     import shutil
     import subprocess
 
-    from fmus.runtime import find_compiler
+    from fuzzycosim.fmus.runtime import find_compiler
 
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if find_compiler("win64") is None or objdump is None:

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.car_ekf import measurement, measurement_jacobian, to_chained, transition
-from orchestrator.execution import Execution
-from orchestrator.observer import Recorder
-from orchestrator.structure import load_system
+from fuzzycosim.controllers.car_ekf import measurement, measurement_jacobian, to_chained, transition
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.structure import load_system
 
 
 def _ekf_chain(tmp_path: Path, fmu_dir: Path, sensor_params: str) -> Execution:

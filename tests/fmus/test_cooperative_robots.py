@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.common.integrate import rk4_integrate
-from fmus.cooperative_robots.dynamics import (
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.cooperative_robots.dynamics import (
     CoopParams,
     KinematicsError,
     accelerations,
@@ -22,8 +22,8 @@ from fmus.cooperative_robots.dynamics import (
     rhs,
     state_of,
 )
-from orchestrator.errors import FMUError
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.errors import FMUError
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
 P = CoopParams()
 

@@ -9,7 +9,7 @@ import pytest
 from fmpy.cross_check import validate_result
 from fmpy.cross_check.validate_vendor_repo import read_csv, validate_test_fmu
 
-from orchestrator.crosscheck import STOP, simulate_in_child, write_crosscheck
+from fuzzycosim.orchestrator.crosscheck import STOP, simulate_in_child, write_crosscheck
 
 pytestmark = pytest.mark.slow
 

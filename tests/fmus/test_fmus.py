@@ -24,15 +24,15 @@ from fmpy.fmi2 import (
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from controllers import (
+from fuzzycosim.controllers import (
     AdaptiveFuzzyConfig,
     AdaptiveFuzzyController,
     GaussianPartition,
     ProductRuleBase,
 )
-from fmus.inverted_pendulum.dynamics import PendulumParams, rhs
-from orchestrator.errors import FMUError
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.orchestrator.errors import FMUError
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
 FMU_NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
              "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
 NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
          "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",
@@ -129,10 +129,10 @@ def test_every_fmu_in_one_process(fmu_paths: dict[str, Path]) -> None:
 def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path: Path, fmu_dir: Path) -> None:
     """All FMUs (two instances of the pendulum) in one libcosim execution, as in ours."""
     from benchmarks.libcosim_run import run_libcosim
-    from orchestrator.execution import Execution
-    from orchestrator.observer import Recorder
-    from orchestrator.ssp import write_ssp
-    from orchestrator.structure import Component, SystemStructure
+    from fuzzycosim.orchestrator.execution import Execution
+    from fuzzycosim.orchestrator.observer import Recorder
+    from fuzzycosim.orchestrator.ssp import write_ssp
+    from fuzzycosim.orchestrator.structure import Component, SystemStructure
 
     comps = {f"c_{n}": Component(f"c_{n}", n) for n in NAMES}
     comps["c_second_pendulum"] = Component("c_second_pendulum", "InvertedPendulum", {"angle0": 0.02})

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from orchestrator.cli import design_overrides, ensure_design, export_loop
-from orchestrator.execution import Execution
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.observer import Recorder
-from orchestrator.structure import load_system
+from fuzzycosim.app import design_overrides, ensure_design, export_loop
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.structure import load_system
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.builder import FmuSource, build_fmu
-from orchestrator.errors import FMUError
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.fmus.builder import FmuSource, build_fmu
+from fuzzycosim.orchestrator.errors import FMUError
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
 HERE = Path(__file__).resolve().parent
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.common.integrate import rk4_integrate
-from fmus.two_link_arm.dynamics import ArmParams, coriolis, energy, mass_matrix, rhs
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.fmus.common.integrate import rk4_integrate
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, coriolis, energy, mass_matrix, rhs
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
 
 def test_mass_matrix_spd_and_skew_property() -> None:
@@ -103,7 +103,7 @@ def test_noise_is_seeded(fmu_paths: dict[str, Path]) -> None:
 
 @pytest.mark.parametrize("name,value,word", [("p1", -1.0, "p1"), ("p3", 5.0, "positive definite")])
 def test_bad_arm_parameters(fmu_paths: dict[str, Path], name: str, value: float, word: str) -> None:
-    from orchestrator.errors import FMUError
+    from fuzzycosim.orchestrator.errors import FMUError
 
     inst = FmuInstance(f"arm_bad_{name}", load_image(fmu_paths["TwoLinkArm"]))
     inst.instantiate()
@@ -130,7 +130,7 @@ def _hybrid_reference(x0: np.ndarray, taus: np.ndarray, h: float, a: ArmParams) 
 
     from scipy.integrate import solve_ivp
 
-    from fmus.two_link_arm.dynamics import gravity
+    from fuzzycosim.fmus.two_link_arm.dynamics import gravity
 
     def parts(x: np.ndarray, u: np.ndarray, s: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q, qd = x[:2], x[2:]

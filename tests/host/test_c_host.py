@@ -17,8 +17,8 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.ssp import safe_extract
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.ssp import safe_extract
 
 HERE = Path(__file__).resolve().parent
 N_STEPS, H = 1000, 1e-3

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from orchestrator.cli import main
-from orchestrator.structure import systems_dir
+from fuzzycosim.cli import main
+from fuzzycosim.orchestrator.structure import systems_dir
 
 FMU_NAMES = ["FBController", "FFBController", "InvertedPendulum", "ReferenceGenerator"]
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers import lmi_matrix
-from orchestrator.cli import main
+from fuzzycosim.cli import main
+from fuzzycosim.controllers import lmi_matrix
 
 SYSTEMS = Path(__file__).resolve().parents[2] / "systems"
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from benchmarks.direct import run_direct
-from orchestrator.cli import design_overrides, ensure_design
-from orchestrator.execution import Execution
-from orchestrator.structure import load_system
+from fuzzycosim.app import design_overrides, ensure_design
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.structure import load_system
 
 ROOT = Path(__file__).resolve().parents[2]
 

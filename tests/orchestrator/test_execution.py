@@ -12,16 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.errors import (
+from fuzzycosim.orchestrator.errors import (
     AlgebraicLoopError,
     ConfigurationError,
     FMUError,
     SystemStructureError,
 )
-from orchestrator.execution import NS, Execution, schedule_order, to_ns
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.observer import Recorder
-from orchestrator.structure import SystemStructure, load_system
+from fuzzycosim.orchestrator.execution import NS, Execution, schedule_order, to_ns
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.structure import SystemStructure, load_system
 
 # the plant leaves |angle| < max_angle = 0.053 rad within the first 30 ms
 FAIL_OVERRIDES = {"plant.max_angle": 0.053, "disturbance.amplitude[1]": 50.0}
@@ -238,7 +238,7 @@ COLLECTED = """
 import gc, math, sys
 from pathlib import Path
 from fmpy.fmi2 import FMU2Slave
-from orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 img = load_image(Path(sys.argv[1]))
 a = FmuInstance("a", img)
 a.instantiate()

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.errors import SystemStructureError
-from orchestrator.metrics import compute_metrics, evaluate_signal
-from orchestrator.structure import MetricSpec
+from fuzzycosim.orchestrator.errors import SystemStructureError
+from fuzzycosim.orchestrator.metrics import compute_metrics, evaluate_signal
+from fuzzycosim.orchestrator.structure import MetricSpec
 
 
 @pytest.fixture

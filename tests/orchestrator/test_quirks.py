@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from fmus.builder import build_all
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.quirks import OWN_RUNTIME, PYTHONFMU_WRAPPER, quirks_for
+from fuzzycosim.fmus.builder import build_all
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.quirks import OWN_RUNTIME, PYTHONFMU_WRAPPER, quirks_for
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -65,8 +65,8 @@ def test_own_runtime_is_unloaded_with_its_last_instance(fmu_paths: dict[str, Pat
 KEEP_LOADED = """
 import sys
 from pathlib import Path
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.quirks import exit_process
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.quirks import exit_process
 img = load_image(Path(sys.argv[1]))
 lib = str(img.unzip_dir / "binaries" / "linux64" / "InvertedPendulum.so")
 a, b = FmuInstance("a", img), FmuInstance("b", img)
@@ -92,9 +92,9 @@ def test_wrapper_shares_one_logger_and_stays_loaded(wrapper_fmu: Path) -> None:
 LEAK_AFTER_FATAL = """
 import gc, sys
 from pathlib import Path
-from orchestrator.errors import FMUError
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.quirks import exit_process
+from fuzzycosim.orchestrator.errors import FMUError
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.quirks import exit_process
 img = load_image(Path(sys.argv[1]))
 statuses = []
 for i in range(5):
@@ -127,8 +127,8 @@ def test_wrapper_instances_are_leaked_after_fatal(wrapper_fmu: Path) -> None:
 EXIT = """
 import sys
 from pathlib import Path
-from orchestrator.fmu import FmuInstance, load_image
-from orchestrator.quirks import exit_process
+from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.quirks import exit_process
 inst = FmuInstance("x", load_image(Path(sys.argv[1])))
 inst.instantiate()
 inst.free()

@@ -8,9 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ssd_samples import GOOD_SSD
 
-from orchestrator.errors import SystemStructureError
-from orchestrator.ssp import read_ssd
-from orchestrator.structure import SystemStructure
+from fuzzycosim.orchestrator.errors import SystemStructureError
+from fuzzycosim.orchestrator.ssp import read_ssd
+from fuzzycosim.orchestrator.structure import SystemStructure
 
 BASE = GOOD_SSD.replace("{fmus}", "/nonexistent").replace("{extra_connection}", "")
 

@@ -11,14 +11,14 @@ from lxml import etree
 from ssd_samples import GOOD_SSD
 
 from benchmarks.libcosim_run import run_libcosim
-from orchestrator.cli import pack_systems
-from orchestrator.errors import AlgebraicLoopError, FMUError, SystemStructureError
-from orchestrator.execution import Execution
-from orchestrator.observer import Recorder
-from orchestrator.plan import connection_delays
-from orchestrator.scenario import ScenarioRunner, load_scenario
-from orchestrator.ssp import read_ssd, read_ssp, safe_extract, validate_xml
-from orchestrator.structure import available_systems, load_system
+from fuzzycosim.app import pack_systems
+from fuzzycosim.orchestrator.errors import AlgebraicLoopError, FMUError, SystemStructureError
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.plan import connection_delays
+from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
+from fuzzycosim.orchestrator.ssp import read_ssd, read_ssp, safe_extract, validate_xml
+from fuzzycosim.orchestrator.structure import available_systems, load_system
 
 ROOT = Path(__file__).resolve().parents[2]
 SIGNALS = ["plant.angle", "plant.angular_velocity", "controller.u[1]", "reference.y[1]"]
@@ -65,7 +65,7 @@ def test_ssp_round_trip(name: str, ssps: dict[str, Path], tmp_path: Path) -> Non
 
 def test_ssp_run_equals_yaml_run(ssps: dict[str, Path], fmu_dir: Path) -> None:
     """The packed .ssp and the YAML scenario (plus its design) give identical trajectories."""
-    from orchestrator.cli import design_overrides, ensure_design
+    from fuzzycosim.app import design_overrides, ensure_design
 
     yaml_sys = load_system("pendulum-ffb")
     overrides = design_overrides(ensure_design(yaml_sys, fmu_dir.parent))
@@ -319,7 +319,7 @@ import sys
 import numpy as np
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
-from orchestrator.structure import load_system
+from fuzzycosim.orchestrator.structure import load_system
 ssp = sys.argv[1]
 system = load_system(ssp)
 ps = ParameterSet(name="all")
@@ -359,7 +359,7 @@ def test_fmpy_ssp_runner_agrees_with_our_jacobi(ssps: dict[str, Path], fmu_dir: 
 
 def test_crafted_fmu_is_refused(tmp_path: Path) -> None:
     """An .fmu whose archive would write outside its folder is refused before extraction."""
-    from orchestrator.fmu import load_image
+    from fuzzycosim.orchestrator.fmu import load_image
 
     fmu = tmp_path / "Evil.fmu"
     with zipfile.ZipFile(ROOT / "build" / "fmus" / "InvertedPendulum.fmu") as src, \
@@ -374,7 +374,7 @@ def test_crafted_fmu_is_refused(tmp_path: Path) -> None:
 
 def test_plan_explains_delays(capsys: pytest.CaptureFixture, fmu_dir: Path) -> None:
     """`fuzzycosim plan`: order, same-step vs previous-step per connection, decimation."""
-    from orchestrator.cli import main
+    from fuzzycosim.cli import main
 
     assert main(["plan", "pendulum-ffb"]) == 0
     gs = capsys.readouterr().out
@@ -413,7 +413,7 @@ def test_whole_system_state_round_trip(fmu_dir: Path) -> None:
 
 def test_realtime_pacing(tmp_path: Path, fmu_dir: Path) -> None:
     """--realtime 0.5 on 0.2 s of simulated time takes at least 0.4 s of wall time."""
-    from orchestrator.cli import run_system
+    from fuzzycosim.app import run_system
 
     info = run_system("pendulum-ffb", out_dir=tmp_path, stop=0.2, progress=False, realtime=0.5)
     assert info["realtime_achieved"] <= 0.5 * 1.02
@@ -430,7 +430,8 @@ def test_libcosim_in_this_process_on_every_system(ssps: dict[str, Path], fmu_dir
     for name, ssp in sorted(ssps.items()):
         system = load_system(ssp)
         signals = sorted({c.source for c in system.connections})
-        stop = 10 * system.step_size
+        period = int(np.lcm.reduce([c.decimation for c in system.components.values()]))
+        stop = max(10, period) * system.step_size  # every component steps at least once
         ex = Execution(system, fmu_dir, stop_time=stop, algorithm="jacobi")
         rec = Recorder(signals)
         ex.add_observer(rec)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.sweep import (
+from fuzzycosim.sweep import (
     VOLATILE_COLUMNS,
     SweepError,
     SweepSpec,
@@ -103,7 +103,7 @@ def test_lhs_is_reproducible_and_stratified(fmu_dir):
                      samples=20, sample_seed=3)
     a, b = expand_runs(spec, FMU_DIR), expand_runs(spec, FMU_DIR)
     assert a == b
-    from fmus.two_link_arm.dynamics import ArmParams
+    from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams
 
     nominal = ArmParams().p
     for i, k in enumerate(keys):
@@ -266,12 +266,12 @@ def test_both_studies_on_an_external_scheduler_on_loopback(tmp_path, fmu_dir):
         ]
         for spec_file, extra, n in studies:
             spec = ["--spec", str(ROOT / "systems" / "sweeps" / spec_file), *extra, "--no-progress"]
-            ext = subprocess.run([py, "-m", "orchestrator.cli", "sweep", *spec, "--scheduler", address,
+            ext = subprocess.run([py, "-m", "fuzzycosim", "sweep", *spec, "--scheduler", address,
                                   "--out", str(tmp_path / f"ext-{spec_file}")], cwd=ROOT, capture_output=True,
                                  text=True, timeout=600)
             assert ext.returncode == 0, ext.stderr[-3000:]
             assert "external cluster" in ext.stdout
-            loc = subprocess.run([py, "-m", "orchestrator.cli", "sweep", *spec, "--workers", "2",
+            loc = subprocess.run([py, "-m", "fuzzycosim", "sweep", *spec, "--workers", "2",
                                   "--out", str(tmp_path / f"loc-{spec_file}")], cwd=ROOT, capture_output=True,
                                  text=True, timeout=600)
             assert loc.returncode == 0, loc.stderr[-3000:]

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import run_system
-from orchestrator.errors import FMUError
+from fuzzycosim.app import run_system
+from fuzzycosim.orchestrator.errors import FMUError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from car_reference import LoopConfig, loop_signals, simulate_continuous  # noqa: E402
@@ -82,7 +82,7 @@ def test_fig5_fuzzy_against_constant_and_linear_in_continuous_time() -> None:
     Asserted: fuzzy below 0.95 x either baseline on both RMS errors, and the linear gains
     never settle below 0.2 m (kx = 5 |ex| vanishes with ex, so ex stalls at 0.21 m).
     """
-    from controllers.car import FuzzyGainScheduler
+    from fuzzycosim.controllers.car import FuzzyGainScheduler
 
     sched = FuzzyGainScheduler()
     t = np.arange(1, 10001) * 1e-3
@@ -110,7 +110,7 @@ def test_fig5_from_the_printed_pose_in_continuous_time() -> None:
     underflows). So from the printed pose the fuzzy gains leave the smaller errors but do
     not settle sooner. Asserted: fuzzy RMS ex below 0.9 x and ey below 0.95 x the
     constant gains'; fuzzy settling not earlier than the constant gains'; (66) fails."""
-    from controllers.car import FuzzyGainScheduler
+    from fuzzycosim.controllers.car import FuzzyGainScheduler
 
     sched = FuzzyGainScheduler()
     t = np.arange(1, 10001) * 1e-3
@@ -165,7 +165,7 @@ def test_ekf_against_raw_sensors_and_the_steady_state_gain(runs: dict) -> None:
     1.34e-4 against 1.53e-4 m (over 50 seeds EKF / raw has median 0.998, 0.950 .. 1.075);
     asserted inside the band [0.8, 1.1] the 50 seeds span; p_hat varies slightly less with
     the EKF (0.0319 against 0.0330; less in all 50 seeds): asserted strictly less."""
-    from controllers.car_ekf import ChainedEKF, measurement_jacobian
+    from fuzzycosim.controllers.car_ekf import ChainedEKF, measurement_jacobian
 
     q, r = 0.1, 3e-5
     p_minus = q / 2 + math.sqrt(q * q / 4 + q * r)
@@ -215,8 +215,8 @@ def test_fig7_lateral_slip_is_compensated(tmp_path: Path) -> None:
     0.0005-0.0015 m before, 0.090-0.092 m right after, 0.0115-0.0117 m over [t + 2, t + 3] s."""
     import numpy as np
 
-    from orchestrator.metrics import evaluate_signal
-    from orchestrator.plots import read_results_csv
+    from fuzzycosim.orchestrator.metrics import evaluate_signal
+    from fuzzycosim.orchestrator.plots import read_results_csv
 
     scenario = Path(__file__).resolve().parents[2] / "systems" / "scenarios" / "car-slip-every-5s.yaml"
     run_system("car-fuzzy-ekf", out_dir=tmp_path, stop=18.0, progress=False, scenario=scenario)
@@ -238,7 +238,7 @@ def test_paper_initial_pose_diverges_when_sampled(tmp_path: Path) -> None:
     past 1e4 rad/s at 0.167 s (with the guard lifted, torques past 1e9 N m at 0.177 s; with
     the kinematic law at 1e-4 s as well, at 0.264 s). No torque bound is involved
     (``tau_max`` = 1e9 N m by default)."""
-    from orchestrator.errors import FMUError
+    from fuzzycosim.orchestrator.errors import FMUError
 
     with pytest.raises(FMUError, match="diverged"):
         run_system("car-fuzzy-ekf-paper-pose", out_dir=tmp_path, stop=0.3, progress=False)

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import run_system
-from orchestrator.errors import FMUError
+from fuzzycosim.app import run_system
+from fuzzycosim.orchestrator.errors import FMUError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from car_reference import LoopConfig, simulate_continuous  # noqa: E402
@@ -98,7 +98,7 @@ def test_printed_adaptation_gain_runs_sampled_with_the_newest_signals(tmp_path: 
     solve_ivp at rtol 1e-10 and 1e-12 alike. Pointwise the wheel speeds and p_hat differ
     by 64 rad/s and 52, as the solvers differ among themselves (previous test): at C = 5
     only the pose is a determined quantity. Tolerance: pose 2.5e-2 m (margin 2)."""
-    from orchestrator.plots import read_results_csv
+    from fuzzycosim.orchestrator.plots import read_results_csv
 
     run_system("car-const-raw", out_dir=tmp_path, stop=1.0, step=2.5e-5, progress=False,
                record_decimation=40, sets={**NOISE_OFF, "torque.C": 5.0, "torque.adapt_newest": 1})

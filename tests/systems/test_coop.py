@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import run_system
-from orchestrator.plots import read_results_csv
-from systems.tables import seed000_rows
+from fuzzycosim.app import run_system
+from fuzzycosim.orchestrator.plots import read_results_csv
+from fuzzycosim.systems.tables import seed000_rows
 
 pytestmark = pytest.mark.slow
 
@@ -115,7 +115,7 @@ def test_internal_force_is_the_multiplier_of_the_transformed_model_21(runs: dict
     6.9 N, mostly the object's weight carried by the arms (4.87 N per arm along y against
     mo g / 2 = 4.9 N); feeding back the whole multiplier would make the force loop fight
     the weight (RMS ||lambda_gd - lambda|| 10.8 N against ||lambda_gd - lambda_I|| 8.4 N)."""
-    from fmus.cooperative_robots.dynamics import A1, CoopParams
+    from fuzzycosim.fmus.cooperative_robots.dynamics import A1, CoopParams
 
     s = runs["kf1"]["series"]
     late = s["time"] >= 5.0

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from benchmarks.monolithic import run_pendulum
-from orchestrator.cli import design_overrides, run_system
-from orchestrator.execution import Execution
-from orchestrator.observer import Recorder
-from orchestrator.structure import load_system
+from fuzzycosim.app import design_overrides, run_system
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.structure import load_system
 
 pytestmark = pytest.mark.slow
 

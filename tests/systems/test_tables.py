@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.cli import main
-from systems.tables import seed001_rows
+from fuzzycosim.cli import main
+from fuzzycosim.systems.tables import seed001_rows
 
 
 def test_seed001_rule_counts() -> None:

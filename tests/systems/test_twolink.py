@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.two_link_arm.dynamics import ArmParams, mass_matrix
-from orchestrator.cli import run_system
-from orchestrator.plots import read_results_csv
+from fuzzycosim.app import run_system
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, mass_matrix
+from fuzzycosim.orchestrator.plots import read_results_csv
 
 pytestmark = pytest.mark.slow
 
@@ -178,7 +178,7 @@ def test_robustness_pm15_percent(tmp_path: Path) -> None:
     """20 runs of the FFB loop with p1..p5, Fv, Fc, Fs drawn within +-15 % (10 s each):
     all succeed and stay bounded; the spread of the RMS error is reported in
     robustness.json (and printed with -s)."""
-    from systems.robustness import robustness_study
+    from fuzzycosim.systems.robustness import robustness_study
 
     res = robustness_study("twolink-ffb", tmp_path, n_runs=20, stop=10.0)
     assert res["succeeded"] == 20, [r.get("error") for r in res["runs"] if r["status"] != "ok"]

@@ -7,7 +7,7 @@ otherwise ``y = 2 x`` and ``v[i] = i x`` (a vector output read through the fast 
 
 from __future__ import annotations
 
-from fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.common.slave import FuzzySlave
 
 __all__ = ["FaultySlave"]
 

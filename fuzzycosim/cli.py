@@ -1,8 +1,7 @@
 """Command-line front door: ``fuzzycosim build | design | run | sweep | list`` and more.
 
-``build`` and ``design`` dispatch to the FMU builder (``fmus.builder``) and to the
-scenarios' design recipes (``systems.designs``), imported on demand; the master
-itself (``orchestrator.execution``) only talks FMI. Every expected failure ends in a
+This module only parses arguments and prints; what a command does is in the application
+layer (:mod:`fuzzycosim.app`, :mod:`fuzzycosim.sweep`). Every expected failure ends in a
 one-line message on stderr and a non-zero exit status, never a traceback.
 """
 
@@ -12,86 +11,32 @@ import argparse
 import json
 import logging
 import math
-import platform
 import sys
-import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigurationError, FMUError, OrchestratorError, SystemStructureError
-from .execution import Execution
-from .metrics import compute_metrics
-from .observer import ProgressObserver, Recorder
-from .plots import plot_run, read_results_csv
-from .structure import MetricSpec, SystemStructure, available_systems, evaluate_number, load_system
+from fuzzycosim.app import (
+    ROOT,
+    AppError,
+    ensure_built,
+    ensure_design,
+    export_loop,
+    pack_systems,
+    run_system,
+)
+from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
+from fuzzycosim.orchestrator.structure import available_systems, evaluate_number, load_system
 
-__all__ = ["main", "run_system", "ensure_built", "ensure_design", "design_overrides", "versions"]
+__all__ = ["CliError", "console_main", "main"]
 
 logger = logging.getLogger("fuzzycosim")
 
-ROOT = Path(__file__).resolve().parent.parent
+
+class CliError(AppError):
+    """Arguments that cannot be carried out; the message is shown as is."""
 
 
-class CliError(OrchestratorError):
-    """A command cannot be carried out; the message is shown as is."""
-
-
-VERSIONED = ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "cvxpy")
-
-
-def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
-    """Python, platform and the installed versions of ``packages`` (run.json, sweep.json)."""
-    out = {"python": platform.python_version(), "platform": platform.platform()}
-    for pkg in packages:
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim") -> list[Any]:
-    """Build (incrementally) every FMU into ``fmu_dir``; raise CliError on failure."""
-    from fmus.builder import BuildError, build_all
-
-    try:
-        return build_all(fmu_dir, force=force, runtime=runtime)
-    except BuildError as exc:
-        raise CliError(f"build failed: {exc}") from None
-
-
-def design_overrides(record: dict[str, Any]) -> dict[str, float]:
-    """A design record's gains as parameter overrides ``{component.parameter: value}``."""
-    return {f"{record['component']}.{k}": v for k, v in record["parameters"].items()}
-
-
-def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False) -> dict[str, Any]:
-    """Run or reuse the system's gain design; return its record (parameters, report)."""
-    from controllers import ControllerError
-    from systems.designs import design_system
-
-    assert system.design is not None
-    spec = dict(system.design)
-    for key in ("recipe", "component"):
-        if key not in spec:
-            raise CliError(f"system {system.name}: design needs {key!r}")
-    comp = spec["component"]
-    if comp not in system.components:
-        raise CliError(f"system {system.name}: design component {comp!r} does not exist")
-    plant = spec.get("plant")
-    plant_params = dict(system.components[plant].parameters) if plant in system.components else {}
-    for k, v in list(spec.items()):
-        if isinstance(v, str) and k not in ("recipe", "component", "plant"):
-            spec[k] = evaluate_number(v, f"system {system.name}: design {k}")
-    try:
-        return design_system(system.name, spec, plant_params, build_dir, force=force)
-    except KeyError as exc:
-        raise CliError(f"system {system.name}: {exc.args[0]}") from None
-    except ControllerError as exc:
-        raise CliError(f"design of {system.name} failed: {exc}") from None
-
-
+# ---------------------------------------------------------------------- commands
 def _parse_sets(items: list[str]) -> dict[str, float]:
     out = {}
     for item in items:
@@ -102,167 +47,6 @@ def _parse_sets(items: list[str]) -> dict[str, float]:
         if math.isnan(value):
             raise CliError(f"--set {key}: value is NaN")
         out[key.strip()] = value
-    return out
-
-
-def run_system(
-    name: str,
-    *,
-    out_dir: Path | None = None,
-    stop: float | None = None,
-    step: float | None = None,
-    algorithm: str | None = None,
-    plot: bool = False,
-    sets: dict[str, float] | None = None,
-    progress: bool = True,
-    build_dir: Path | None = None,
-    scenario: Path | None = None,
-    realtime: float | None = None,
-    init_tolerance: float | None = None,
-    record_decimation: int | None = None,
-    metrics: list[MetricSpec] | None = None,
-    build: bool = True,
-) -> dict[str, Any]:
-    """Build if needed, design if needed, run a system, write results; return ``run.json``.
-
-    ``record_decimation`` replaces the system's (record every n-th base step);
-    ``metrics`` are added to the system's declared metrics (same name: replaced).
-    ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
-    builds once; a long-lived worker must not rebuild from modules it imported earlier).
-
-    Raises
-    ------
-    OrchestratorError
-        Any failure; the partial ``results.csv`` and a ``run.json`` with
-        ``status: failed`` are kept in ``out_dir``.
-    """
-    system = load_system(name)
-    build_dir = build_dir or ROOT / "build"
-    fmu_dir = build_dir / "fmus"
-    out_dir = out_dir or ROOT / "runs" / system.name
-    if build:
-        ensure_built(fmu_dir)
-    overrides: dict[str, float] = {}
-    design_record = None
-    if system.design:
-        design_record = ensure_design(system, build_dir)
-        overrides.update(design_overrides(design_record))
-    overrides.update(sets or {})
-    execution = Execution(
-        system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
-        parameter_overrides=overrides, init_tolerance=init_tolerance,
-    )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = Recorder(system.record, record_decimation or system.record_decimation, out_dir / "results.csv")
-    metric_specs = {m.name: m for m in system.metrics}
-    metric_specs.update({m.name: m for m in metrics or []})
-    execution.add_observer(recorder)
-    scenario_info = None
-    if scenario is not None:
-        from .scenario import ScenarioRunner, load_scenario
-
-        sc = load_scenario(Path(scenario))
-        execution.add_manipulator(ScenarioRunner(sc))
-        scenario_info = sc.to_dict()
-    pacer = None
-    if realtime is not None:
-        from .observer import RealTimePacer
-
-        pacer = RealTimePacer(realtime)
-        execution.add_observer(pacer)
-    execution.add_observer(ProgressObserver(system.name, enabled=progress))
-    info: dict[str, Any] = {
-        "system": system.name,
-        "description": system.description,
-        "source": str(system.source) if system.source else None,
-        "structure": system.to_dict(),
-        "versions": versions(),
-        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "design": design_record,
-        "scenario": scenario_info,
-    }
-    t0 = time.perf_counter()
-    error: BaseException | None = None
-    try:
-        execution.run()
-    except (OrchestratorError, KeyboardInterrupt) as exc:
-        error = exc
-    wall = time.perf_counter() - t0
-    info.update(execution.metadata())
-    info["wall_time_s"] = wall
-    info["simulated_time_s"] = execution.time
-    info["real_time_factor"] = execution.time / wall if wall > 0 else None
-    info["steps"] = execution.step_index
-    if pacer is not None:
-        info["realtime_target"] = realtime
-        info["realtime_achieved"] = pacer.achieved
-    info["results"] = "results.csv"
-    if error is None:
-        info["status"] = "ok"
-        info["metrics"] = compute_metrics(list(metric_specs.values()), recorder.as_dict())
-    else:
-        info["status"] = "interrupted" if isinstance(error, KeyboardInterrupt) else "failed"
-        info["error"] = str(error) or type(error).__name__
-        if isinstance(error, FMUError):
-            info["fmu_log"] = error.log[-20:]
-        info["metrics"] = {}
-    (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
-    if error is not None:
-        if isinstance(error, KeyboardInterrupt):
-            raise CliError(
-                f"interrupted at t = {execution.time:g} s; partial results in {out_dir}"
-            ) from None
-        raise error
-    if plot:
-        compare = {}
-        for spec in system.plots:
-            other = spec.compare_with
-            if other and other not in compare:
-                other_dir = out_dir.parent / other
-                other_info = _read_json(other_dir / "run.json")
-                if not _same_experiment(other_info, info):
-                    logger.info("running %s for the comparison plot", other)
-                    run_system(other, out_dir=other_dir, stop=stop, step=step,
-                               algorithm=algorithm, progress=progress, build_dir=build_dir,
-                               scenario=scenario)
-                compare[other] = read_results_csv(other_dir / "results.csv")
-        info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
-                                                   system.name, compare)]
-        (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
-    return info
-
-
-def _read_json(path: Path) -> dict[str, Any] | None:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-
-
-def _same_experiment(a: dict[str, Any] | None, b: dict[str, Any]) -> bool:
-    if not a or a.get("status") != "ok":
-        return False
-    keys = ("step_size", "stop_time", "algorithm")
-    return all(a.get(k) == b.get(k) for k in keys) and a.get("versions") == b.get("versions")
-
-
-# ---------------------------------------------------------------------- commands
-def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
-    """Write ``build/systems/<scenario>.ssp`` for every scenario (with its designed gains)."""
-    from .ssp import write_ssp
-
-    fmu_dir = build_dir / "fmus"
-    fmu_paths = {p.stem: p for p in fmu_dir.glob("*.fmu")}
-    out = []
-    for name in names or available_systems():
-        system = load_system(name)
-        extra: dict[str, dict[str, float]] = {}
-        if system.design:
-            rec = ensure_design(system, build_dir)
-            extra[rec["component"]] = dict(rec["parameters"])
-        path = build_dir / "systems" / f"{system.name}.ssp"
-        write_ssp(system, fmu_paths, path, extra)
-        out.append(path)
     return out
 
 
@@ -328,7 +112,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from .plan import explain_schedule
+    from fuzzycosim.orchestrator.plan import explain_schedule
 
     system = load_system(args.system)
     build_dir = Path(args.build_dir)
@@ -336,68 +120,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(explain_schedule(system, build_dir / "fmus", algorithm=args.algorithm,
                            step_size=args.step, stop_time=args.stop))
     return 0
-
-
-def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] | None = None) -> Path:
-    """Export a scenario as one co-simulation FMU (``fmus.common.system_loop``); return its path."""
-    import importlib.util
-    import re
-
-    from fmus.builder import FmuSource, build_fmu
-
-    from .fmu import load_image
-    from .observer import select_variables
-
-    system = load_system(name)
-    ensure_built(build_dir / "fmus")
-    (ssp,) = pack_systems(build_dir, [system.name])
-    packed = load_system(ssp)  # parameters as packed: designed gains included
-    outputs: list[tuple[str, str, str]] = []
-    parameters: list[tuple[str, str, str, str, float, bool]] = []
-    available = []
-    meta = {}
-    for cname, comp in system.components.items():
-        img = load_image(build_dir / "fmus" / f"{comp.fmu}.fmu")
-        values = packed.components[cname].parameters
-        for v in img.md.modelVariables:
-            desc = f"{cname}: {(v.description or v.name)}".replace('"', "'")
-            if v.causality == "output" and v.type == "Real":
-                ref = f"{cname}.{v.name}"
-                available.append(ref)
-                meta[ref] = (v.unit or "1", (v.description or v.name).replace('"', "'"))
-            elif v.causality == "parameter" and v.type in ("Real", "Integer"):
-                start = values.get(v.name, v.start)
-                value = float(start) if v.type == "Real" else int(float(start))
-                parameters.append((f"{cname}.{v.name}", v.type, v.unit or "1", desc, value,
-                                   v.variability == "tunable"))
-    for ref in select_variables(available, patterns or system.record):
-        outputs.append((ref, *meta[ref]))
-    model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
-    folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"
-    src_dir = build_dir / "export" / folder
-    src_dir.mkdir(parents=True, exist_ok=True)
-    (src_dir / "__init__.py").write_text("")
-    desc = " ".join(f"Closed loop {system.name} as one FMU: {system.description}".split())
-    (src_dir / "model.py").write_text(
-        '"""Generated by fuzzycosim export: the system as one co-simulation FMU."""\n\n'
-        "from fmus.common.system_loop import SystemLoopSlave\n\n\n"
-        f"class {model}Slave(SystemLoopSlave):\n"
-        f"    fmu_name = {model!r}\n"
-        f"    fmu_description = {desc!r}\n"
-        f"    default_stop = {system.stop_time!r}\n"
-        f"    default_step = {system.step_size!r}\n"
-        f"    BASE_STEP = {system.step_size!r}\n"
-        f"    SYSTEM_SSP = 'system.ssp'\n"
-        f"    RESOURCE_FILES = {{'system.ssp': {str(ssp)!r}}}\n"
-        f"    OUTPUTS = {tuple(outputs)!r}\n"
-        f"    PARAMETERS = {tuple(parameters)!r}\n"
-    )
-    spec = importlib.util.spec_from_file_location(f"_fcs_export_{folder}", src_dir / "model.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    cls = getattr(module, f"{model}Slave")
-    return build_fmu(FmuSource(folder, cls, src_dir), out_dir, force=True).path
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
@@ -412,7 +134,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from .crosscheck import write_crosscheck
+    from fuzzycosim.orchestrator.crosscheck import write_crosscheck
 
     build_dir = Path(args.build_dir)
     ensure_built(build_dir / "fmus")
@@ -428,7 +150,7 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
-    from systems.tables import TABLES, format_table
+    from fuzzycosim.systems.tables import TABLES, format_table
 
     if args.paper not in TABLES:
         raise CliError(f"unknown table {args.paper!r}; available: {', '.join(sorted(TABLES))}")
@@ -439,7 +161,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import SweepSpec, load_sweep_spec, parse_range, parse_seeds, run_sweep
+    from fuzzycosim.sweep import SweepSpec, load_sweep_spec, parse_range, parse_seeds, run_sweep
 
     kw: dict[str, Any] = load_sweep_spec(Path(args.spec)) if args.spec else {}
     if args.system:
@@ -601,7 +323,7 @@ def console_main() -> None:
     A process that loaded FMUs built on pythonfmu's wrapper cannot finalize normally;
     :func:`orchestrator.quirks.exit_process` ends it then (and only then).
     """
-    from .quirks import exit_process
+    from fuzzycosim.orchestrator.quirks import exit_process
 
     status = main()
     exit_process(status)

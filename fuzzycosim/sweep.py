@@ -2,7 +2,7 @@
 
 A sweep is a list of runs: every system of the specification, at every point of the
 parameter sample (a grid, uniform random draws, or a Latin hypercube), for every seed.
-One run is one whole co-simulation (:func:`orchestrator.cli.run_system`) executed in a
+One run is one whole co-simulation (:func:`fuzzycosim.app.run_system`) executed in a
 Dask worker *process*: pythonfmu FMUs share one interpreter per process, so threads
 would serialize on it (runs inside one worker process are serialized by a lock, so a
 worker started with several threads stays correct, merely not faster).
@@ -46,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigurationError, OrchestratorError
-from .structure import MetricSpec, evaluate_number, load_system, parse_metrics, split_variable
+from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
+from fuzzycosim.orchestrator.structure import MetricSpec, evaluate_number, load_system, parse_metrics, split_variable
 
 __all__ = [
     "ParamRange",
@@ -431,7 +431,7 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
     parameters, every metric value, ``status``, ``error``, ``wall_time_s``, ``worker``
     (host:pid) and ``worker_peak_rss_mb``.
     """
-    from .cli import run_system
+    from fuzzycosim.app import run_system
 
     with _RUN_LOCK:
         row = _row_head(task)
@@ -656,7 +656,7 @@ def run_sweep(
         Invalid specification, unreachable scheduler, ``resume`` of a different sweep,
         or an interrupt (the finished rows are kept; ``resume`` finishes the rest).
     """
-    from .cli import VERSIONED, ensure_built, ensure_design, versions
+    from fuzzycosim.app import VERSIONED, ensure_built, ensure_design, versions
 
     build_dir = Path(build_dir or ROOT / "build")
     out_dir = Path(out_dir)

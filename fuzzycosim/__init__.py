@@ -1,0 +1,26 @@
+"""fuzzycosim: FMI co-simulation components for adaptive fuzzy control.
+
+Packages
+--------
+fuzzycosim.controllers
+    The control and estimation mathematics (no FMI).
+fuzzycosim.fmus
+    One folder per FMU, the FMU runtime and the builder.
+fuzzycosim.orchestrator
+    The co-simulation engine: system structure (SSP), execution, observers, scenarios.
+fuzzycosim.systems
+    The papers' systems (YAML), their design recipes and tables.
+fuzzycosim.app, fuzzycosim.sweep, fuzzycosim.cli
+    The application layer (build, design, run a study, sweeps) and the command line.
+"""
+
+from __future__ import annotations
+
+from importlib import metadata as _metadata
+
+try:
+    __version__ = _metadata.version("fuzzycosim")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+    __version__ = "0+unknown"
+
+__all__ = ["__version__"]

@@ -1,0 +1,5 @@
+"""``python -m fuzzycosim``: the command line."""
+
+from fuzzycosim.cli import console_main
+
+console_main()
