@@ -23,4 +23,29 @@ try:
 except _metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
     __version__ = "0+unknown"
 
-__all__ = ["__version__"]
+from fuzzycosim.app import RunResult, Workspace, run  # noqa: E402
+from fuzzycosim.orchestrator.errors import (  # noqa: E402
+    AlgebraicLoopError,
+    ConfigurationError,
+    FMUError,
+    OrchestratorError,
+    SystemStructureError,
+)
+from fuzzycosim.orchestrator.execution import Execution  # noqa: E402
+from fuzzycosim.orchestrator.structure import SystemStructure, available_systems, load_system  # noqa: E402
+
+__all__ = [
+    "AlgebraicLoopError",
+    "ConfigurationError",
+    "Execution",
+    "FMUError",
+    "OrchestratorError",
+    "RunResult",
+    "SystemStructure",
+    "SystemStructureError",
+    "Workspace",
+    "__version__",
+    "available_systems",
+    "load_system",
+    "run",
+]

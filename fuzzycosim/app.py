@@ -14,10 +14,14 @@ from __future__ import annotations
 import json
 import logging
 import platform
+import re
 import time
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from fuzzycosim.orchestrator.errors import FMUError, OrchestratorError
 from fuzzycosim.orchestrator.execution import Execution
@@ -32,16 +36,112 @@ from fuzzycosim.orchestrator.structure import (
     load_system,
 )
 
-__all__ = ["AppError", "design_overrides", "ensure_built", "ensure_design", "export_loop", "pack_systems",
-           "run_system", "versions"]
+__all__ = ["AppError", "RunResult", "Workspace", "design_overrides", "ensure_built", "ensure_design", "export_loop",
+           "pack_systems", "run", "run_study", "run_system", "safe_name", "versions"]
 
 logger = logging.getLogger("fuzzycosim")
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
 class AppError(OrchestratorError):
     """A command cannot be carried out; the message is shown as is."""
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Where builds, designs and runs go: ``<root>/build`` and ``<root>/runs``.
+
+    The default root is the current folder (never the installed package); the CLI's
+    ``--workspace DIR`` and the ``workspace=`` argument of :func:`run` choose another.
+    """
+
+    root: Path
+
+    @classmethod
+    def at(cls, root: str | Path | None = None) -> Workspace:
+        """The workspace at ``root`` (default: the current folder), as an absolute path."""
+        return cls(Path(root if root is not None else Path.cwd()).resolve())
+
+    @property
+    def build(self) -> Path:
+        """Build folder: ``fmus/``, ``design/``, ``systems/`` (packed ``.ssp``), ``loops/``."""
+        return self.root / "build"
+
+    @property
+    def fmus(self) -> Path:
+        return self.build / "fmus"
+
+    @property
+    def runs(self) -> Path:
+        """Run folders, one per system (``runs/<system>``) and ``runs/sweeps/``."""
+        return self.root / "runs"
+
+
+def safe_name(name: str) -> str:
+    """A system name as a single folder name (no separators, no leading dots)."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).lstrip(".")
+    return cleaned or "system"
+
+
+@dataclass
+class RunResult:
+    """The outcome of one run (:func:`run`), as python-control returns its responses.
+
+    Attributes
+    ----------
+    system : str
+        The system's name.
+    time : ndarray, shape (n,)
+        Recording times, s.
+    signals : dict of str to ndarray, shape (n,)
+        Every recorded variable (``instance.variable``).
+    units : dict of str to str
+        Unit of each recorded variable (from the FMUs' model descriptions).
+    metrics : dict
+        The study's metrics (name -> value).
+    status : str
+        ``ok``, ``failed`` or ``interrupted``.
+    info : dict
+        The run's ``run.json``.
+    out_dir : Path
+        Folder holding ``results.csv`` and ``run.json``.
+    """
+
+    system: str
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    units: dict[str, str]
+    metrics: dict[str, Any]
+    status: str
+    info: dict[str, Any]
+    out_dir: Path
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One recorded variable: ``result["plant.angle"]``."""
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"{name!r} was not recorded; recorded: {', '.join(self.signals)}") from None
+
+    def to_pandas(self) -> Any:
+        """The recorded signals as a pandas DataFrame indexed by time (needs pandas)."""
+        import pandas as pd  # optional dependency: imported on use
+
+        frame = pd.DataFrame(self.signals, index=pd.Index(self.time, name="time [s]"))
+        frame.attrs["units"] = dict(self.units)
+        return frame
+
+    def plot(self, names: list[str] | None = None, ax: Any = None) -> Any:
+        """Plot recorded variables against time (matplotlib axes, labelled with units)."""
+        import matplotlib.pyplot as plt  # imported on use: plotting is optional
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 3.5))
+        for name in names or list(self.signals):
+            unit = self.units.get(name, "")
+            ax.plot(self.time, self[name], label=f"{name} [{unit}]" if unit and unit != "1" else name)
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize="small")
+        ax.set_title(self.system)
+        return ax
 
 
 VERSIONED = ("fuzzycosim", "fmpy", "pythonfmu", "numpy", "scipy", "cvxpy")
@@ -99,8 +199,13 @@ def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False)
         raise AppError(f"design of {system.name} failed: {exc}") from None
 
 
-def run_system(
-    name: str,
+def run_system(name: str | Path, **kwargs: Any) -> dict[str, Any]:
+    """:func:`run_study` returning only its ``run.json`` (the CLI's and the sweeps' form)."""
+    return run_study(name, **kwargs).info
+
+
+def run_study(
+    name: str | Path,
     *,
     out_dir: Path | None = None,
     stop: float | None = None,
@@ -116,9 +221,11 @@ def run_system(
     record_decimation: int | None = None,
     metrics: list[MetricSpec] | None = None,
     build: bool = True,
-) -> dict[str, Any]:
-    """Build if needed, design if needed, run a system, write results; return ``run.json``.
+) -> RunResult:
+    """Build if needed, design if needed, run a system, write results; return them.
 
+    ``out_dir`` defaults to ``runs/<system>`` and ``build_dir`` to ``build/`` of the
+    current folder (:class:`Workspace`).
     ``record_decimation`` replaces the system's (record every n-th base step);
     ``metrics`` are added to the system's declared metrics (same name: replaced).
     ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
@@ -131,9 +238,10 @@ def run_system(
         ``status: failed`` are kept in ``out_dir``.
     """
     system = load_system(name)
-    build_dir = build_dir or ROOT / "build"
+    ws = Workspace.at()
+    build_dir = Path(build_dir) if build_dir is not None else ws.build
     fmu_dir = build_dir / "fmus"
-    out_dir = out_dir or ROOT / "runs" / system.name
+    out_dir = Path(out_dir) if out_dir is not None else ws.runs / safe_name(system.name)
     if build:
         ensure_built(fmu_dir)
     overrides: dict[str, float] = {}
@@ -191,6 +299,9 @@ def run_system(
         info["realtime_target"] = realtime
         info["realtime_achieved"] = pacer.achieved
     info["results"] = "results.csv"
+    units = execution.describe(recorder.names)
+    info["columns"] = [{"name": "time", "unit": "s", "description": "simulation time"},
+                       *({"name": n, **units[n]} for n in recorder.names)]
     if error is None:
         info["status"] = "ok"
         info["metrics"] = compute_metrics(list(metric_specs.values()), recorder.as_dict())
@@ -212,7 +323,7 @@ def run_system(
         for spec in system.plots:
             other = spec.compare_with
             if other and other not in compare:
-                other_dir = out_dir.parent / other
+                other_dir = out_dir / "compare" / safe_name(other)
                 other_info = _read_json(other_dir / "run.json")
                 if not _same_experiment(other_info, info):
                     logger.info("running %s for the comparison plot", other)
@@ -223,7 +334,54 @@ def run_system(
         info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
                                                    system.name, compare)]
         (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
-    return info
+    data = recorder.as_dict()
+    return RunResult(system.name, data.pop("time"), data, {n: units[n]["unit"] for n in recorder.names},
+                     info["metrics"], info["status"], info, out_dir)
+
+
+def run(
+    system: str | Path,
+    *,
+    stop: float | None = None,
+    step: float | None = None,
+    algorithm: str | None = None,
+    set: dict[str, float] | None = None,  # noqa: A002 - the CLI's --set
+    scenario: str | Path | None = None,
+    out: str | Path | None = None,
+    workspace: str | Path | None = None,
+    plot: bool = False,
+    progress: bool = False,
+) -> RunResult:
+    """Run a system as ``fuzzycosim run`` does: build and design when needed, then co-simulate.
+
+    Parameters
+    ----------
+    system : str or Path
+        A bundled system's name (``pendulum-ffb``), a YAML file, an ``.ssd`` or an ``.ssp``.
+    stop, step : float, optional
+        Stop time and base step, s (default: the system's).
+    algorithm : {"gauss-seidel", "jacobi"}, optional
+    set : dict, optional
+        Parameter or input start values ``{"instance.variable": value}`` (``--set``).
+    scenario : str or Path, optional
+        A timed-event file (libcosim's scenario format).
+    out : str or Path, optional
+        Run folder (default ``<workspace>/runs/<system>``).
+    workspace : str or Path, optional
+        Folder of ``build/`` and ``runs/`` (default: the current folder).
+    plot, progress : bool
+        Write the system's figures; show a progress bar.
+
+    Returns
+    -------
+    RunResult
+        Recorded signals (full precision, equal to ``results.csv``), units, metrics, status.
+    """
+    ws = Workspace.at(workspace)
+    system_name = load_system(system).name
+    return run_study(system, out_dir=Path(out) if out is not None else ws.runs / safe_name(system_name),
+                     stop=stop, step=step, algorithm=algorithm, sets=dict(set or {}), plot=plot,
+                     progress=progress, build_dir=ws.build, scenario=Path(scenario) if scenario else None)
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:

@@ -15,14 +15,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fuzzycosim import __version__
 from fuzzycosim.app import (
-    ROOT,
     AppError,
+    Workspace,
     ensure_built,
     ensure_design,
     export_loop,
     pack_systems,
     run_system,
+    safe_name,
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
 from fuzzycosim.orchestrator.structure import available_systems, evaluate_number, load_system
@@ -53,7 +55,7 @@ def _parse_sets(items: list[str]) -> dict[str, float]:
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    out = Path(args.out)
+    out = Path(args.out) if args.out else args.ws.build
     results = ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
     bad = 0
     for r in results:
@@ -97,7 +99,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         realtime=args.realtime,
         init_tolerance=args.init_tolerance,
     )
-    out = Path(args.out) if args.out else ROOT / "runs" / info["system"]
+    out = Path(args.out) if args.out else args.ws.runs / safe_name(info["system"])
     print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
           f"({info['algorithm']}), wall time {info['wall_time_s']:.2f} s, "
           f"real-time factor {info['real_time_factor']:.2f}"
@@ -125,7 +127,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    path = export_loop(args.system, Path(args.build_dir), Path(args.out), args.output or None)
+    path = export_loop(args.system, Path(args.build_dir), Path(args.out) if args.out else args.ws.build / "loops",
+                       args.output or None)
     problems = validate_fmu(str(path))
     print(f"{path}  validation: {'no message' if not problems else '; '.join(problems)}")
     if problems:
@@ -138,7 +141,7 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
 
     build_dir = Path(args.build_dir)
     ensure_built(build_dir / "fmus")
-    reports = write_crosscheck(build_dir / "fmus", Path(args.out))
+    reports = write_crosscheck(build_dir / "fmus", Path(args.out) if args.out else args.ws.build / "cross-check")
     bad = 0
     for r in reports:
         bad += bool(r["problems"])
@@ -186,8 +189,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if not kw.get("systems"):
         raise CliError("sweep: name at least one system (or give --spec with systems)")
     spec = SweepSpec(**kw)
-    out = Path(args.out) if args.out else ROOT / "runs" / "sweeps" / "-".join(
-        load_system(s).name for s in spec.systems)
+    out = Path(args.out) if args.out else args.ws.runs / "sweeps" / safe_name("-".join(
+        load_system(s).name for s in spec.systems))
     meta = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
                      build_dir=Path(args.build_dir), resume=args.resume, retry_failed=args.retry_failed,
                      progress=not args.no_progress)
@@ -215,9 +218,12 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fuzzycosim", description=__doc__.splitlines()[0])
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    p.add_argument("--version", action="version", version=f"fuzzycosim {__version__}")
+    p.add_argument("--workspace", metavar="DIR", default=None,
+                   help="folder of build/ and runs/ (default: the current folder)")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build every FMU under fmus/ into build/fmus")
-    b.add_argument("--out", default=str(ROOT / "build"),
+    b.add_argument("--out", default=None,
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--runtime", choices=("fuzzycosim", "pythonfmu"), default="fuzzycosim",
@@ -228,7 +234,7 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("design", help="LMI gain design of a system's controller")
     d.add_argument("system")
     d.add_argument("--force", action="store_true")
-    d.add_argument("--build-dir", default=str(ROOT / "build"))
+    d.add_argument("--build-dir", default=None)
     d.set_defaults(func=_cmd_design)
     r = sub.add_parser("run", help="run a system (scenario name or YAML path)")
     r.add_argument("system")
@@ -245,25 +251,25 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--init-tolerance", type=float, metavar="TOL",
                    help="solve algebraic loops at initialization by fixed-point iteration")
     r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--build-dir", default=str(ROOT / "build"))
+    r.add_argument("--build-dir", default=None)
     r.set_defaults(func=_cmd_run)
     pl = sub.add_parser("plan", help="explain the schedule: order, delays, decimation")
     pl.add_argument("system")
     pl.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
     pl.add_argument("--step", type=float)
     pl.add_argument("--stop", type=float)
-    pl.add_argument("--build-dir", default=str(ROOT / "build"))
+    pl.add_argument("--build-dir", default=None)
     pl.set_defaults(func=_cmd_plan)
     ex = sub.add_parser("export", help="export a scenario as one co-simulation FMU (the whole loop)")
     ex.add_argument("system")
-    ex.add_argument("--out", default=str(ROOT / "build" / "loops"), help="output folder")
+    ex.add_argument("--out", default=None, help="output folder (default: build/loops of the workspace)")
     ex.add_argument("--output", action="append", metavar="GLOB",
                     help="outputs to expose (default: the scenario's recorded signals)")
-    ex.add_argument("--build-dir", default=str(ROOT / "build"))
+    ex.add_argument("--build-dir", default=None)
     ex.set_defaults(func=_cmd_export)
     cc = sub.add_parser("crosscheck", help="write FMI cross-check deliverables for every FMU")
-    cc.add_argument("--out", default=str(ROOT / "build" / "cross-check"))
-    cc.add_argument("--build-dir", default=str(ROOT / "build"))
+    cc.add_argument("--out", default=None, help="output folder (default: build/cross-check of the workspace)")
+    cc.add_argument("--build-dir", default=None)
     cc.set_defaults(func=_cmd_crosscheck)
     tb = sub.add_parser("table", help="print a paper's table computed from the implemented rule bases")
     tb.add_argument("paper", help="seed001 (or seed000)")
@@ -290,7 +296,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in OUT")
     sw.add_argument("--retry-failed", action="store_true", help="with --resume: run the failed rows again")
     sw.add_argument("--no-progress", action="store_true")
-    sw.add_argument("--build-dir", default=str(ROOT / "build"))
+    sw.add_argument("--build-dir", default=None)
     sw.set_defaults(func=_cmd_sweep)
     ls = sub.add_parser("list", help="list the scenarios")
     ls.set_defaults(func=_cmd_list)
@@ -302,6 +308,9 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    args.ws = Workspace.at(args.workspace)
+    if getattr(args, "build_dir", "absent") is None:
+        args.build_dir = str(args.ws.build)
     try:
         return int(args.func(args))
     except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:

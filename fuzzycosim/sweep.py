@@ -658,7 +658,7 @@ def run_sweep(
     """
     from fuzzycosim.app import VERSIONED, ensure_built, ensure_design, versions
 
-    build_dir = Path(build_dir or ROOT / "build")
+    build_dir = Path(build_dir) if build_dir is not None else Path.cwd() / "build"
     out_dir = Path(out_dir)
     t_start = time.perf_counter()
     ensure_built(build_dir / "fmus")

@@ -673,6 +673,18 @@ class Execution:
         """Current simulation time, s."""
         return self.t_ns / NS
 
+    def describe(self, refs: Iterable[str]) -> dict[str, dict[str, str]]:
+        """Unit and description of variables ``instance.variable`` (from the model descriptions)."""
+        out = {}
+        for ref in refs:
+            inst, _, var = ref.partition(".")
+            comp = self._comps.get(inst)
+            v = comp.inst.image.variables.get(var) if comp is not None else None
+            unit = (getattr(v, "unit", None) or getattr(v, "declaredType", None) and v.declaredType.unit
+                    or ("1" if v is not None and v.type == "Real" else "")) if v is not None else ""
+            out[ref] = {"unit": unit or "", "description": (v.description or "") if v is not None else ""}
+        return out
+
     def instances(self) -> Iterable[FmuInstance]:
         return (c.inst for c in self._comps.values())
 

@@ -230,7 +230,7 @@ RECIPES: dict[str, Callable[[dict[str, Any], dict[str, float]], dict[str, Any]]]
 
 def design_path(system_name: str, build_dir: Path | None = None) -> Path:
     """Where the design of a system is stored."""
-    return (build_dir or ROOT / "build") / "design" / f"{system_name}.json"
+    return (Path(build_dir) if build_dir is not None else Path.cwd() / "build") / "design" / f"{system_name}.json"
 
 
 def _digest(spec: dict[str, Any], plant: dict[str, float]) -> str:
