@@ -9,7 +9,6 @@ from pathlib import Path
 from fuzzycosim.sweep import SweepSpec, parse_range, read_table, run_sweep
 
 
-
 def main() -> None:
     stop = float(sys.argv[1]) if len(sys.argv) > 1 else 5.0
     spec = SweepSpec(systems=("pendulum-ffb",), params=(parse_range("plant.m=0.08:0.12:3"),), stop=stop)
