@@ -47,7 +47,15 @@ from typing import Any
 import numpy as np
 
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
-from fuzzycosim.orchestrator.structure import MetricSpec, evaluate_number, load_system, parse_metrics, split_variable
+from fuzzycosim.orchestrator.structure import (
+    MetricSpec,
+    check_keys,
+    evaluate_number,
+    load_system,
+    load_yaml,
+    parse_metrics,
+    split_variable,
+)
 
 __all__ = [
     "ParamRange",
@@ -275,20 +283,13 @@ def load_sweep_spec(path: Path) -> dict[str, Any]:
     ``sets``, ``metrics`` (as in a scenario), ``trajectories``, ``record_decimation``,
     ``plot_metrics``.
     """
-    import yaml
-
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SweepError(f"sweep specification {path}: {exc}") from None
-    if not isinstance(data, Mapping):
-        raise SweepError(f"sweep specification {path}: must hold a mapping")
-    known = {"systems", "params", "seeds", "seed_params", "sample", "samples", "sample_seed", "stop", "sets",
-             "metrics", "trajectories", "record_decimation", "plot_metrics", "description"}
-    unknown = set(data) - known
-    if unknown:
-        raise SweepError(f"sweep specification {path}: unknown key(s) {', '.join(sorted(unknown))}")
     where = f"sweep specification {path}"
+    data = load_yaml(Path(path), where, error=SweepError)
+    if not isinstance(data, Mapping):
+        raise SweepError(f"{where}: must hold a mapping")
+    check_keys(data, ("systems", "params", "seeds", "seed_params", "sample", "samples", "sample_seed", "stop",
+                      "sets", "metrics", "trajectories", "record_decimation", "plot_metrics", "description"),
+               where, error=SweepError)
     out: dict[str, Any] = {}
     if "systems" in data:
         out["systems"] = tuple(str(s) for s in data["systems"])

@@ -19,9 +19,10 @@ Numbers may be written as expressions of ``pi`` (``pi/30``), evaluated safely.
 from __future__ import annotations
 
 import ast
+import difflib
 import math
 import operator
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,8 @@ import yaml
 from .errors import SystemStructureError
 
 __all__ = [
+    "check_keys",
+    "load_yaml",
     "Component",
     "Connection",
     "MetricSpec",
@@ -250,6 +253,83 @@ class SystemStructure:
         }
 
 
+#: keys a system file may hold, per level (anything else is an error with a hint)
+SYSTEM_KEYS = ("name", "description", "extends", "components", "connections", "stop_time", "step_size",
+               "algorithm", "record", "record_decimation", "metrics", "plots", "design")
+COMPONENT_KEYS = ("fmu", "parameters", "decimation")
+CONNECTION_KEYS = ("from", "to", "factor", "offset")
+METRIC_KEYS = ("kind", "variable", "start", "end", "unit", "description", "threshold")
+PLOT_KEYS = ("file", "title", "panels", "compare_with")
+#: how deep ``extends:`` may chain (a longer chain is taken as a cycle)
+MAX_EXTENDS = 8
+
+
+def check_keys(data: Mapping[str, Any], allowed: Iterable[str], where: str,
+               error: type[Exception] = SystemStructureError) -> None:
+    """Refuse keys not in ``allowed``, naming the closest allowed one.
+
+    Raises
+    ------
+    SystemStructureError (or ``error``)
+        ``<where>: unknown key 'paramters' (did you mean 'parameters'?)``.
+    """
+    allowed = tuple(allowed)
+    for key in data:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(allowed)})"
+            raise error(f"{where}: unknown key {str(key)!r}{hint}")
+
+
+def load_yaml(path: Path, where: str | None = None, error: type[Exception] = SystemStructureError) -> Any:
+    """Read a YAML file with the project's one loader (``yaml.safe_load``, no Python tags).
+
+    Raises
+    ------
+    SystemStructureError (or ``error``)
+        Unreadable file or invalid YAML, in one line.
+    """
+    where = where or str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(f"{where}: cannot read ({exc.strerror or exc})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
+
+
+def _merge(base: Any, over: Any) -> Any:
+    """``extends:`` semantics: mappings merge key by key (recursively), anything else replaces."""
+    if isinstance(base, Mapping) and isinstance(over, Mapping):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
+    """The file's mapping with its ``extends:`` chain applied (base first, this file over it)."""
+    if not isinstance(data, Mapping) or "extends" not in data:
+        return data
+    if depth >= MAX_EXTENDS:
+        raise SystemStructureError(f"{path.name}: 'extends' chains deeper than {MAX_EXTENDS} files (a cycle?)")
+    ref = str(data["extends"])
+    base_path = Path(ref) if Path(ref).suffix in (".yaml", ".yml") else Path(f"{ref}.yaml")
+    if not base_path.is_absolute():
+        base_path = path.parent / base_path
+    if not base_path.exists():
+        raise SystemStructureError(f"{path.name}: extends {ref!r}, but {base_path} does not exist")
+    base = _resolve_extends(load_yaml(base_path), base_path, depth + 1)
+    if not isinstance(base, Mapping):
+        raise SystemStructureError(f"{base_path.name}: the file must hold a mapping")
+    merged = _merge({k: v for k, v in base.items() if k != "extends"},
+                    {k: v for k, v in data.items() if k != "extends"})
+    return merged
+
+
 def _require(d: Mapping[str, Any], key: str, where: str) -> Any:
     if key not in d:
         raise SystemStructureError(f"{where}: missing key {key!r}")
@@ -271,6 +351,7 @@ def parse_metrics(raw: Mapping[str, Any], where: str) -> list[MetricSpec]:
         mw = f"{where}: metric {mname}"
         if not isinstance(mraw, Mapping):
             raise SystemStructureError(f"{mw}: must be a mapping with kind and variable")
+        check_keys(mraw, METRIC_KEYS, mw)
         kind = str(_require(mraw, "kind", mw))
         if kind not in ("rms", "max_abs", "final_abs", "min", "max", "settle", "std"):
             raise SystemStructureError(f"{mw}: unknown kind {kind!r}")
@@ -294,6 +375,7 @@ def parse_metrics(raw: Mapping[str, Any], where: str) -> list[MetricSpec]:
 def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemStructure:
     if not isinstance(data, Mapping):
         raise SystemStructureError(f"{where}: the file must hold a mapping")
+    check_keys(data, SYSTEM_KEYS, where)
     name = str(_require(data, "name", where))
     comps_raw = _require(data, "components", where)
     if not isinstance(comps_raw, Mapping) or not comps_raw:
@@ -303,6 +385,7 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         cw = f"{where}: component {cname}"
         if not isinstance(craw, Mapping):
             raise SystemStructureError(f"{cw}: must be a mapping with 'fmu'")
+        check_keys(craw, COMPONENT_KEYS, cw)
         params = {
             str(k): evaluate_number(v, f"{cw} parameter {k}")
             for k, v in (craw.get("parameters") or {}).items()
@@ -318,6 +401,7 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         if isinstance(raw, (list, tuple)) and len(raw) == 2:
             src, dst, factor, offset = raw[0], raw[1], 1.0, 0.0
         elif isinstance(raw, Mapping):
+            check_keys(raw, CONNECTION_KEYS, cw)
             src, dst = _require(raw, "from", cw), _require(raw, "to", cw)
             factor = evaluate_number(raw.get("factor", 1.0), f"{cw} factor")
             offset = evaluate_number(raw.get("offset", 0.0), f"{cw} offset")
@@ -328,6 +412,10 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         split_variable(str(dst), cw)
         connections.append(Connection(str(src), str(dst), factor, offset, explicit))
     metrics = parse_metrics(data.get("metrics") or {}, where)
+    for p in data.get("plots") or []:
+        if not isinstance(p, Mapping):
+            raise SystemStructureError(f"{where}: each plot must be a mapping with 'file'")
+        check_keys(p, PLOT_KEYS, f"{where}: plot")
     plots = [
         PlotSpec(
             file=str(_require(p, "file", f"{where}: plot")),
@@ -399,8 +487,5 @@ def load_system(name_or_path: str | Path) -> SystemStructure:
             )
     if not path.exists():
         raise SystemStructureError(f"system file {path} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise SystemStructureError(f"{path}: not valid YAML ({exc})".replace("\n", " ")) from None
+    data = _resolve_extends(load_yaml(path, str(path.name)), path)
     return _parse(data, str(path.name), path)

@@ -1,0 +1,57 @@
+"""Strict, composable system files: unknown keys are errors with a hint, ``extends:``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fuzzycosim.orchestrator.errors import SystemStructureError
+from fuzzycosim.orchestrator.structure import load_system, systems_dir
+from fuzzycosim.sweep import SweepError, load_sweep_spec
+
+BASE = (systems_dir() / "pendulum-ffb.yaml").read_text()
+
+
+@pytest.mark.parametrize("text, message", [
+    (BASE.replace("stop_time:", "stop_tme:"), "unknown key 'stop_tme' (did you mean 'stop_time'?)"),
+    (BASE.replace("record_decimation:", "decimaton:") if "record_decimation:" in BASE
+     else BASE + "decimaton: 2\n", "unknown key 'decimaton'"),
+    (BASE.replace("    parameters:", "    paramters:", 1), "unknown key 'paramters' (did you mean 'parameters'?)"),
+])
+def test_unknown_keys_are_errors_with_a_hint(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "typo.yaml"
+    path.write_text(text)
+    with pytest.raises(SystemStructureError, match=message.replace("(", r"\(").replace(")", r"\)").replace("?", r"\?")):
+        load_system(path)
+
+
+def test_extends_overrides_the_base(tmp_path: Path) -> None:
+    """A short delta file: base from the bundled system, two values changed, the rest kept."""
+    (tmp_path / "base.yaml").write_text(BASE)
+    (tmp_path / "heavy.yaml").write_text(
+        "extends: base\nname: pendulum-heavy\ncomponents:\n  plant:\n    parameters:\n      m: 0.2\nstop_time: 5.0\n")
+    base, heavy = load_system(tmp_path / "base.yaml"), load_system(tmp_path / "heavy.yaml")
+    assert heavy.name == "pendulum-heavy" and heavy.stop_time == 5.0
+    assert heavy.components["plant"].parameters["m"] == 0.2
+    assert {k: v for k, v in heavy.components["plant"].parameters.items() if k != "m"} == \
+        {k: v for k, v in base.components["plant"].parameters.items() if k != "m"}
+    assert [c.source for c in heavy.connections] == [c.source for c in base.connections]
+    assert heavy.design == base.design
+
+
+def test_extends_cycle_and_missing_base(tmp_path: Path) -> None:
+    (tmp_path / "a.yaml").write_text("extends: b\n")
+    (tmp_path / "b.yaml").write_text("extends: a\n")
+    with pytest.raises(SystemStructureError, match="deeper than"):
+        load_system(tmp_path / "a.yaml")
+    (tmp_path / "c.yaml").write_text("extends: nowhere\nname: c\n")
+    with pytest.raises(SystemStructureError, match="extends 'nowhere'"):
+        load_system(tmp_path / "c.yaml")
+
+
+def test_sweep_specification_shares_the_loader(tmp_path: Path) -> None:
+    path = tmp_path / "spec.yaml"
+    path.write_text("systems: [pendulum-ffb]\nparms:\n  plant.m: 0.1:0.2:2\n")
+    with pytest.raises(SweepError, match=r"unknown key 'parms' \(did you mean 'params'\?\)"):
+        load_sweep_spec(path)
