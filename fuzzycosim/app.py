@@ -36,13 +36,18 @@ from fuzzycosim.orchestrator.structure import (
     load_system,
 )
 
-__all__ = ["AppError", "RunResult", "Workspace", "design_overrides", "ensure_built", "ensure_design", "export_loop",
-           "pack_systems", "run", "run_study", "run_system", "safe_name", "versions"]
+__all__ = ["AppError", "RunInterrupted", "RunResult", "Workspace", "design_overrides", "ensure_built",
+           "ensure_design", "export_loop", "pack_systems", "run", "run_study", "run_system", "safe_name",
+           "versions"]
 
 logger = logging.getLogger("fuzzycosim")
 
 class AppError(OrchestratorError):
     """A command cannot be carried out; the message is shown as is."""
+
+
+class RunInterrupted(AppError):  # noqa: N818 - an outcome, not an error
+    """A run ended by Ctrl-C; what was recorded is kept (exit status 130 in the CLI)."""
 
 
 @dataclass(frozen=True)
@@ -249,6 +254,11 @@ def run_study(
     if system.design:
         design_record = ensure_design(system, build_dir)
         overrides.update(design_overrides(design_record))
+    driven = {c.target: c.source for c in system.connections}
+    for key in sets or {}:
+        if key in driven:
+            raise AppError(f"--set {key}: that input is driven by the connection {driven[key]} -> {key}; "
+                           "set a parameter or an unconnected input")
     overrides.update(sets or {})
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
@@ -314,7 +324,7 @@ def run_study(
     (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
     if error is not None:
         if isinstance(error, KeyboardInterrupt):
-            raise AppError(
+            raise RunInterrupted(
                 f"interrupted at t = {execution.time:g} s; partial results in {out_dir}"
             ) from None
         raise error

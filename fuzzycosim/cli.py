@@ -11,6 +11,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from typing import Any
 from fuzzycosim import __version__
 from fuzzycosim.app import (
     AppError,
+    RunInterrupted,
     Workspace,
     ensure_built,
     ensure_design,
@@ -76,8 +78,14 @@ def _cmd_design(args: argparse.Namespace) -> int:
     if not system.design:
         raise CliError(f"system {system.name} declares no design")
     rec = ensure_design(system, Path(args.build_dir), force=args.force)
-    print(json.dumps({"component": rec["component"], "parameters": rec["parameters"],
-                      "report": rec["report"]}, indent=2))
+    path = Path(args.build_dir) / "design" / f"{system.name}.json"
+    gains = ", ".join(f"{k} = {v:.4g}" for k, v in list(rec["parameters"].items())[:4])
+    more = len(rec["parameters"]) - 4
+    print(f"{system.name}: {rec['component']} gains {gains}" + (f" (+{more} more)" if more > 0 else "")
+          + f"; record {path}")
+    if args.json:
+        print(json.dumps({"component": rec["component"], "parameters": rec["parameters"],
+                          "report": rec["report"]}, indent=2))
     return 0
 
 
@@ -209,20 +217,44 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
+    sentences = {}
     for name in available_systems():
-        s = load_system(name)
-        print(f"{name:20s} {s.description.strip().splitlines()[0] if s.description else ''}")
+        text = " ".join(load_system(name).description.split())
+        sentences[name] = [x.rstrip(".") for x in text.split(". ") if x] or [""]
+    for name, parts in sentences.items():
+        # the first sentence that tells this system from the others (car cases share the first)
+        others = [p for n, ps in sentences.items() if n != name for p in ps]
+        line = next((x for x in parts if x not in others), parts[0])
+        kin = [o for o in others if o[:40] == line[:40]]
+        if kin and len(line) > 100:  # siblings share a long opening: show what differs
+            common = os.path.commonprefix([line, *kin])
+            cut = common.rfind(" ")
+            if ":" in common and len(line) - cut > 20:
+                line = line.split(":")[0] + ": ... " + line[cut + 1:]
+        print(f"{name:26s} {line[:110]}")
     return 0
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fuzzycosim", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="fuzzycosim", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="examples:\n  fuzzycosim run pendulum-ffb --plot\n  fuzzycosim list\n"
+                                       "  fuzzycosim sweep pendulum-ffb --param plant.m=-15%:15%:5\n"
+                                       "run 'fuzzycosim COMMAND --help' for a command's options")
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     p.add_argument("--version", action="version", version=f"fuzzycosim {__version__}")
     p.add_argument("--workspace", metavar="DIR", default=None,
                    help="folder of build/ and runs/ (default: the current folder)")
-    sub = p.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build every FMU under fmus/ into build/fmus")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, help_: str, examples: list[str]) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help_, description=help_,
+                              formatter_class=argparse.RawDescriptionHelpFormatter,
+                              epilog="examples:\n" + "\n".join(f"  fuzzycosim {e}" for e in examples))
+
+    build_dir_help = "build folder with fmus/ and design/ (default: build/ of the workspace)"
+    b = command("build", "build every FMU into build/fmus (incremental) and validate each with fmpy",
+                ["build", "build --force", "build --runtime pythonfmu --out /tmp/b"])
     b.add_argument("--out", default=None,
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
@@ -231,50 +263,63 @@ def _parser() -> argparse.ArgumentParser:
                         "(default), or pythonfmu 0.7's prebuilt wrapper (fallback; needs libpython "
                         "preloaded in non-Python hosts)")
     b.set_defaults(func=_cmd_build)
-    d = sub.add_parser("design", help="LMI gain design of a system's controller")
-    d.add_argument("system")
-    d.add_argument("--force", action="store_true")
-    d.add_argument("--build-dir", default=None)
+    d = command("design", "LMI gain design of a system's controller (recorded in build/design)",
+                ["design pendulum-ffb", "design coop-robots --force --json"])
+    d.add_argument("system", help="a bundled system's name or a YAML file")
+    d.add_argument("--force", action="store_true", help="design again even if the record is up to date")
+    d.add_argument("--json", action="store_true", help="also print the whole record (gains and report)")
+    d.add_argument("--build-dir", default=None, help=build_dir_help)
     d.set_defaults(func=_cmd_design)
-    r = sub.add_parser("run", help="run a system (scenario name or YAML path)")
-    r.add_argument("system")
+    r = command("run", "run a system: build and design when needed, co-simulate, write results and metrics",
+                ["run pendulum-ffb --plot", "run car-fuzzy-ekf --stop 5 --set sensors.seed=3",
+                 "run my-system.yaml --algorithm jacobi --out /tmp/run1",
+                 "run pendulum-ffb --scenario systems/scenarios/pendulum-step-disturbance.yaml"])
+    r.add_argument("system", help="a bundled system's name, a YAML file, an .ssd or an .ssp")
     r.add_argument("--stop", type=float, help="stop time, s")
     r.add_argument("--step", type=float, help="base step, s")
-    r.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
-    r.add_argument("--out", help="output folder (default runs/<system>)")
+    r.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="master algorithm (default: the system's)")
+    r.add_argument("--out", help="output folder (default: runs/<system> of the workspace)")
     r.add_argument("--plot", action="store_true", help="write the scenario's PNG figures")
     r.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
-                   help="override a parameter (repeatable)")
+                   help="start value of a parameter or of an unconnected input (repeatable)")
     r.add_argument("--scenario", help="timed events (YAML/JSON, libcosim's scenario format)")
     r.add_argument("--realtime", type=float, metavar="FACTOR",
                    help="pace the run at FACTOR x real time (1 = wall clock)")
     r.add_argument("--init-tolerance", type=float, metavar="TOL",
                    help="solve algebraic loops at initialization by fixed-point iteration")
-    r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--build-dir", default=None)
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--build-dir", default=None, help=build_dir_help)
     r.set_defaults(func=_cmd_run)
-    pl = sub.add_parser("plan", help="explain the schedule: order, delays, decimation")
-    pl.add_argument("system")
-    pl.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
-    pl.add_argument("--step", type=float)
-    pl.add_argument("--stop", type=float)
-    pl.add_argument("--build-dir", default=None)
+    pl = command("plan", "explain the schedule: stepping order, per-connection delay, decimation",
+                 ["plan pendulum-ffb", "plan car-fuzzy-ekf --algorithm jacobi"])
+    pl.add_argument("system", help="a bundled system's name, a YAML file, an .ssd or an .ssp")
+    pl.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="master algorithm")
+    pl.add_argument("--step", type=float, help="base step, s")
+    pl.add_argument("--stop", type=float, help="stop time, s")
+    pl.add_argument("--build-dir", default=None, help=build_dir_help)
     pl.set_defaults(func=_cmd_plan)
-    ex = sub.add_parser("export", help="export a scenario as one co-simulation FMU (the whole loop)")
-    ex.add_argument("system")
+    ex = command("export", "export a system as one co-simulation FMU (the whole loop)",
+                 ["export pendulum-ffb", "export pendulum-ffb --output 'plant.*' --output controller.u[1]"])
+    ex.add_argument("system", help="a bundled system's name or a YAML file")
     ex.add_argument("--out", default=None, help="output folder (default: build/loops of the workspace)")
     ex.add_argument("--output", action="append", metavar="GLOB",
                     help="outputs to expose (default: the scenario's recorded signals)")
-    ex.add_argument("--build-dir", default=None)
+    ex.add_argument("--build-dir", default=None, help=build_dir_help)
     ex.set_defaults(func=_cmd_export)
-    cc = sub.add_parser("crosscheck", help="write FMI cross-check deliverables for every FMU")
+    cc = command("crosscheck", "write FMI cross-check deliverables (_in.csv, _ref.csv, _ref.opt) for every FMU",
+                 ["crosscheck", "crosscheck --out /tmp/xc"])
     cc.add_argument("--out", default=None, help="output folder (default: build/cross-check of the workspace)")
-    cc.add_argument("--build-dir", default=None)
+    cc.add_argument("--build-dir", default=None, help=build_dir_help)
     cc.set_defaults(func=_cmd_crosscheck)
-    tb = sub.add_parser("table", help="print a paper's table computed from the implemented rule bases")
+    tb = command("table", "print a paper's table computed from the implemented rule bases",
+                 ["table seed001", "table seed000"])
     tb.add_argument("paper", help="seed001 (or seed000)")
     tb.set_defaults(func=_cmd_table)
-    sw = sub.add_parser("sweep", help="parameter sweep / Monte-Carlo study on Dask (local cluster by default)")
+    sw = command("sweep", "parameter sweep / Monte-Carlo study on Dask (local cluster by default)",
+                 ["sweep pendulum-ffb --param plant.m=-15%:15%:5 --param plant.l=0.4:0.6:3",
+                  "sweep twolink-ffb twolink-fb --param plant.p4=-15%:15% --sample lhs --samples 40",
+                  "sweep car-fuzzy-ekf --seeds 1..20 --stop 5",
+                  "sweep --spec systems/sweeps/arm-robustness.yaml --resume"])
     sw.add_argument("system", nargs="*", help="scenario names or YAML paths (each gets the same points)")
     sw.add_argument("--spec", help="sweep specification file (YAML); options below add to or replace it")
     sw.add_argument("--param", action="append", metavar="INST.VAR=LOW:HIGH[:N]",
@@ -295,10 +340,10 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="output folder (default runs/sweeps/<systems>)")
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in OUT")
     sw.add_argument("--retry-failed", action="store_true", help="with --resume: run the failed rows again")
-    sw.add_argument("--no-progress", action="store_true")
-    sw.add_argument("--build-dir", default=None)
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--build-dir", default=None, help=build_dir_help)
     sw.set_defaults(func=_cmd_sweep)
-    ls = sub.add_parser("list", help="list the scenarios")
+    ls = command("list", "list the bundled systems, one line each", ["list"])
     ls.set_defaults(func=_cmd_list)
     return p
 
@@ -316,6 +361,9 @@ def main(argv: list[str] | None = None) -> int:
     except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:
         print(f"fuzzycosim: error: {exc}", file=sys.stderr)
         return 2
+    except RunInterrupted as exc:
+        print(f"fuzzycosim: {exc}", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         print("fuzzycosim: interrupted", file=sys.stderr)
         return 130

@@ -110,3 +110,37 @@ def test_non_editable_install_writes_only_into_the_working_folder(tmp_path: Path
                          env=env, check=False)
     assert api.returncode == 0, api.stderr[-2000:]
     assert api.stdout.split() == ["ok", "201"]
+
+
+def test_set_on_a_connected_input_is_an_error(fmu_dir: Path, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["--workspace", str(ROOT), "run", "pendulum-ffb", "--stop", "0.01", "--out", str(tmp_path),
+               "--no-progress", "--set", "plant.force=1"])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("fuzzycosim: error: --set plant.force: that input is driven by the connection "
+                   "controller.u[1] -> plant.force; set a parameter or an unconnected input")
+
+
+def test_every_command_has_help_with_examples(capsys: pytest.CaptureFixture[str]) -> None:
+    from fuzzycosim.cli import _parser
+
+    parser = _parser()
+    commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001 - argparse has no public accessor
+    for name, sub in commands.items():
+        text = sub.format_help()
+        assert "examples:" in text and f"fuzzycosim {name}" in text, name
+        for action in sub._actions:  # noqa: SLF001
+            if action.dest not in ("help",):
+                assert action.help, f"{name} {action.dest} has no help"
+
+
+def test_list_is_one_line_per_system_and_each_is_in_the_readme(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    names = fuzzycosim.available_systems()
+    assert [ln.split()[0] for ln in lines] == names
+    assert all(len(ln) <= 140 for ln in lines)
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    missing = [n for n in names if f"`{n}`" not in readme]
+    assert not missing, f"systems not in the README: {missing}"
