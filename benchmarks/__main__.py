@@ -164,8 +164,8 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     from benchmarks.noop import build_noop, noop_system
     from benchmarks.noop.model import NoOpSlave
     from fuzzycosim.app import ensure_built
+    from fuzzycosim.orchestrator.loader import load_system
     from fuzzycosim.orchestrator.ssp import write_ssp
-    from fuzzycosim.orchestrator.structure import load_system
 
     ensure_built(build_dir / "fmus")
     fmu_dir = build_noop(build_dir)
@@ -193,8 +193,8 @@ def _memory_child(steps: int, build_dir: Path) -> None:
 
     from benchmarks.noop import build_noop, noop_system
     from fuzzycosim.orchestrator.execution import Execution
+    from fuzzycosim.orchestrator.loader import load_system
     from fuzzycosim.orchestrator.observer import Recorder
-    from fuzzycosim.orchestrator.structure import load_system
 
     fmu_dir = build_noop(build_dir)
     h = 1e-3
@@ -285,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         _wrapper_child(a.wrapper_child, a.wrapper_steps, a.repeat)
         return 0
     from fuzzycosim.app import ensure_built, pack_systems
-    from fuzzycosim.orchestrator.structure import load_system
+    from fuzzycosim.orchestrator.loader import load_system
 
     ensure_built(build / "fmus")
     report: dict[str, object] = {"machine": _machine(), "repeat": a.repeat}

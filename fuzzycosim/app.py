@@ -25,16 +25,11 @@ import numpy as np
 
 from fuzzycosim.orchestrator.errors import FMUError, OrchestratorError
 from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.loader import available_systems, load_system
 from fuzzycosim.orchestrator.metrics import compute_metrics
 from fuzzycosim.orchestrator.observer import ProgressObserver, Recorder
 from fuzzycosim.orchestrator.plots import plot_run, read_results_csv
-from fuzzycosim.orchestrator.structure import (
-    MetricSpec,
-    SystemStructure,
-    available_systems,
-    evaluate_number,
-    load_system,
-)
+from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number
 
 __all__ = ["AppError", "RunInterrupted", "RunResult", "Workspace", "design_overrides", "ensure_built",
            "ensure_design", "export_loop", "pack_systems", "run", "run_study", "run_system", "safe_name",

@@ -29,7 +29,8 @@ from fuzzycosim.app import (
     safe_name,
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
-from fuzzycosim.orchestrator.structure import available_systems, evaluate_number, load_system
+from fuzzycosim.orchestrator.loader import available_systems, load_system
+from fuzzycosim.orchestrator.structure import evaluate_number
 
 __all__ = ["CliError", "console_main", "main"]
 

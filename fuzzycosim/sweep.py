@@ -47,11 +47,11 @@ from typing import Any
 import numpy as np
 
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
+from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.structure import (
     MetricSpec,
     check_keys,
     evaluate_number,
-    load_system,
     load_yaml,
     parse_metrics,
     split_variable,

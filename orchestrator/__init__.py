@@ -1,8 +1,11 @@
 """Fixed-step co-simulation master for the project's FMUs (FMI 2.0 through fmpy).
 
-The orchestrator knows FMUs only through FMI: it never imports ``fmus`` or
-``controllers`` (the command-line front door dispatches ``build`` and ``design`` to
-them, see ``orchestrator.cli``).
+The engine knows FMUs only through FMI: it never imports ``fuzzycosim.fmus`` or
+``fuzzycosim.controllers`` (the application layer, ``fuzzycosim.app``, brings the
+builder and the design recipes together with it). Layers, as in libcosim: what a system
+*is* (``structure``, ``ssp``, ``loader``), how it is stepped (``execution``, ``plan``),
+what watches or changes a run (``observer``, ``scenario``, ``metrics``, ``plots``), and
+the FMI side (``fmu``, ``quirks``).
 """
 
 from .errors import (
@@ -13,7 +16,8 @@ from .errors import (
     SystemStructureError,
 )
 from .execution import Execution, RunResult
-from .structure import Component, Connection, SystemStructure, load_system
+from .loader import load_system
+from .structure import Component, Connection, SystemStructure
 
 __all__ = [
     "AlgebraicLoopError",

@@ -286,12 +286,7 @@ class Execution:
 
     # ------------------------------------------------------------------ setup
     def _resolve_fmu(self, fmu: str) -> Path:
-        p = Path(fmu)
-        if p.suffix == ".fmu":
-            if not p.is_absolute() and self.system.source is not None:
-                p = self.system.source.parent / p
-            return p
-        return self.fmu_dir / f"{fmu}.fmu"
+        return self.system.resolve_fmu(fmu, self.fmu_dir)
 
     def add_manipulator(self, manipulator: Any) -> None:
         """Attach a manipulator (``start(execution)``, ``before_step(execution)``), e.g. a scenario."""

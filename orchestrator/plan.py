@@ -47,9 +47,7 @@ def explain_schedule(
     stop = stop_time or system.stop_time
     images = {}
     for name, comp in system.components.items():
-        p = Path(comp.fmu)
-        path = p if p.suffix == ".fmu" else fmu_dir / f"{comp.fmu}.fmu"
-        images[name] = load_image(path)
+        images[name] = load_image(system.resolve_fmu(comp.fmu, fmu_dir))
     gs_order, feed = schedule_order(system, images)
     order = gs_order if algorithm == "gauss-seidel" else list(system.components)
     ft = {n: set().union(*_feedthrough_inputs(images[n]).values()) if _feedthrough_inputs(images[n])

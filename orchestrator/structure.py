@@ -32,6 +32,7 @@ import yaml
 from .errors import SystemStructureError
 
 __all__ = [
+    "load_yaml_system",
     "check_keys",
     "load_yaml",
     "Component",
@@ -40,7 +41,6 @@ __all__ = [
     "PlotSpec",
     "SystemStructure",
     "evaluate_number",
-    "load_system",
     "parse_metrics",
     "split_variable",
 ]
@@ -210,6 +210,16 @@ class SystemStructure:
     design: dict[str, Any] | None = None
     source: Path | None = None
 
+    def resolve_fmu(self, fmu: str, fmu_dir: Path) -> Path:
+        """Where a component's FMU is: ``<fmu_dir>/<Name>.fmu`` for a name, or a ``.fmu`` path
+        (relative to the folder of the file that names it)."""
+        p = Path(fmu)
+        if p.suffix == ".fmu":
+            if not p.is_absolute() and self.source is not None:
+                p = Path(self.source).parent / p
+            return p
+        return Path(fmu_dir) / f"{fmu}.fmu"
+
     def validate(self) -> None:
         """Check names and references that do not need the FMUs."""
         for c in self.connections:
@@ -372,6 +382,18 @@ def parse_metrics(raw: Mapping[str, Any], where: str) -> list[MetricSpec]:
     return metrics
 
 
+def load_yaml_system(path: Path) -> SystemStructure:
+    """A system from a YAML file, its ``extends:`` chain applied.
+
+    Raises
+    ------
+    SystemStructureError
+        Unreadable file, invalid YAML or invalid content.
+    """
+    data = _resolve_extends(load_yaml(path, str(path.name)), path)
+    return _parse(data, str(path.name), path)
+
+
 def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemStructure:
     if not isinstance(data, Mapping):
         raise SystemStructureError(f"{where}: the file must hold a mapping")
@@ -442,50 +464,3 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
     )
     system.validate()
     return system
-
-
-def systems_dir() -> Path:
-    """The folder holding the project's scenario files."""
-    return Path(__file__).resolve().parent.parent / "systems"
-
-
-def available_systems() -> list[str]:
-    """Names of the scenarios under ``systems/``."""
-    return sorted(p.stem for p in systems_dir().glob("*.yaml"))
-
-
-def load_system(name_or_path: str | Path) -> SystemStructure:
-    """Load a system by scenario name (``pendulum-ffb``), a YAML file, an ``.ssd`` or an ``.ssp``.
-
-    Raises
-    ------
-    SystemStructureError
-        Unknown name, unreadable file or invalid content.
-    """
-    p = Path(name_or_path)
-    if p.suffix in (".ssp", ".ssd"):
-        from .ssp import read_ssd, read_ssp
-
-        if not p.exists():
-            raise SystemStructureError(f"system file {p} does not exist")
-        if p.suffix == ".ssd":
-            return read_ssd(p)
-        import atexit
-        import shutil
-        import tempfile
-
-        work = Path(tempfile.mkdtemp(prefix="fcs_ssp_"))
-        atexit.register(shutil.rmtree, work, ignore_errors=True)
-        return read_ssp(p, work)
-    if p.suffix in (".yaml", ".yml"):
-        path = p
-    else:
-        path = systems_dir() / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise SystemStructureError(
-                f"unknown system {str(name_or_path)!r}; available: {', '.join(available_systems())}"
-            )
-    if not path.exists():
-        raise SystemStructureError(f"system file {path} does not exist")
-    data = _resolve_extends(load_yaml(path, str(path.name)), path)
-    return _parse(data, str(path.name), path)

@@ -87,8 +87,13 @@ def test_non_editable_install_writes_only_into_the_working_folder(tmp_path: Path
     # dependencies from this environment (no downloads), the project itself as a wheel
     deps = [p for p in sys.path if p.endswith("site-packages")]
     (site / "_fcs_test_deps.pth").write_text("\n".join(deps) + "\n")
+    import shutil
+
+    src = tmp_path / "src"  # a copy: building in place would leave build/lib in the checkout
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", "build", "runs", ".git", "__pycache__",
+                                                             "*.egg-info", ".pytest_cache", ".ruff_cache"))
     pip = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--no-deps",
-                          str(ROOT)], capture_output=True, text=True, timeout=600, check=False)
+                          str(src)], capture_output=True, text=True, timeout=600, check=False)
     assert pip.returncode == 0, pip.stderr[-2000:]
     before = {p.name for p in site.iterdir()}
     ours = {n for n in before if n.lower().startswith("fuzzycosim")}

@@ -10,8 +10,8 @@ import numpy as np
 
 from fuzzycosim.controllers.car_ekf import measurement, measurement_jacobian, to_chained, transition
 from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.observer import Recorder
-from fuzzycosim.orchestrator.structure import load_system
 
 
 def _ekf_chain(tmp_path: Path, fmu_dir: Path, sensor_params: str) -> Execution:

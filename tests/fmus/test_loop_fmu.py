@@ -13,8 +13,8 @@ from fmpy.validation import validate_fmu
 from fuzzycosim.app import design_overrides, ensure_design, export_loop
 from fuzzycosim.orchestrator.execution import Execution
 from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.observer import Recorder
-from fuzzycosim.orchestrator.structure import load_system
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]

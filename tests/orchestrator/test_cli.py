@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from fuzzycosim.cli import main
-from fuzzycosim.orchestrator.structure import systems_dir
+from fuzzycosim.orchestrator.loader import systems_dir
 
 FMU_NAMES = ["FBController", "FFBController", "InvertedPendulum", "ReferenceGenerator"]
 

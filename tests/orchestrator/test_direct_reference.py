@@ -10,7 +10,7 @@ import pytest
 from benchmarks.direct import run_direct
 from fuzzycosim.app import design_overrides, ensure_design
 from fuzzycosim.orchestrator.execution import Execution
-from fuzzycosim.orchestrator.structure import load_system
+from fuzzycosim.orchestrator.loader import load_system
 
 ROOT = Path(__file__).resolve().parents[2]
 

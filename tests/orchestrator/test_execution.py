@@ -20,8 +20,9 @@ from fuzzycosim.orchestrator.errors import (
 )
 from fuzzycosim.orchestrator.execution import NS, Execution, schedule_order, to_ns
 from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
+from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.observer import Recorder
-from fuzzycosim.orchestrator.structure import SystemStructure, load_system
+from fuzzycosim.orchestrator.structure import SystemStructure
 
 # the plant leaves |angle| < max_angle = 0.053 rad within the first 30 ms
 FAIL_OVERRIDES = {"plant.max_angle": 0.053, "disturbance.amplitude[1]": 50.0}

@@ -14,11 +14,11 @@ from benchmarks.libcosim_run import run_libcosim
 from fuzzycosim.app import pack_systems
 from fuzzycosim.orchestrator.errors import AlgebraicLoopError, FMUError, SystemStructureError
 from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.loader import available_systems, load_system
 from fuzzycosim.orchestrator.observer import Recorder
 from fuzzycosim.orchestrator.plan import connection_delays
 from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
 from fuzzycosim.orchestrator.ssp import read_ssd, read_ssp, safe_extract, validate_xml
-from fuzzycosim.orchestrator.structure import available_systems, load_system
 
 ROOT = Path(__file__).resolve().parents[2]
 SIGNALS = ["plant.angle", "plant.angular_velocity", "controller.u[1]", "reference.y[1]"]
@@ -319,7 +319,7 @@ import sys
 import numpy as np
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
-from fuzzycosim.orchestrator.structure import load_system
+from fuzzycosim.orchestrator.loader import load_system
 ssp = sys.argv[1]
 system = load_system(ssp)
 ps = ParameterSet(name="all")

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from fuzzycosim.orchestrator.errors import SystemStructureError
-from fuzzycosim.orchestrator.structure import load_system, systems_dir
+from fuzzycosim.orchestrator.loader import load_system, systems_dir
 from fuzzycosim.sweep import SweepError, load_sweep_spec
 
 BASE = (systems_dir() / "pendulum-ffb.yaml").read_text()

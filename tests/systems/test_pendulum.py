@@ -11,8 +11,8 @@ import pytest
 from benchmarks.monolithic import run_pendulum
 from fuzzycosim.app import design_overrides, run_system
 from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.observer import Recorder
-from fuzzycosim.orchestrator.structure import load_system
 
 pytestmark = pytest.mark.slow
 
