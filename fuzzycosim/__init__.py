@@ -32,8 +32,8 @@ from fuzzycosim.orchestrator.errors import (  # noqa: E402
     SystemStructureError,
 )
 from fuzzycosim.orchestrator.execution import Execution  # noqa: E402
-from fuzzycosim.orchestrator.loader import available_systems
-from fuzzycosim.orchestrator.structure import SystemStructure, load_system  # noqa: E402
+from fuzzycosim.orchestrator.loader import available_systems, load_system  # noqa: E402
+from fuzzycosim.orchestrator.structure import SystemStructure  # noqa: E402
 
 __all__ = [
     "AlgebraicLoopError",

@@ -114,7 +114,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"real-time factor {info['real_time_factor']:.2f}"
           + (f" (target {args.realtime:g})" if args.realtime else ""))
     for k, m in info["metrics"].items():
-        shown = f"{m['value']:.6g} {m['unit']}" if m["value"] is not None else f"n/a ({m['note']})"
+        unit = "" if m["unit"] in ("", "1") else f" {m['unit']}"  # no bare "1" for dimensionless values
+        shown = f"{m['value']:.6g}{unit}" if m["value"] is not None else f"n/a ({m['note']})"
         print(f"  {k:24s} {shown}")
     print(f"  results: {out / 'results.csv'}")
     for p in info.get("plots", []):

@@ -27,6 +27,18 @@ def read_results_csv(path: Path) -> dict[str, np.ndarray]:
     return {h: rows[:, j] for j, h in enumerate(header)}
 
 
+def _rms(t: np.ndarray, y: np.ndarray, window: list[float] | None) -> float | None:
+    if not window:
+        return None
+    sel = (t >= window[0]) & (t <= window[1])
+    return float(np.sqrt(np.mean(y[sel] ** 2))) if sel.any() else None
+
+
+def _label(text: str, t: np.ndarray, y: np.ndarray, window: list[float] | None) -> str:
+    rms = _rms(t, y, window)
+    return text if rms is None else f"{text} (RMS over [{window[0]:g}, {window[1]:g}] s: {rms:.3g})"
+
+
 def plot_run(
     specs: list[PlotSpec],
     series: dict[str, np.ndarray],
@@ -44,6 +56,9 @@ def plot_run(
         ``{"time": t, "instance.variable": values}`` of this run.
     compare : dict, optional
         ``{system_name: series}`` of the runs named by ``compare_with``.
+
+    A panel may set ``xlim: [a, b]`` (a zoomed time window, y range fitted to it) and
+    ``rms_window: [a, b]`` (the RMS of every curve over that window in its legend).
     """
     import matplotlib
 
@@ -54,7 +69,8 @@ def plot_run(
     t = series["time"]
     for spec in specs:
         n = max(1, len(spec.panels))
-        fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), sharex=True, squeeze=False)
+        zoomed = any(p.get("xlim") for p in spec.panels)  # a zoomed panel has its own time axis
+        fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), sharex=not zoomed, squeeze=False)
         for ax, panel in zip(axes[:, 0], spec.panels, strict=False):
             for s in panel.get("series", []):
                 var = s["var"]
@@ -62,7 +78,8 @@ def plot_run(
                     plt.close(fig)
                     raise SystemStructureError(f"plot {spec.file}: {var!r} was not recorded")
                 xs = series[s["x"]] if "x" in s else t
-                ax.plot(xs, series[var], s.get("style", "-"), label=s.get("label", var), lw=1.2)
+                ax.plot(xs, series[var], s.get("style", "-"), lw=1.2,
+                        label=_label(s.get("label", var), t, series[var], panel.get("rms_window")))
             if spec.compare_with:
                 other = (compare or {}).get(spec.compare_with)
                 if other is None:
@@ -74,11 +91,24 @@ def plot_run(
                     if s["var"] in other:
                         xs = other[s["x"]] if "x" in s and s["x"] in other else other["time"]
                         ax.plot(xs, other[s["var"]], "--", lw=1.2,
-                                label=f"{spec.compare_with}: {s['var'].split('.')[-1]}")
+                                label=_label(f"{spec.compare_with}: {s['var'].split('.')[-1]}", other["time"],
+                                             other[s["var"]], panel.get("rms_window")))
+            if panel.get("xlim"):
+                a, b = (float(v) for v in panel["xlim"])
+                ax.set_xlim(a, b)
+                lines = [(ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()]
+                inside = [np.asarray(y)[(np.asarray(x) >= a) & (np.asarray(x) <= b)] for x, y in lines]
+                inside = [v for v in inside if v.size]
+                if inside:
+                    lo, hi = min(v.min() for v in inside), max(v.max() for v in inside)
+                    pad = 0.05 * (hi - lo or 1.0)
+                    ax.set_ylim(lo - pad, hi + pad)
             ax.set_ylabel(panel.get("ylabel", ""))
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=8)
-        axes[-1, 0].set_xlabel(spec.panels[-1].get("xlabel", "time (s)") if spec.panels else "time (s)")
+        for ax, panel in zip(axes[:, 0], spec.panels, strict=False):
+            if zoomed or ax is axes[-1, 0]:
+                ax.set_xlabel(panel.get("xlabel", "time (s)"))
         fig.suptitle(spec.title or system_name, fontsize=11)
         fig.tight_layout()
         path = out_dir / spec.file

@@ -93,5 +93,11 @@ plots:
     compare_with: pendulum-fb
     panels:
       - ylabel: "e = xd - x1 (rad)"
+        rms_window: [10.0, 20.0]
+        series:
+          - {var: "controller.e[1]", label: FFB}
+      - ylabel: "e = xd - x1 (rad), [10, 20] s"
+        xlim: [10.0, 20.0]
+        rms_window: [10.0, 20.0]
         series:
           - {var: "controller.e[1]", label: FFB}
