@@ -430,7 +430,8 @@ def test_libcosim_in_this_process_on_every_system(ssps: dict[str, Path], fmu_dir
     for name, ssp in sorted(ssps.items()):
         system = load_system(ssp)
         signals = sorted({c.source for c in system.connections})
-        stop = 10 * system.step_size
+        period = int(np.lcm.reduce([c.decimation for c in system.components.values()]))
+        stop = max(10, period) * system.step_size  # every component steps at least once
         ex = Execution(system, fmu_dir, stop_time=stop, algorithm="jacobi")
         rec = Recorder(signals)
         ex.add_observer(rec)
