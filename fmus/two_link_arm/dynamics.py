@@ -173,9 +173,15 @@ def _mode(x: np.ndarray, u: np.ndarray, a: ArmParams) -> tuple[np.ndarray, np.nd
 
 def _rk4_mode(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray, stuck: np.ndarray,
               h: float) -> np.ndarray:
-    def f(y: np.ndarray) -> np.ndarray:
-        qdd, _ = _accel(y, u, a, s, stuck)
-        return np.concatenate([np.where(stuck, 0.0, y[2:]), qdd])
+    if not stuck.any():
+        def f(y: np.ndarray) -> np.ndarray:
+            q, qd = y[:2], y[2:]
+            b = u[:2] + u[2:] - coriolis(q, qd, a) @ qd - gravity(q, a) - _moving_friction(qd, s, a)
+            return np.concatenate([qd, np.linalg.solve(mass_matrix(q, a), b)])
+    else:
+        def f(y: np.ndarray) -> np.ndarray:
+            qdd, _ = _accel(y, u, a, s, stuck)
+            return np.concatenate([np.where(stuck, 0.0, y[2:]), qdd])
 
     k1 = f(x)
     k2 = f(x + 0.5 * h * k1)
@@ -187,6 +193,8 @@ def _rk4_mode(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray, stuck: 
 def _events(x: np.ndarray, u: np.ndarray, a: ArmParams, s: np.ndarray, stuck: np.ndarray) -> np.ndarray:
     """Event functions (2,): ``s_i q_i'`` for moving joints, ``Fs_i - |F_i|`` for stuck
     ones; the mode ends where one of them becomes negative."""
+    if not stuck.any():
+        return s * x[2:]
     _, Freq = _accel(x, u, a, s, stuck)
     return np.where(stuck, a.Fs - np.abs(Freq), s * x[2:])
 
