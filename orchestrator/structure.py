@@ -311,13 +311,32 @@ def load_yaml(path: Path, where: str | None = None, error: type[Exception] = Sys
 
 
 def _merge(base: Any, over: Any) -> Any:
-    """``extends:`` semantics: mappings merge key by key (recursively), anything else replaces."""
+    """``extends:`` semantics: mappings merge key by key (recursively), anything else replaces
+    (connections are merged by their target, see :func:`_merge_connections`)."""
     if isinstance(base, Mapping) and isinstance(over, Mapping):
         out = dict(base)
         for k, v in over.items():
             out[k] = _merge(base[k], v) if k in base else v
         return out
     return over
+
+
+def _target(raw: Any) -> str | None:
+    if isinstance(raw, (list, tuple)) and len(raw) == 2:
+        return str(raw[1])
+    if isinstance(raw, Mapping) and "to" in raw:
+        return str(raw["to"])
+    return None
+
+
+def _merge_connections(base: Any, over: Any) -> Any:
+    """An extending file's connections replace the base's connection to the same input and add
+    the others (an input has one source)."""
+    if not isinstance(base, list) or not isinstance(over, list):
+        return over
+    replaced = {_target(c): c for c in over if _target(c) is not None}
+    out = [replaced.pop(_target(c), c) for c in base]
+    return out + [c for c in over if _target(c) in replaced]
 
 
 def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
@@ -335,8 +354,11 @@ def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     base = _resolve_extends(load_yaml(base_path), base_path, depth + 1)
     if not isinstance(base, Mapping):
         raise SystemStructureError(f"{base_path.name}: the file must hold a mapping")
+    over = {k: v for k, v in data.items() if k != "extends"}
     merged = _merge({k: v for k, v in base.items() if k != "extends"},
-                    {k: v for k, v in data.items() if k != "extends"})
+                    {k: v for k, v in over.items() if k != "connections"})
+    if "connections" in over:
+        merged["connections"] = _merge_connections(base.get("connections"), over["connections"])
     return merged
 
 

@@ -55,3 +55,17 @@ def test_sweep_specification_shares_the_loader(tmp_path: Path) -> None:
     path.write_text("systems: [pendulum-ffb]\nparms:\n  plant.m: 0.1:0.2:2\n")
     with pytest.raises(SweepError, match=r"unknown key 'parms' \(did you mean 'params'\?\)"):
         load_sweep_spec(path)
+
+
+def test_car_systems_are_deltas_of_one_base() -> None:
+    """The ten car systems extend systems/bases/car.yaml and state only what differs; the
+    connections they state replace the base's connection to the same input."""
+    cars = sorted(systems_dir().glob("car-*.yaml"))
+    assert len(cars) >= 8
+    for path in cars:
+        lines = path.read_text().splitlines()
+        assert lines[0] == "extends: bases/car" and len(lines) <= 60, path.name
+    noekf = load_system("car-fuzzy-noekf")
+    feed = {c.target: c.source for c in noekf.connections}
+    assert feed["kinematic.q[1]"] == "sensors.dr_pose[1]"
+    assert len(noekf.connections) == len(load_system("car-fuzzy-ekf").connections)
