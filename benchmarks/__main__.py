@@ -262,7 +262,18 @@ def markdown(report: dict) -> str:
     return "\n".join(out)
 
 
+def _missing_dependencies() -> list[str]:
+    """The packages the benchmark needs that are not installed (libcosim: ``libcosimpy``)."""
+    import importlib.util
+
+    return [m for m in ("libcosimpy", "fmpy", "numpy") if importlib.util.find_spec(m) is None]
+
+
 def main(argv: list[str] | None = None) -> int:
+    missing = _missing_dependencies()
+    if missing:
+        print(f"benchmarks: missing package(s) {', '.join(missing)} (pip install '.[test]')", file=sys.stderr)
+        return 2
     p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     p.add_argument("--systems", nargs="*", help=f"scenarios (default: {', '.join(SCENARIOS)})")
     p.add_argument("--stop", type=float, help="simulated seconds per run (default: per scenario, 1-2 s)")
@@ -313,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   {'system':20s} {'sim s':>5s} {'ours s':>7s} {'steps/s':>8s} {'RTF':>6s} {'us/FMU step':>11s} "
           f"{'mono s':>7s} {'libcosim s':>10s} {'ours/mono':>9s} {'ours/libcosim':>13s}")
     rows = []
+    failures: list[str] = []
     for name in names:
         system = load_system(name)
         stop = a.stop or SCENARIOS.get(name, 1.0)
@@ -326,6 +338,7 @@ def main(argv: list[str] | None = None) -> int:
                 lc.append(_libcosim(ssps[system.name], stop))
         except Exception as exc:  # one scenario failing must not lose the others' numbers
             print(f"   {name:20s} failed: {type(exc).__name__}: {str(exc)[:200]}")
+            failures.append(f"{name}: {type(exc).__name__}: {str(exc)[:200]}")
             continue
         o, m, lo = statistics.median(ours), statistics.median(mono), statistics.median(lc)
         # ratios: median over the repetitions of each repetition's ratio (the three runs of a
@@ -362,6 +375,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.markdown:
         Path(a.markdown).write_text(markdown(report))
     sys.stdout.flush()
+    if failures:
+        print(f"benchmarks: {len(failures)} part(s) failed: " + "; ".join(failures), file=sys.stderr)
+        return 1
     return 0
 
 

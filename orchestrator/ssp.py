@@ -4,7 +4,8 @@ Written archives run unchanged in libcosim (``CosimExecution.from_ssp_file``):
 the base step is the OSP annotation ``osp:FixedStepAlgorithm/@baseStepSize`` of the
 ``DefaultExperiment``, a component's decimation its ``osp:StepSizeHint``. What only
 this orchestrator uses (algorithm, recording, metrics, plots) travels in an annotation
-of type ``org.fuzzycosim.scenario`` that other tools ignore.
+of type ``org.fuzzycosim.study`` that other tools ignore (read also under its former name
+``org.fuzzycosim.scenario``: "scenario" now means a timed-event file only).
 
 Reading supports: ``ssd:System`` with ``ssd:Elements/ssd:Component`` (FMU sources),
 ``ssd:Connectors`` (kinds and types), ``ssd:ParameterBindings`` (external ``.ssv`` or
@@ -48,7 +49,8 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
-FCS = "urn:fuzzycosim:scenario"
+FCS = "urn:fuzzycosim:study"
+FCS_OLD = "urn:fuzzycosim:scenario"  # archives written before the annotation was renamed
 NSMAP = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "fcs": FCS}
 # libcosim's parser (boost property tree) takes a namespace declaration on
 # osp:Algorithm for an algorithm element: every prefix is declared on the root.
@@ -180,14 +182,14 @@ def write_ssd(
     a = etree.SubElement(anns, _q(SSC, "Annotation"), type="com.opensimulationplatform")
     alg = etree.SubElement(a, _q(OSP, "Algorithm"))
     etree.SubElement(alg, _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(system.step_size))
-    a2 = etree.SubElement(anns, _q(SSC, "Annotation"), type="org.fuzzycosim.scenario")
-    sc = etree.SubElement(a2, _q(FCS, "Scenario"), algorithm=system.algorithm)
-    sc.text = etree.CDATA(json.dumps(_scenario_extras(system), indent=1))
+    a2 = etree.SubElement(anns, _q(SSC, "Annotation"), type="org.fuzzycosim.study")
+    sc = etree.SubElement(a2, _q(FCS, "Study"), algorithm=system.algorithm)
+    sc.text = etree.CDATA(json.dumps(_study_extras(system), indent=1))
     validate_xml(root, "SystemStructureDescription.xsd", f"system {system.name}")
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
 
-def _scenario_extras(system: SystemStructure) -> dict[str, Any]:
+def _study_extras(system: SystemStructure) -> dict[str, Any]:
     return {
         "description": system.description,
         "record": system.record,
@@ -427,8 +429,10 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                 fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
                 if fs is not None:
                     step = _num(fs, "baseStepSize", where)
-            elif a.get("type") == "org.fuzzycosim.scenario":
-                sc = a.find(_q(FCS, "Scenario"))
+            elif a.get("type") in ("org.fuzzycosim.study", "org.fuzzycosim.scenario"):
+                sc = a.find(_q(FCS, "Study"))
+                if sc is None:
+                    sc = a.find(_q(FCS_OLD, "Scenario"))
                 if sc is not None:
                     algorithm = sc.get("algorithm", "gauss-seidel")
                     try:
@@ -437,7 +441,7 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                             raise ValueError("not an object")
                     except ValueError:
                         raise SystemStructureError(
-                            f"{where} line {sc.sourceline}: scenario annotation is not JSON"
+                            f"{where} line {sc.sourceline}: study annotation is not JSON"
                         ) from None
     # components
     components: dict[str, Component] = {}
@@ -554,7 +558,7 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         record = [str(r) for r in extras.get("record", ["*"])]
         record_decimation = int(extras.get("record_decimation", 1))
     except (TypeError, ValueError, AttributeError) as exc:
-        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.scenario annotation ({exc})") from None
+        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.study annotation ({exc})") from None
     system = SystemStructure(
         name=str(root.get("name") or sysel.get("name")),
         description=str(extras.get("description") or sysel.get("description") or ""),
