@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
+from fuzzycosim.orchestrator.fmu import load_image
 from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.structure import (
     MetricSpec,
@@ -513,9 +514,39 @@ def read_table(out_dir: Path) -> list[dict[str, Any]]:
     return pq.read_table(Path(out_dir) / "results.parquet").to_pylist()
 
 
-def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_names: list[str]) -> Path | None:
+def sweep_units(spec: SweepSpec, fmu_dir: Path) -> dict[str, str]:
+    """Units of the swept parameters (from the FMUs' model descriptions) and of the metrics
+    (from their definitions): the axis labels of the summary figure."""
+    units: dict[str, str] = {}
+    for name in spec.systems:
+        system = load_system(name)
+        for m in (*system.metrics, *spec.metrics):
+            units.setdefault(m.name, m.unit)
+        for p in spec.params:
+            inst, _, var = p.key.partition(".")
+            comp = system.components.get(inst)
+            if comp is None or p.key in units:
+                continue
+            try:
+                v = load_image(system.resolve_fmu(comp.fmu, fmu_dir)).variables.get(var)
+            except OrchestratorError:
+                continue
+            if v is not None and getattr(v, "unit", None):
+                units[p.key] = v.unit
+    return units
+
+
+def _axis(name: str, units: dict[str, str]) -> str:
+    unit = units.get(name, "")
+    return f"{name} [{unit}]" if unit and unit != "1" else name
+
+
+def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_names: list[str],
+               units: dict[str, str] | None = None) -> Path | None:
     """Summary figure: each metric against each swept parameter (one colour per system),
-    and the metric's distribution over seeds (or over all runs) per system."""
+    and the metric's distribution over seeds (or over all runs) per system; axes labelled
+    with units (``units``: name -> unit, see :func:`sweep_units`)."""
+    units = units or {}
     import matplotlib
 
     matplotlib.use("Agg")
@@ -554,8 +585,8 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
                 if pts:
                     x, y = zip(*pts, strict=True)
                     ax.plot(x, y, "o", ms=3, alpha=0.7, color=colours[k % len(colours)], label=s)
-            ax.set_xlabel(p.key, fontsize=8)
-            ax.set_ylabel(m, fontsize=8)
+            ax.set_xlabel(_axis(p.key, units), fontsize=8)
+            ax.set_ylabel(_axis(m, units), fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
             if i == 0 and j == 0 and len(systems) > 1:
@@ -568,7 +599,7 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
             ax.boxplot([d for _, d in present], showmeans=True)
             ax.set_xticks(range(1, len(present) + 1), [s for s, _ in present], rotation=20, fontsize=7,
                           ha="right")
-        ax.set_ylabel(m, fontsize=8)
+        ax.set_ylabel(_axis(m, units), fontsize=8)
         ax.set_title("distribution over seeds" if spec.seeds and not spec.params else "distribution over runs",
                      fontsize=8)
         ax.tick_params(labelsize=7)
@@ -756,7 +787,13 @@ def run_sweep(
     if ordered:
         write_table(ordered, spec, out_dir)
         metric_names = _metric_columns(ordered, spec)
-        plot = plot_sweep(ordered, spec, out_dir / "summary.png", list(spec.plot_metrics) or metric_names[:4])
+        try:
+            units = sweep_units(spec, build_dir / "fmus")
+        except OrchestratorError as exc:  # labels without units rather than no figure
+            logger.warning("sweep: units unavailable for the summary plot: %s", exc)
+            units = {}
+        plot = plot_sweep(ordered, spec, out_dir / "summary.png", list(spec.plot_metrics) or metric_names[:4],
+                          units)
         meta["summary_plot"] = plot.name if plot else None
         meta["summary"] = summarize(ordered, metric_names)
     meta_path.write_text(json.dumps(meta, indent=2, default=str) + "\n")

@@ -149,3 +149,13 @@ def test_list_is_one_line_per_system_and_each_is_in_the_readme(capsys: pytest.Ca
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     missing = [n for n in names if f"`{n}`" not in readme]
     assert not missing, f"systems not in the README: {missing}"
+
+
+def test_sweep_axes_carry_units(fmu_dir: Path) -> None:
+    """The sweep summary labels a swept parameter and a metric with their units."""
+    from fuzzycosim.sweep import SweepSpec, _axis, parse_range, sweep_units
+
+    spec = SweepSpec(systems=("pendulum-ffb",), params=(parse_range("plant.m=0.08:0.12:3"),))
+    units = sweep_units(spec, fmu_dir)
+    assert units["plant.m"] == "kg" and units["rms_position_error"] == "rad"
+    assert _axis("plant.m", units) == "plant.m [kg]" and _axis("min_g_hat", units) == "min_g_hat"
