@@ -29,7 +29,7 @@ from fuzzycosim.orchestrator.loader import available_systems, load_system
 from fuzzycosim.orchestrator.metrics import compute_metrics
 from fuzzycosim.orchestrator.observer import ProgressObserver, Recorder
 from fuzzycosim.orchestrator.plots import plot_run, read_results_csv
-from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number
+from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number, safe_name
 
 __all__ = ["AppError", "RunInterrupted", "RunResult", "Workspace", "design_overrides", "ensure_built",
            "ensure_design", "export_loop", "pack_systems", "run", "run_study", "run_system", "safe_name",
@@ -73,12 +73,6 @@ class Workspace:
     def runs(self) -> Path:
         """Run folders, one per system (``runs/<system>``) and ``runs/sweeps/``."""
         return self.root / "runs"
-
-
-def safe_name(name: str) -> str:
-    """A system name as a single folder name (no separators, no leading dots)."""
-    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).lstrip(".")
-    return cleaned or "system"
 
 
 @dataclass
@@ -416,7 +410,7 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
         if system.design:
             rec = ensure_design(system, build_dir)
             extra[rec["component"]] = dict(rec["parameters"])
-        path = build_dir / "systems" / f"{system.name}.ssp"
+        path = build_dir / "systems" / f"{safe_name(system.name)}.ssp"
         write_ssp(system, fmu_paths, path, extra)
         out.append(path)
     return out
@@ -425,7 +419,6 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
 def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] | None = None) -> Path:
     """Export a scenario as one co-simulation FMU (``fmus.common.system_loop``); return its path."""
     import importlib.util
-    import re
 
     from fuzzycosim.fmus.builder import FmuSource, build_fmu
     from fuzzycosim.orchestrator.fmu import load_image

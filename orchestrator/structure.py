@@ -22,6 +22,7 @@ import ast
 import difflib
 import math
 import operator
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +33,7 @@ import yaml
 from .errors import SystemStructureError
 
 __all__ = [
+    "safe_name",
     "load_yaml_system",
     "check_keys",
     "load_yaml",
@@ -191,6 +193,12 @@ class PlotSpec:
     panels: list[dict[str, Any]]
     compare_with: str | None = None
 
+    def __post_init__(self) -> None:
+        # a file name from a system file is written into the run folder: nothing path-like
+        f = str(self.file)
+        if not f or f in (".", "..") or "/" in f or "\\" in f or ":" in f or f.startswith("."):
+            raise SystemStructureError(f"plot file {f!r} must be a plain file name (it is written into the run folder)")
+
 
 @dataclass
 class SystemStructure:
@@ -261,6 +269,13 @@ class SystemStructure:
             "step_size": self.step_size,
             "algorithm": self.algorithm,
         }
+
+
+def safe_name(name: str) -> str:
+    """A system name as one plain file or folder name: no separators, no leading dot, so that
+    a name from an untrusted file never leads out of the folder it is joined to."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).lstrip(".")
+    return cleaned or "system"
 
 
 #: keys a system file may hold, per level (anything else is an error with a hint)

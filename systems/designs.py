@@ -20,6 +20,7 @@ import numpy as np
 from fuzzycosim.controllers import design_hinf_gain, estimate_mismatch_bound, sample_mismatch_jacobians
 from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
 from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
+from fuzzycosim.orchestrator.structure import safe_name
 
 __all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf"]
 
@@ -230,7 +231,8 @@ RECIPES: dict[str, Callable[[dict[str, Any], dict[str, float]], dict[str, Any]]]
 
 def design_path(system_name: str, build_dir: Path | None = None) -> Path:
     """Where the design of a system is stored."""
-    return (Path(build_dir) if build_dir is not None else Path.cwd() / "build") / "design" / f"{system_name}.json"
+    folder = Path(build_dir) if build_dir is not None else Path.cwd() / "build"
+    return folder / "design" / f"{safe_name(system_name)}.json"  # the name comes from a system file
 
 
 def _digest(spec: dict[str, Any], plant: dict[str, float]) -> str:

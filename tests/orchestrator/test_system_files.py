@@ -69,3 +69,37 @@ def test_car_systems_are_deltas_of_one_base() -> None:
     feed = {c.target: c.source for c in noekf.connections}
     assert feed["kinematic.q[1]"] == "sensors.dr_pose[1]"
     assert len(noekf.connections) == len(load_system("car-fuzzy-ekf").connections)
+
+
+@pytest.mark.parametrize("file", ["../evil.png", "/tmp/evil.png", "sub/x.png", ".hidden.png", "..", "C:x.png"])
+def test_plot_file_must_be_a_plain_file_name(tmp_path: Path, file: str) -> None:
+    path = tmp_path / "evil.yaml"
+    path.write_text(BASE + f"  - file: {file!r}\n    title: x\n    panels: []\n")
+    with pytest.raises(SystemStructureError, match="must be a plain file name"):
+        load_system(path)
+
+
+def test_a_hostile_system_name_stays_inside_its_folders(tmp_path: Path, fmu_dir: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """name: ../../escaped cannot lead the run folder, the design record or the packed .ssp
+    out of their folders."""
+    from fuzzycosim.app import pack_systems, run_study
+    from fuzzycosim.orchestrator.structure import safe_name
+
+    assert safe_name("../../x") == "_.._x" and "/" not in safe_name("/etc/passwd")
+    path = tmp_path / "hostile.yaml"
+    path.write_text(BASE.replace("name: pendulum-ffb", "name: ../../escaped"))
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    monkeypatch.chdir(ws)
+    build = fmu_dir.parent
+    result = run_study(path, stop=0.01, progress=False, build_dir=build)
+    assert result.out_dir.resolve().parent == (ws / "runs").resolve()
+    record = build / "design" / "_.._escaped.json"
+    (ssp,) = pack_systems(build, [str(path)])
+    try:
+        assert record.exists() and ssp.parent == build / "systems"
+    finally:
+        record.unlink(missing_ok=True)
+        ssp.unlink(missing_ok=True)
+    assert not (tmp_path.parent / "escaped").exists() and not (build.parent / "escaped.json").exists()
