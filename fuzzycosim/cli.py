@@ -12,6 +12,7 @@ import json
 import logging
 import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -91,9 +92,14 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    for what, v in (("--stop", args.stop), ("--step", args.step), ("--realtime", args.realtime)):
+    for what, v, hi in (("--stop", args.stop, 9e9), ("--step", args.step, 9e9), ("--realtime", args.realtime, 1e6),
+                        ("--init-tolerance", args.init_tolerance, 1.0)):
         if v is not None and not (v > 0 and math.isfinite(v)):
             raise ConfigurationError(f"{what} must be a finite number > 0, got {v!r}")
+        if v is not None and v > hi:  # e.g. --stop 1e300 s: integer-nanosecond time cannot hold it
+            raise ConfigurationError(f"{what} {v:g} is above the largest accepted value {hi:g}")
+    if args.realtime is not None and args.realtime < 1e-6:
+        raise ConfigurationError(f"--realtime {args.realtime:g} is below the smallest accepted factor 1e-06")
     info = run_system(
         args.system,
         out_dir=Path(args.out) if args.out else None,
@@ -198,6 +204,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         kw["plot_metrics"] = tuple(args.metric)
     if not kw.get("systems"):
         raise CliError("sweep: name at least one system (or give --spec with systems)")
+    if args.scheduler and not re.fullmatch(r"(tcp|tls|inproc|ucx|ws|wss)://[^\s/]+(:\d+)?/?", args.scheduler):
+        raise CliError(f"--scheduler {args.scheduler!r}: expected an address like tcp://HOST:PORT")
     spec = SweepSpec(**kw)
     out = Path(args.out) if args.out else args.ws.runs / "sweeps" / safe_name("-".join(
         load_system(s).name for s in spec.systems))

@@ -348,6 +348,9 @@ class FmuInstance:
         if v.type == "Integer":
             if not float(value).is_integer():
                 raise SystemStructureError(f"{where}: {self.name}.{name} must be an integer")
+            if not -(2**31) <= int(value) < 2**31:  # fmi2Integer is a 32-bit int: a larger value would wrap
+                raise SystemStructureError(f"{where}: {self.name}.{name} = {int(value)} is outside the FMI "
+                                           "Integer range [-2147483648, 2147483647]")
             self._call("fmi2SetInteger", self._fmu.setInteger, [v.valueReference], [int(value)])
         elif v.type == "Real":
             self._call("fmi2SetReal", self._fmu.setReal, [v.valueReference], [float(value)])

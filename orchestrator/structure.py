@@ -306,8 +306,44 @@ def check_keys(data: Mapping[str, Any], allowed: Iterable[str], where: str,
             raise error(f"{where}: unknown key {str(key)!r}{hint}")
 
 
+#: largest system or sweep file read, bytes
+MAX_YAML_BYTES = 4_000_000
+#: deepest nesting of mappings and lists accepted in a YAML file
+MAX_YAML_DEPTH = 50
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` without aliases (a small file cannot expand into gigabytes), without
+    duplicate keys (two components of one name would silently keep the last) and with a
+    bounded nesting depth."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.constructor.ConstructorError(None, None, "YAML aliases (*name) are not allowed",
+                                                    event.start_mark)
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.constructor.ConstructorError(None, None, f"nested deeper than {MAX_YAML_DEPTH} levels",
+                                                        self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, (str, int, float, bool)) and key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key) if isinstance(key, (str, int, float, bool)) else None
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_yaml(path: Path, where: str | None = None, error: type[Exception] = SystemStructureError) -> Any:
-    """Read a YAML file with the project's one loader (``yaml.safe_load``, no Python tags).
+    """Read a YAML file with the project's one loader (safe: no Python tags, no aliases, no
+    duplicate keys, bounded size and depth).
 
     Raises
     ------
@@ -316,13 +352,20 @@ def load_yaml(path: Path, where: str | None = None, error: type[Exception] = Sys
     """
     where = where or str(path)
     try:
+        size = Path(path).stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{where}: {size} bytes, more than a system file may hold ({MAX_YAML_BYTES})")
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise error(f"{where}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise error(f"{where}: not UTF-8 text") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader is a SafeLoader
     except yaml.YAMLError as exc:
         raise error(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
+    except RecursionError:
+        raise error(f"{where}: nested too deeply") from None
 
 
 def _merge(base: Any, over: Any) -> Any:
