@@ -125,7 +125,7 @@ def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
 
 def run_fmu_cases(fmu: Path) -> dict:
     """Run every case of one FMU in this process; return counts and failures."""
-    from fuzzycosim.orchestrator.errors import FMUError
+    from fuzzycosim.orchestrator.errors import FMUError, SystemStructureError
     from fuzzycosim.orchestrator.fmu import load_image
 
     img = load_image(fmu)
@@ -140,6 +140,9 @@ def run_fmu_cases(fmu: Path) -> dict:
             logged = " ".join(inst.log)
             ok = exc.status >= 2 and word in logged
             why = f"status {exc.status}, log {'names' if word in logged else 'does not name'} {word!r}"
+        except SystemStructureError as exc:  # refused by the master before the FMU sees it (FMI Integer range)
+            ok = word in str(exc)
+            why = f"refused by the master: {exc}"
         if ok:
             results["passed"] += 1
         else:
