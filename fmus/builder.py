@@ -545,15 +545,17 @@ def _documentation(src: FmuSource) -> bytes:
     ).encode()
 
 
-def _binaries(src: FmuSource, runtime: str) -> dict[str, bytes]:
-    """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime."""
+def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
+    """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime, and whether any
+    of them is pythonfmu's wrapper (whose entry-module conventions the archive must then follow)."""
     wrapper = Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries"
     prebuilt = {lib.parent.name: lib for lib in sorted(wrapper.rglob("*")) if lib.suffix in {".so", ".dll", ".dylib"}}
     out: dict[str, bytes] = {}
     if runtime == "pythonfmu":
         for plat, lib in prebuilt.items():
             out[f"binaries/{plat}/{src.name}{lib.suffix}"] = lib.read_bytes()
-        return out
+        return out, True
+    wrapper_used = False
     try:
         out[f"binaries/linux64/{src.name}.so"] = fcs_runtime.compile_binary(src.name, "linux64")
         if _win64_runtime_available():
@@ -561,9 +563,10 @@ def _binaries(src: FmuSource, runtime: str) -> dict[str, bytes]:
         elif "win64" in prebuilt:
             logger.warning("%s: no MinGW-w64 compiler; win64/%s.dll is pythonfmu's wrapper", src.name, src.name)
             out[f"binaries/win64/{src.name}.dll"] = prebuilt["win64"].read_bytes()
+            wrapper_used = True
     except fcs_runtime.RuntimeBuildError as exc:
         raise BuildError(f"{src.name}: {exc}") from None
-    return out
+    return out, wrapper_used
 
 
 def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim") -> BuildResult:
@@ -600,9 +603,9 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     pkg = f"fcs_{src.folder}_{digest[:8]}"
     entry_name = f"{pkg}_entry"
     xml = model_description_xml(src, digest, runtime)
-    binaries = _binaries(src, runtime)
+    binaries, wrapper_used = _binaries(src, runtime)
     entry = ENTRY_TEMPLATE.format(name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__)
-    if runtime == "pythonfmu" or not _win64_runtime_available():  # some binary is pythonfmu's wrapper
+    if wrapper_used:
         entry += PYTHONFMU_ENTRY.format(name=src.name, description=src.cls.fmu_description)
     reqs = requirements(src)
     tmp = target.with_suffix(f".fmu.{os.getpid()}.part")  # concurrent builders never share a file

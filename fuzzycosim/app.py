@@ -215,11 +215,12 @@ def run_study(
     record_decimation: int | None = None,
     metrics: list[MetricSpec] | None = None,
     build: bool = True,
+    workspace: str | Path | None = None,
 ) -> RunResult:
     """Build if needed, design if needed, run a system, write results; return them.
 
-    ``out_dir`` defaults to ``runs/<system>`` and ``build_dir`` to ``build/`` of the
-    current folder (:class:`Workspace`).
+    ``out_dir`` defaults to ``runs/<system>`` and ``build_dir`` to ``build/`` of ``workspace``
+    (default: the current folder, :class:`Workspace`).
     ``record_decimation`` replaces the system's (record every n-th base step);
     ``metrics`` are added to the system's declared metrics (same name: replaced).
     ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
@@ -232,7 +233,7 @@ def run_study(
         ``status: failed`` are kept in ``out_dir``.
     """
     system = load_system(name)
-    ws = Workspace.at()
+    ws = Workspace.at(workspace)
     build_dir = Path(build_dir) if build_dir is not None else ws.build
     fmu_dir = build_dir / "fmus"
     out_dir = Path(out_dir) if out_dir is not None else ws.runs / safe_name(system.name)
@@ -376,11 +377,9 @@ def run(
     RunResult
         Recorded signals (full precision, equal to ``results.csv``), units, metrics, status.
     """
-    ws = Workspace.at(workspace)
-    system_name = load_system(system).name
-    return run_study(system, out_dir=Path(out) if out is not None else ws.runs / safe_name(system_name),
+    return run_study(system, out_dir=Path(out) if out is not None else None, workspace=workspace,
                      stop=stop, step=step, algorithm=algorithm, sets=dict(set or {}), plot=plot,
-                     progress=progress, build_dir=ws.build, scenario=Path(scenario) if scenario else None)
+                     progress=progress, scenario=Path(scenario) if scenario else None)
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:

@@ -80,7 +80,9 @@ def _cmd_design(args: argparse.Namespace) -> int:
     if not system.design:
         raise CliError(f"system {system.name} declares no design")
     rec = ensure_design(system, Path(args.build_dir), force=args.force)
-    path = Path(args.build_dir) / "design" / f"{safe_name(system.name)}.json"
+    from fuzzycosim.systems.designs import design_path  # as ensure_design: the recipes load on use
+
+    path = design_path(system.name, Path(args.build_dir))
     gains = ", ".join(f"{k} = {v:.4g}" for k, v in list(rec["parameters"].items())[:4])
     more = len(rec["parameters"]) - 4
     print(f"{system.name}: {rec['component']} gains {gains}" + (f" (+{more} more)" if more > 0 else "")

@@ -675,9 +675,12 @@ class Execution:
             inst, _, var = ref.partition(".")
             comp = self._comps.get(inst)
             v = comp.inst.image.variables.get(var) if comp is not None else None
-            unit = (getattr(v, "unit", None) or getattr(v, "declaredType", None) and v.declaredType.unit
-                    or ("1" if v is not None and v.type == "Real" else "")) if v is not None else ""
-            out[ref] = {"unit": unit or "", "description": (v.description or "") if v is not None else ""}
+            if v is None:
+                out[ref] = {"unit": "", "description": ""}
+                continue
+            declared = getattr(v, "declaredType", None)
+            unit = v.unit or (declared.unit if declared is not None else None) or ("1" if v.type == "Real" else "")
+            out[ref] = {"unit": unit, "description": v.description or ""}
         return out
 
     def instances(self) -> Iterable[FmuInstance]:

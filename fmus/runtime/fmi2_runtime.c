@@ -45,14 +45,12 @@
 
 #ifdef _WIN32
 #include <windows.h>
-#define FCS_SEP ';'
 #else
 #include <dlfcn.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <semaphore.h>
 #include <unistd.h>
-#define FCS_SEP ':'
 #endif
 
 #include "fmi2Functions.h"
