@@ -11,8 +11,10 @@ design recipes (``fuzzycosim.systems``) meet it.
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
+import os
 import platform
 import re
 import time
@@ -23,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from fuzzycosim.orchestrator import scratch
 from fuzzycosim.orchestrator.errors import FMUError, OrchestratorError
 from fuzzycosim.orchestrator.execution import Execution
 from fuzzycosim.orchestrator.loader import available_systems, load_system
@@ -31,11 +34,25 @@ from fuzzycosim.orchestrator.observer import ProgressObserver, Recorder
 from fuzzycosim.orchestrator.plots import plot_run, read_results_csv
 from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number, safe_name
 
-__all__ = ["AppError", "RunInterrupted", "RunResult", "Workspace", "design_overrides", "ensure_built",
-           "ensure_design", "export_loop", "pack_systems", "run", "run_study", "run_system", "safe_name",
-           "versions"]
+from .runfolder import FolderInUseError, RunFolder
+
+__all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted", "RunResult", "Workspace",
+           "design_overrides", "ensure_built", "ensure_design", "export_loop", "pack_systems", "run",
+           "run_study", "run_system", "safe_name", "versions"]
 
 logger = logging.getLogger("fuzzycosim")
+
+#: runs of more base steps are refused unless asked for (``--max-steps``): 1e8 steps are
+#: about 3 h of simulated time at the paper's 1e-4 s and days of wall-clock time
+DEFAULT_MAX_STEPS = 100_000_000
+#: a results file beyond this size (bytes, estimated) is announced before the run
+LARGE_RESULTS_BYTES = 2_000_000_000
+
+
+def _os_error_text(exc: OSError, path: Path) -> str:
+    if exc.errno == errno.ENOSPC:
+        return f"disk full: cannot write {path}"
+    return f"cannot write {exc.filename or path}: {exc.strerror or exc}"
 
 class AppError(OrchestratorError):
     """A command cannot be carried out; the message is shown as is."""
@@ -216,6 +233,7 @@ def run_study(
     metrics: list[MetricSpec] | None = None,
     build: bool = True,
     workspace: str | Path | None = None,
+    max_steps: int | None = DEFAULT_MAX_STEPS,
 ) -> RunResult:
     """Build if needed, design if needed, run a system, write results; return them.
 
@@ -225,12 +243,17 @@ def run_study(
     ``metrics`` are added to the system's declared metrics (same name: replaced).
     ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
     builds once; a long-lived worker must not rebuild from modules it imported earlier).
+    ``max_steps`` refuses runs of more base steps (``None``: no limit). The output folder
+    is locked for the run (:class:`~fuzzycosim.runfolder.RunFolder`); its ``run.json``
+    says ``running`` from before the first step and is replaced at the end.
 
     Raises
     ------
     OrchestratorError
-        Any failure; the partial ``results.csv`` and a ``run.json`` with
-        ``status: failed`` are kept in ``out_dir``.
+        Any failure; once the run has started, the partial ``results.csv`` and a
+        ``run.json`` with ``status: failed`` are kept in ``out_dir``.
+    FolderInUseError
+        Another run writes into ``out_dir``.
     """
     system = load_system(name)
     ws = Workspace.at(workspace)
@@ -254,7 +277,28 @@ def run_study(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
         parameter_overrides=overrides, init_tolerance=init_tolerance,
     )
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if max_steps is not None and execution.n_steps > max_steps:
+        raise AppError(
+            f"system {system.name}: {execution.n_steps} base steps ({execution.stop_time:g} s at "
+            f"{execution.step_size:g} s) exceed the limit of {max_steps} (--max-steps to allow more)"
+        )
+    folder = RunFolder(out_dir)
+    try:
+        return _run_in_folder(system, execution, folder, design_record, metrics=metrics, plot=plot,
+                              progress=progress, scenario=scenario, realtime=realtime,
+                              record_decimation=record_decimation, stop=stop, step=step,
+                              algorithm=algorithm, build_dir=build_dir)
+    finally:
+        folder.release()
+
+
+def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFolder,
+                   design_record: dict[str, Any] | None, *, metrics: list[MetricSpec] | None,
+                   plot: bool, progress: bool, scenario: Path | None, realtime: float | None,
+                   record_decimation: int | None, stop: float | None, step: float | None,
+                   algorithm: str | None, build_dir: Path) -> RunResult:
+    out_dir = folder.path
+    folder.clear_previous()
     recorder = Recorder(system.record, record_decimation or system.record_decimation, out_dir / "results.csv")
     metric_specs = {m.name: m for m in system.metrics}
     metric_specs.update({m.name: m for m in metrics or []})
@@ -283,11 +327,21 @@ def run_study(
         "design": design_record,
         "scenario": scenario_info,
     }
+    rows = execution.n_steps // recorder.decimation + 1
+    csv_bytes = rows * 20 * (1 + len(system.record) * 4)
+    if csv_bytes > LARGE_RESULTS_BYTES:
+        logger.warning("%s: %d rows will be recorded (results.csv of the order of %.0f GB); "
+                       "record fewer signals or set a record decimation", system.name, rows, csv_bytes / 1e9)
+    folder.write_record({**info, "status": "running", "pid": os.getpid()})
     t0 = time.perf_counter()
     error: BaseException | None = None
     try:
         execution.run()
     except (OrchestratorError, KeyboardInterrupt) as exc:
+        error = exc
+    except OSError as exc:  # results.csv could not be written (disk full, file removed)
+        error = AppError(_os_error_text(exc, out_dir / "results.csv"))
+    except BaseException as exc:  # anything else: recorded as failed, then passed on
         error = exc
     wall = time.perf_counter() - t0
     info.update(execution.metadata())
@@ -306,16 +360,20 @@ def run_study(
         info["status"] = "ok"
         info["metrics"] = compute_metrics(list(metric_specs.values()), recorder.as_dict())
     else:
-        info["status"] = "interrupted" if isinstance(error, KeyboardInterrupt) else "failed"
+        interrupted = isinstance(error, KeyboardInterrupt)
+        info["status"] = "interrupted" if interrupted else "failed"
         info["error"] = str(error) or type(error).__name__
+        if interrupted:
+            info["error"] = "terminated (SIGTERM)" if scratch.terminated() else "interrupted (Ctrl-C)"
         if isinstance(error, FMUError):
             info["fmu_log"] = error.log[-20:]
         info["metrics"] = {}
-    (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
+    folder.write_record(info)
     if error is not None:
         if isinstance(error, KeyboardInterrupt):
+            what = "terminated" if scratch.terminated() else "interrupted"
             raise RunInterrupted(
-                f"interrupted at t = {execution.time:g} s; partial results in {out_dir}"
+                f"{what} at t = {execution.time:g} s; partial results in {out_dir}"
             ) from None
         raise error
     if plot:
@@ -333,7 +391,7 @@ def run_study(
                 compare[other] = read_results_csv(other_dir / "results.csv")
         info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
                                                    system.name, compare)]
-        (out_dir / "run.json").write_text(json.dumps(info, indent=2, default=str) + "\n")
+        folder.write_record(info)
     data = recorder.as_dict()
     return RunResult(system.name, data.pop("time"), data, {n: units[n]["unit"] for n in recorder.names},
                      info["metrics"], info["status"], info, out_dir)

@@ -8,6 +8,7 @@ one-line message on stderr and a non-zero exit status, never a traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import logging
 import math
@@ -19,6 +20,7 @@ from typing import Any
 
 from fuzzycosim import __version__
 from fuzzycosim.app import (
+    DEFAULT_MAX_STEPS,
     AppError,
     RunInterrupted,
     Workspace,
@@ -31,6 +33,7 @@ from fuzzycosim.app import (
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
 from fuzzycosim.orchestrator.loader import available_systems, load_system
+from fuzzycosim.orchestrator.scratch import install_signal_cleanup, terminated
 from fuzzycosim.orchestrator.structure import evaluate_number
 
 __all__ = ["CliError", "console_main", "main"]
@@ -93,6 +96,16 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _max_steps(text: str) -> int:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value >= 0 and value == int(value)):
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}")
+    return int(value)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     for what, v, hi in (("--stop", args.stop, 9e9), ("--step", args.step, 9e9), ("--realtime", args.realtime, 1e6),
                         ("--init-tolerance", args.init_tolerance, 1.0)):
@@ -115,6 +128,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario=Path(args.scenario) if args.scenario else None,
         realtime=args.realtime,
         init_tolerance=args.init_tolerance,
+        max_steps=args.max_steps or None,
+        workspace=args.ws.root,
     )
     out = Path(args.out) if args.out else args.ws.runs / safe_name(info["system"])
     print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
@@ -254,6 +269,8 @@ def _parser() -> argparse.ArgumentParser:
                                        "  fuzzycosim sweep pendulum-ffb --param plant.m=-15%:15%:5\n"
                                        "run 'fuzzycosim COMMAND --help' for a command's options")
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    p.add_argument("--debug", action="store_true",
+                   help="show the Python traceback of an error (and log at DEBUG level)")
     p.add_argument("--version", action="version", version=f"fuzzycosim {__version__}")
     p.add_argument("--workspace", metavar="DIR", default=None,
                    help="folder of build/ and runs/ (default: the current folder)")
@@ -299,6 +316,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="pace the run at FACTOR x real time (1 = wall clock)")
     r.add_argument("--init-tolerance", type=float, metavar="TOL",
                    help="solve algebraic loops at initialization by fixed-point iteration")
+    r.add_argument("--max-steps", type=_max_steps, default=DEFAULT_MAX_STEPS, metavar="N",
+                   help=f"refuse runs of more than N base steps (default {DEFAULT_MAX_STEPS:.0e}; 0: no limit)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--build-dir", default=None, help=build_dir_help)
     r.set_defaults(func=_cmd_run)
@@ -361,29 +380,57 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``fuzzycosim`` command."""
+    """Entry point of the ``fuzzycosim`` command.
+
+    Every failure is one line ``fuzzycosim: error: <what>`` and exit status 2 (input or
+    environment), with ``--debug`` the traceback as well; Ctrl-C is ``interrupted`` with
+    status 130 and ``SIGTERM`` status 143 (temporary folders are removed at exit either way,
+    :mod:`fuzzycosim.orchestrator.scratch`).
+    """
     args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    args.ws = Workspace.at(args.workspace)
-    if getattr(args, "build_dir", "absent") is None:
-        args.build_dir = str(args.ws.build)
+    level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    install_signal_cleanup()
     try:
+        args.ws = Workspace.at(args.workspace)
+        if getattr(args, "build_dir", "absent") is None:
+            args.build_dir = str(args.ws.build)
         return int(args.func(args))
-    except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:
-        print(f"fuzzycosim: error: {exc}", file=sys.stderr)
-        return 2
     except RunInterrupted as exc:
         print(f"fuzzycosim: {exc}", file=sys.stderr)
-        return 130
+        return 143 if terminated() else 130
+    except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:
+        return _fail(args, exc, str(exc))
     except KeyboardInterrupt:
-        print("fuzzycosim: interrupted", file=sys.stderr)
-        return 130
+        print("fuzzycosim: terminated" if terminated() else "fuzzycosim: interrupted", file=sys.stderr)
+        return 143 if terminated() else 130
     except BrokenPipeError:  # output piped into a reader that closed (| head)
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        what = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+        return _fail(args, exc, f"cannot access{where}: {what}")
+    except MemoryError as exc:
+        return _fail(args, exc, "out of memory (the input asks for more than this machine has)")
+    except RecursionError as exc:
+        return _fail(args, exc, "input nested too deeply")
+    except Exception as exc:  # noqa: BLE001 - the promised one line, whatever escaped
+        first = (str(exc).splitlines() or [""])[0]
+        return _fail(args, exc, f"internal error: {type(exc).__name__}: {first} "
+                                "(please report it; --debug shows the traceback)")
+
+
+def _fail(args: argparse.Namespace, exc: BaseException, text: str) -> int:
+    """Print the one-line error (and with ``--debug`` the traceback); exit status 2."""
+    if getattr(args, "debug", False):
+        import traceback
+
+        traceback.print_exception(exc, file=sys.stderr)
+    print(f"fuzzycosim: error: {text or type(exc).__name__}", file=sys.stderr)
+    return 2
 
 
 def console_main() -> None:

@@ -23,7 +23,9 @@ Jacobi: every component reads the outputs as they were at ``t``.
 
 from __future__ import annotations
 
+import heapq
 import logging
+import math
 import time as _time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -40,6 +42,8 @@ __all__ = ["Execution", "Observer", "RunResult", "SystemState", "NS", "to_ns", "
 
 logger = logging.getLogger(__name__)
 
+#: largest per-step schedule table kept (steps of the period x components)
+_MAX_SCHEDULE_ENTRIES = 1_000_000
 NS = 1_000_000_000
 
 
@@ -172,25 +176,30 @@ def schedule_order(
         for dst, _, _ in outs:
             indeg[dst] += 1
     declared = list(system.components)
+    rank = {n: (feed[n], not has_inputs[n], i) for i, n in enumerate(declared)}
     order: list[str] = []
-    ready = [n for n in declared if indeg[n] == 0]
+    placed: set[str] = set()
+    ready = [rank[n] + (n,) for n in declared if indeg[n] == 0]
+    heapq.heapify(ready)
+    pending = iter(declared)  # for breaking loops: the first declared component not placed
     while len(order) < len(declared):
         if not ready:
-            remaining = [n for n in declared if n not in order]
+            first = next(n for n in pending if n not in placed)
             if not break_loops:
+                remaining = [n for n in declared if n not in placed]
                 raise AlgebraicLoopError(_find_cycle(edges, remaining))
-            ready = [remaining[0]]
+            heapq.heappush(ready, rank[first] + (first,))
             logger.warning("algebraic loop broken at %s: its inputs from the loop read the "
-                           "previous step", remaining[0])
-        ready.sort(key=lambda n: (feed[n], not has_inputs[n], declared.index(n)))
-        n = ready.pop(0)
-        if n in order:
+                           "previous step", first)
+        n = heapq.heappop(ready)[-1]
+        if n in placed:
             continue
         order.append(n)
+        placed.add(n)
         for dst, _, _ in edges[n]:
             indeg[dst] -= 1
-            if indeg[dst] == 0 and dst not in order:
-                ready.append(dst)
+            if indeg[dst] == 0 and dst not in placed:
+                heapq.heappush(ready, rank[dst] + (dst,))
     return order, feed
 
 
@@ -356,8 +365,15 @@ class Execution:
             inst = FmuInstance(name, images[name])
             self._comps[name] = _Comp(name, inst, comp.decimation, feedthrough=feed[name])
         sources = {x.source for x in sys_.connections}
+        outs_of: dict[str, list[str]] = {name: [] for name in self._comps}
+        for s in slot_names:
+            inst_name, _, var = s.partition(".")
+            outs_of[inst_name].append(var)
+        links_of: dict[str, list[Any]] = {name: [] for name in self._comps}
+        for x in sys_.connections:
+            links_of[x.target_instance].append(x)
         for name, c in self._comps.items():
-            outs = [s.partition(".")[2] for s in slot_names if s.partition(".")[0] == name]
+            outs = outs_of[name]
             hot = [o for o in outs if f"{name}.{o}" in sources]
             cold = [o for o in outs if f"{name}.{o}" not in sources]
             c.outputs = c.inst.make_real_port(hot, f"component {name}")
@@ -365,7 +381,7 @@ class Execution:
             c.cold = c.inst.make_real_port(cold, f"component {name}")
             c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
             c.has_cold = bool(cold)
-            links = [x for x in sys_.connections if x.target_instance == name]
+            links = links_of[name]
             c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
             c.factors = np.array([x.factor for x in links])
@@ -414,9 +430,14 @@ class Execution:
         for name in init_order:
             self._read_outputs(self._comps[name])
         self.sync()
-        period = int(np.lcm.reduce([c.decimation for c in self._comps.values()]))
-        self._schedule = [[self._comps[name] for name in self.order if k % self._comps[name].decimation == 0]
-                          for k in range(period)]
+        period = math.lcm(*(c.decimation for c in self._comps.values()))
+        ordered = [self._comps[name] for name in self.order]
+        # one list of due components per step of the period, unless that table would be
+        # large (decimations whose least common multiple is huge): then computed per step
+        self._schedule: list[list[_Comp]] | None = None
+        if period * len(ordered) <= _MAX_SCHEDULE_ENTRIES:
+            self._schedule = [[c for c in ordered if k % c.decimation == 0] for k in range(period)]
+        self._ordered = ordered
         for c in self._comps.values():
             c.handle = c.inst.handle
             c.do_step_fn = c.inst.do_step_fn
@@ -570,7 +591,10 @@ class Execution:
             m.before_step(self)
         n = self.step_index
         t = self.t_ns / NS
-        due = self._schedule[n % len(self._schedule)]
+        if self._schedule is not None:
+            due = self._schedule[n % len(self._schedule)]
+        else:
+            due = [c for c in self._ordered if n % c.decimation == 0]
         if self.algorithm == "jacobi":
             snapshot = self._values.copy()
             for c in due:

@@ -9,13 +9,10 @@ per FMU in :mod:`orchestrator.quirks`.
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import hashlib
 import itertools
 import logging
-import shutil
-import tempfile
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,11 +30,13 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import quirks as runtime_quirks
+from . import scratch
+from .archive import safe_extract
 from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
+from .structure import safe_name
 
-__all__ = ["FmuInstance", "FmuImage", "load_image", "remove_images"]
+__all__ = ["FmuInstance", "FmuImage", "load_image"]
 
 logger = logging.getLogger(__name__)
 
@@ -79,16 +78,6 @@ _IMAGES: dict[tuple[str, str], FmuImage] = {}
 _LIVE: weakref.WeakValueDictionary[str, FmuInstance] = weakref.WeakValueDictionary()
 
 
-@atexit.register
-def remove_images() -> None:
-    """Remove every extracted FMU folder (at exit)."""
-    for img in _IMAGES.values():
-        shutil.rmtree(img.unzip_dir, ignore_errors=True)
-
-
-runtime_quirks.at_forced_exit(remove_images)
-
-
 def load_image(path: Path) -> FmuImage:
     """Read and extract an FMU, once per process and FMU content.
 
@@ -104,7 +93,7 @@ def load_image(path: Path) -> FmuImage:
     if not path.exists():
         raise SystemStructureError(f"FMU {path} does not exist (run 'fuzzycosim build')")
     key = (str(path.resolve()), hashlib.sha256(path.read_bytes()).hexdigest())
-    if key in _IMAGES:
+    if key in _IMAGES and _IMAGES[key].unzip_dir.is_dir():
         return _IMAGES[key]
     try:
         md = read_model_description(str(path))
@@ -112,9 +101,12 @@ def load_image(path: Path) -> FmuImage:
         raise SystemStructureError(f"{path}: cannot read the model description ({exc})") from None
     if md.fmiVersion != "2.0" or md.coSimulation is None:
         raise SystemStructureError(f"{path}: not an FMI 2.0 co-simulation FMU")
-    from .ssp import safe_extract
-
-    unzip = safe_extract(path, Path(tempfile.mkdtemp(prefix=f"fcs_{md.modelName}_")))
+    work = scratch.make_dir(f"fcs_{safe_name(md.modelName)}_")
+    try:
+        unzip = safe_extract(path, work)
+    except BaseException:
+        scratch.remove_dir(work)
+        raise
     img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables}, quirks_for(md))
     _IMAGES[key] = img
     return img

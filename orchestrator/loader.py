@@ -7,11 +7,9 @@ API): relative ``fmu:`` paths of a file resolve from that file's folder
 
 from __future__ import annotations
 
-import atexit
-import shutil
-import tempfile
 from pathlib import Path
 
+from . import scratch
 from .errors import SystemStructureError
 from .ssp import read_ssd, read_ssp
 from .structure import SystemStructure, load_yaml_system
@@ -43,9 +41,12 @@ def load_system(name_or_path: str | Path) -> SystemStructure:
             raise SystemStructureError(f"system file {p} does not exist")
         if p.suffix == ".ssd":
             return read_ssd(p)
-        work = Path(tempfile.mkdtemp(prefix="fcs_ssp_"))
-        atexit.register(shutil.rmtree, work, ignore_errors=True)
-        return read_ssp(p, work)
+        work = scratch.make_dir("fcs_ssp_")
+        try:
+            return read_ssp(p, work)
+        except BaseException:
+            scratch.remove_dir(work)
+            raise
     if p.suffix in (".yaml", ".yml"):
         path = p
     else:

@@ -49,6 +49,13 @@ def select_variables(names: list[str], patterns: list[str]) -> list[str]:
 class Recorder:
     """Record selected outputs every ``decimation`` base steps.
 
+    Memory does not grow with the run length beyond what is recorded: rows are kept in
+    blocks of :attr:`block_rows`, and once the kept rows exceed ``spill_bytes`` they move
+    to a temporary file that :attr:`data` maps (so a 1e7-step run keeps its resident
+    memory flat). Rows streamed to ``results.csv`` are written whole: a row that cannot
+    be written completely (disk full) is cut back, so the file always ends with a
+    complete row.
+
     Parameters
     ----------
     patterns : list of str
@@ -58,8 +65,12 @@ class Recorder:
     csv_path : Path, optional
         Stream rows to this CSV file (column ``time``, then one column per variable).
     keep : bool
-        Keep the rows in memory (needed for metrics and plots).
+        Keep the rows (needed for metrics and plots).
+    spill_bytes : int
+        Kept rows above this size (bytes) go to a temporary file (default 64 MiB).
     """
+
+    block_rows = 4096
 
     def __init__(
         self,
@@ -67,7 +78,7 @@ class Recorder:
         decimation: int = 1,
         csv_path: Path | None = None,
         keep: bool = True,
-        flush_every: int = 2000,
+        spill_bytes: int = 64 << 20,
     ) -> None:
         if decimation < 1:
             raise SystemStructureError(f"record decimation must be >= 1, got {decimation}")
@@ -75,48 +86,107 @@ class Recorder:
         self.decimation = decimation
         self.csv_path = csv_path
         self.keep = keep
-        self.flush_every = flush_every
+        self.spill_bytes = spill_bytes
         self.names: list[str] = []
         self._idx = np.zeros(0, dtype=int)
-        self._rows: np.ndarray | None = None
+        self._blocks: list[np.ndarray] = []
+        self._fill = 0  # rows used in the last block
         self._n = 0
+        self._spill: Path | None = None
+        self._spill_fh = None
+        self._spilled_rows = 0
+        self._view: np.ndarray | None = None
         self._fh = None
-        self._pending = 0
+        self._csv_size = 0
+        self._width = 1
 
     def start(self, execution: Execution) -> None:
         self.names = select_variables(execution.output_names(), self.patterns)
         self._idx = np.array([execution.slot(n) for n in self.names], dtype=int)
-        capacity = execution.n_steps // self.decimation + 2
-        if self.keep:
-            self._rows = np.full((capacity, 1 + len(self.names)), np.nan)
+        self._width = 1 + len(self.names)
         if self.csv_path is not None:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-            # line-buffered: every row reaches the file when it is taken, so even a crash of
-            # the process loses nothing already stepped
-            self._fh = open(self.csv_path, "w", encoding="utf-8", newline="\n", buffering=1)  # noqa: SIM115
-            self._fh.write(",".join(["time", *self.names]) + "\n")
+            self._fh = open(self.csv_path, "wb", buffering=0)  # noqa: SIM115 - closed in finish()
+            self._csv_size = 0
+            self._write_line(",".join(["time", *self.names]) + "\n")
+
+    def _write_line(self, line: str) -> None:
+        """Write one whole CSV line straight to the file (unbuffered: a row on disk is
+        never lost with the process); on failure cut the file back to the end of the
+        previous line, so that it never ends mid-number, and re-raise."""
+        fh = self._fh
+        assert fh is not None
+        raw = line.encode("utf-8")
+        data = memoryview(raw)
+        start = self._csv_size
+        try:
+            while data:
+                n = fh.write(data)
+                data = data[n:]
+        except OSError:
+            self._fh = None
+            try:
+                fh.truncate(start)
+            except OSError:
+                pass
+            fh.close()
+            raise
+        self._csv_size = start + len(raw)
 
     def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:
         if step_index % self.decimation:
             return
         t = t_ns / 1e9
         vals = execution.values[self._idx]
-        if self._rows is not None:
-            self._rows[self._n, 0] = t
-            self._rows[self._n, 1:] = vals
+        if self.keep:
+            if not self._blocks or self._fill == self.block_rows:
+                self._new_block()
+            row = self._blocks[-1][self._fill]
+            row[0] = t
+            row[1:] = vals
+            self._fill += 1
+            self._view = None
         self._n += 1
         if self._fh is not None:
-            self._fh.write(repr(t) + "," + ",".join(repr(float(v)) for v in vals) + "\n")
-            self._pending += 1
-            if self._pending >= self.flush_every:
-                self._fh.flush()
-                self._pending = 0
+            self._write_line(repr(t) + "," + ",".join(repr(float(v)) for v in vals) + "\n")
+
+    def _new_block(self) -> None:
+        kept = sum(b.nbytes for b in self._blocks)
+        if self._blocks and kept >= self.spill_bytes:
+            self._spill_blocks()
+        self._blocks.append(np.empty((self.block_rows, self._width)))
+        self._fill = 0
+
+    def _spill_blocks(self) -> None:
+        """Move the full blocks to the spill file (made on first use)."""
+        from . import scratch
+
+        if self._spill_fh is None:
+            self._spill = scratch.make_dir("fcs_rec_") / "rows.f64"
+            self._spill_fh = open(self._spill, "wb")  # noqa: SIM115 - closed in _materialize
+        for b in self._blocks:
+            b.tofile(self._spill_fh)
+            self._spilled_rows += len(b)
+        self._blocks = []
 
     def finish(self, execution: Execution, error: BaseException | None) -> None:
         if self._fh is not None:
-            self._fh.flush()
-            self._fh.close()
+            fh = self._fh
             self._fh = None
+            try:
+                fh.close()
+            except OSError:
+                pass
+
+    @property
+    def n_rows(self) -> int:
+        """Rows recorded so far."""
+        return self._n
+
+    @property
+    def spilled(self) -> bool:
+        """True if the kept rows moved to a temporary file."""
+        return self._spill is not None
 
     @property
     def time(self) -> np.ndarray:
@@ -126,9 +196,32 @@ class Recorder:
     @property
     def data(self) -> np.ndarray:
         """Recorded rows, shape (n, 1 + n_variables): time then the variables."""
-        if self._rows is None:
+        if not self.keep:
             raise SystemStructureError("the recorder did not keep data in memory")
-        return self._rows[: self._n]
+        if self._view is None:
+            self._view = self._materialize()
+        return self._view
+
+    def _materialize(self) -> np.ndarray:
+        if not self._blocks and self._spill is None:
+            return np.empty((0, self._width))
+        if self._spill is None:
+            if len(self._blocks) == 1:
+                return self._blocks[0][: self._fill]
+            return np.concatenate([*self._blocks[:-1], self._blocks[-1][: self._fill]])
+        # spilled: everything into the file, mapped read-only
+        tail = self._blocks[-1][: self._fill] if self._blocks else None
+        full = self._blocks[:-1] if self._blocks else []
+        for b in full:
+            b.tofile(self._spill_fh)
+            self._spilled_rows += len(b)
+        if tail is not None and len(tail):
+            tail.tofile(self._spill_fh)
+            self._spilled_rows += len(tail)
+        self._spill_fh.flush()
+        self._blocks = []
+        self._fill = 0
+        return np.memmap(self._spill, dtype=np.float64, mode="r", shape=(self._spilled_rows, self._width))
 
     def series(self, name: str) -> np.ndarray:
         """One recorded variable, shape (n,)."""

@@ -22,11 +22,12 @@ import json
 import math
 import zipfile
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any
 
 from lxml import etree
 
+from .archive import safe_extract
 from .errors import SystemStructureError
 from .structure import Component, Connection, MetricSpec, PlotSpec, SystemStructure
 
@@ -265,40 +266,6 @@ def write_ssp(
 
 
 # ---------------------------------------------------------------------- reading
-def safe_extract(archive: Path, target: Path) -> Path:
-    """Extract a zip archive, refusing entries that would land outside ``target``.
-
-    Raises
-    ------
-    SystemStructureError
-        For absolute paths, ``..`` components, drive letters or symbolic links.
-    """
-    target = target.resolve()
-    try:
-        zf = zipfile.ZipFile(archive)
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise SystemStructureError(f"{archive}: not a zip archive ({exc})") from None
-    with zf:
-        for info in zf.infolist():
-            name = info.filename
-            p = PurePosixPath(name.replace("\\", "/"))
-            mode = info.external_attr >> 16
-            if (
-                p.is_absolute()
-                or ".." in p.parts
-                or (p.parts and ":" in p.parts[0])
-                or (mode & 0o170000) == 0o120000
-            ):
-                raise SystemStructureError(
-                    f"{archive}: refusing archive entry {name!r} (it would land outside the target folder)"
-                )
-            dest = (target / p).resolve()
-            if target not in dest.parents and dest != target:
-                raise SystemStructureError(f"{archive}: refusing archive entry {name!r}")
-        zf.extractall(target)
-    return target
-
-
 _SUPPORTED_SYSTEM_CHILDREN = {"Elements", "Connections", "Connectors", "Annotations"}
 _SUPPORTED_ROOT_CHILDREN = {"System", "Units", "DefaultExperiment", "Annotations", "Enumerations"}
 
@@ -388,7 +355,22 @@ def _units(root: etree._Element, where: str) -> dict[str, tuple[dict[str, int], 
     return out
 
 
-def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None) -> SystemStructure:
+def _source_path(base: Path, source: str, confine: Path | None, where: str) -> Path:
+    """The file a ``source`` attribute names, resolved from ``base``; inside ``confine``
+    (the extracted archive) when given, else an error naming the value."""
+    p = Path(source)
+    resolved = p if p.is_absolute() else (base / p).resolve()
+    if confine is not None:
+        root = confine.resolve()
+        if p.is_absolute() or (resolved != root and root not in resolved.parents):
+            raise SystemStructureError(
+                f"{where}: source {source!r} lies outside the archive (sources must be relative paths inside it)"
+            )
+    return resolved
+
+
+def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None,
+             confine: Path | None = None) -> SystemStructure:
     """Read a ``SystemStructure.ssd`` (written by this project or another tool).
 
     Parameters
@@ -397,6 +379,9 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         The ``.ssd`` file (component sources and ``.ssv`` files resolve relative to it).
     base_dir : Path, optional
         Folder to resolve relative paths against (default: the file's folder).
+    confine : Path, optional
+        Component and parameter sources must lie inside this folder (an extracted
+        ``.ssp``): absolute paths and ``..`` leading out of it are errors.
 
     Raises
     ------
@@ -459,9 +444,7 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                 f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported"
             )
         source = str(el.get("source"))
-        src_path = Path(source)
-        if not src_path.is_absolute():
-            src_path = (base / source).resolve()
+        src_path = _source_path(base, source, confine, f"{where} line {el.sourceline}: component {name}")
         params: dict[str, float] = {}
         decimation = 1
         conn_map: dict[str, tuple[str, str, str | None]] = {}
@@ -484,8 +467,9 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                     if pb.find(_q(SSD, "ParameterMapping")) is not None:
                         raise _unsupported(pb.find(_q(SSD, "ParameterMapping")), where)
                     if pb.get("source"):
-                        params.update(_read_ssv((base / pb.get("source")).resolve(),
-                                                f"{where} line {pb.sourceline}"))
+                        ssv = _source_path(base, str(pb.get("source")), confine,
+                                           f"{where} line {pb.sourceline}: parameter binding")
+                        params.update(_read_ssv(ssv, f"{where} line {pb.sourceline}"))
                     else:
                         pv = pb.find(_q(SSD, "ParameterValues"))
                         if pv is None:
@@ -602,6 +586,6 @@ def read_ssp(path: Path, workdir: Path) -> SystemStructure:
     ssd = target / "SystemStructure.ssd"
     if not ssd.exists():
         raise SystemStructureError(f"{path}: no SystemStructure.ssd in the archive")
-    system = read_ssd(ssd)
+    system = read_ssd(ssd, confine=target)
     system.source = path
     return system

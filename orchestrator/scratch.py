@@ -1,0 +1,87 @@
+"""Temporary folders of a process: created in one place, removed on every exit path.
+
+Extracted ``.ssp`` archives, extracted FMUs and spilled recordings live in folders made
+by :func:`make_dir`. They are removed by :func:`remove_dir` when their owner is done,
+and whatever is left is removed at interpreter exit (``atexit``), at a forced exit
+(:func:`orchestrator.quirks.exit_process`, which skips ``atexit``) and on ``SIGTERM``
+once :func:`install_signal_cleanup` has been called (the command line does): the run
+then ends as on Ctrl-C, with its record written.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import shutil
+import signal
+import tempfile
+import threading
+from pathlib import Path
+from types import FrameType
+
+from . import quirks
+
+__all__ = ["cleanup", "install_signal_cleanup", "live_dirs", "make_dir", "remove_dir", "terminated"]
+
+logger = logging.getLogger(__name__)
+
+_DIRS: list[Path] = []
+_LOCK = threading.Lock()
+
+
+def make_dir(prefix: str) -> Path:
+    """A new temporary folder ``<tmp>/<prefix>XXXX``, removed at the latest when the process exits."""
+    path = Path(tempfile.mkdtemp(prefix=prefix))
+    with _LOCK:
+        _DIRS.append(path)
+    return path
+
+
+def remove_dir(path: Path) -> None:
+    """Remove a folder made by :func:`make_dir` (now, not at exit)."""
+    with _LOCK:
+        if path in _DIRS:
+            _DIRS.remove(path)
+    shutil.rmtree(path, ignore_errors=True)
+
+
+def live_dirs() -> list[Path]:
+    """The temporary folders not removed yet."""
+    with _LOCK:
+        return list(_DIRS)
+
+
+def cleanup() -> None:
+    """Remove every temporary folder of the process."""
+    with _LOCK:
+        dirs = list(_DIRS)
+        _DIRS.clear()
+    for d in dirs:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+atexit.register(cleanup)
+quirks.at_forced_exit(cleanup)
+
+
+_TERMINATED: list[bool] = [False]
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:  # noqa: ARG001
+    _TERMINATED[0] = True
+    # unwind as Ctrl-C does: the FMU runtime hands a KeyboardInterrupt raised inside an
+    # FMU's Python code back to the host, any other exception would become an FMU error
+    raise KeyboardInterrupt("terminated (SIGTERM)")
+
+
+def terminated() -> bool:
+    """True once the process received ``SIGTERM`` (with :func:`install_signal_cleanup`)."""
+    return _TERMINATED[0]
+
+
+def install_signal_cleanup() -> None:
+    """Turn ``SIGTERM`` into a ``KeyboardInterrupt`` in the main thread (and mark the
+    process :func:`terminated`), so that ``finally`` blocks, the run's record and
+    ``atexit`` run (the default action ends the process without any of them)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
