@@ -3,8 +3,11 @@ parameters, zero and negative steps, and calls out of order.
 
 Each case must end in a non-OK FMI status and a log message naming the cause; the host
 process must neither crash nor hang (each FMU's cases run in a child process with a
-timeout). Run ``python -m benchmarks.hostile [FMU_DIR]``; it prints one line per FMU and
-``N cases, N passed``; the exit status is 0 only if all passed.
+timeout). Then the file and command-line corpus of :mod:`benchmarks.hostile_files` (hostile
+system files, archives, options and signals), one line per case with its time and peak
+memory. Run ``python -m benchmarks.hostile [--fmus|--files] [FMU_DIR]``; it prints
+``N cases, N passed`` (FMUs) and ``N file and command-line cases, N held``; the exit
+status is 0 only if all held.
 """
 
 from __future__ import annotations
@@ -21,6 +24,10 @@ __all__ = ["cases_for", "main", "run_fmu_cases"]
 ROOT = Path(__file__).resolve().parent.parent
 
 Case = tuple[str, Callable[..., None], str]  # (name, action(inst), word the log must contain)
+
+
+class _Held(Exception):  # noqa: N818 - an outcome
+    """Raised by a case whose calls must all succeed, once they did."""
 
 
 def _fresh(img, tag: str):  # noqa: ANN001, ANN202
@@ -111,7 +118,21 @@ def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
         inst._call("fmi2Terminate", inst._fmu.terminate)
         inst.do_step(0.0, 1e-3)
 
+    def state_before_init(inst) -> None:  # noqa: ANN001
+        """Allowed by FMI 2.0 (state 'instantiated'): must succeed, restore and re-initialize."""
+        state = inst.get_state()
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+        inst.do_step(0.0, 1e-3)
+        inst.set_state(state)
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
+        inst.do_step(0.0, 1e-3)
+        inst.free_state(state)
+        raise _Held("fmi2GetFMUstate before initialization")
+
     cases += [
+        ("fmi2GetFMUstate before initialization, restored, initialized again", state_before_init, "held"),
         ("fmi2DoStep before initialization", step_before_init, "before initialization"),
         ("fmi2ExitInitializationMode without enter", exit_without_enter, "without fmi2Enter"),
         ("fmi2EnterInitializationMode twice", enter_twice, "out of order"),
@@ -140,6 +161,8 @@ def run_fmu_cases(fmu: Path) -> dict:
             logged = " ".join(inst.log)
             ok = exc.status >= 2 and word in logged
             why = f"status {exc.status}, log {'names' if word in logged else 'does not name'} {word!r}"
+        except _Held:  # a case whose calls are allowed: it held if it got here
+            ok, why = True, "held"
         except SystemStructureError as exc:  # refused by the master before the FMU sees it (FMI Integer range)
             ok = word in str(exc)
             why = f"refused by the master: {exc}"
@@ -161,7 +184,38 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(run_fmu_cases(Path(args[1]))))
         sys.stdout.flush()
         return 0
+    part = "all"
+    if args and args[0] in ("--fmus", "--files"):
+        part, args = args[0][2:], args[1:]
     fmu_dir = Path(args[0]) if args else ROOT / "build" / "fmus"
+    ok = True
+    if part in ("all", "fmus"):
+        ok = _fmu_part(fmu_dir) and ok
+    if part in ("all", "files"):
+        ok = _file_part(fmu_dir.parent) and ok
+    return 0 if ok else 1
+
+
+def _file_part(build: Path) -> bool:
+    """The command-line and file corpus (:mod:`benchmarks.hostile_files`)."""
+    import tempfile
+
+    from benchmarks.hostile_files import CASES, make_context, run_case
+
+    ctx = make_context(build)
+    held = 0
+    with tempfile.TemporaryDirectory(prefix="fcs-hostile-") as root:
+        for case in CASES:
+            o = run_case(case, ctx, Path(root))
+            held += o.held
+            mark = "held" if o.held else "FAILED"
+            print(f"{mark:6s} {case.kind:11s} {o.seconds:5.1f} s {o.peak_rss_mb:5.0f} MB  {case.name}"
+                  + ("" if o.held else f": {'; '.join(o.reasons)}"))
+    print(f"{len(CASES)} file and command-line cases, {held} held")
+    return held == len(CASES)
+
+
+def _fmu_part(fmu_dir: Path) -> bool:
     tried = passed = 0
     bad = []
     for fmu in sorted(fmu_dir.glob("*.fmu")):
@@ -185,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         if res["failures"]:
             bad.append(fmu.stem)
     print(f"{tried} cases, {passed} passed")
-    return 0 if not bad and tried == passed else 1
+    return not bad and tried == passed
 
 
 if __name__ == "__main__":

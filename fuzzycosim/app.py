@@ -50,8 +50,10 @@ LARGE_RESULTS_BYTES = 2_000_000_000
 
 
 def _os_error_text(exc: OSError, path: Path) -> str:
-    if exc.errno == errno.ENOSPC:
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         return f"disk full: cannot write {path}"
+    if exc.errno == errno.EFBIG:
+        return f"disk full (file size limit reached): cannot write {path}"
     return f"cannot write {exc.filename or path}: {exc.strerror or exc}"
 
 class AppError(OrchestratorError):
@@ -202,6 +204,11 @@ def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False)
     for k, v in list(spec.items()):
         if isinstance(v, str) and k not in ("recipe", "component", "plant"):
             spec[k] = evaluate_number(v, f"system {system.name}: design {k}")
+    for what, values in (("plant parameter", plant_params), ("design setting", spec)):
+        for k, v in values.items():
+            if isinstance(v, float) and not np.isfinite(v):
+                raise AppError(f"system {system.name}: {what} {k} = {v!r} is not finite; "
+                               "the design needs finite values")
     try:
         return design_system(system.name, spec, plant_params, build_dir, force=force)
     except KeyError as exc:

@@ -139,6 +139,9 @@ def safe_extract(archive: Path, target: Path, limits: ArchiveLimits | None = Non
             declared = sum(i.file_size for i in infos)
             if declared > limits.max_bytes:
                 raise _too_large(archive, f"{declared} bytes uncompressed (limit {limits.max_bytes})")
+            if declared > _MiB and declared > limits.max_ratio * compressed:
+                raise _too_large(archive, f"{declared} bytes from {compressed}: compression ratio above "
+                                          f"{limits.max_ratio} (a decompression bomb?)")
             plan = []
             for info in infos:
                 p = _check_name(archive, info.filename, limits, info.external_attr >> 16)

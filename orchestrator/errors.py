@@ -14,7 +14,15 @@ __all__ = [
 
 
 class OrchestratorError(Exception):
-    """Base class of every error the orchestrator raises on purpose."""
+    """Base class of every error the orchestrator raises on purpose.
+
+    The message is kept on one line: line breaks that user input carries into it (a
+    key or a name read from a file) are shown as ``\\n``.
+    """
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        return text.replace("\r", "\\r").replace("\n", "\\n") if ("\n" in text or "\r" in text) else text
 
 
 class ConfigurationError(OrchestratorError):

@@ -193,12 +193,18 @@ class FmuInstance:
         self.log: list[str] = []
         self.time: float | None = None
         md = image.md
-        self._fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(image.unzip_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
+        try:
+            self._fmu = FMU2Slave(
+                guid=md.guid,
+                unzipDirectory=str(image.unzip_dir),
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=name,
+            )
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exception for a missing or bad binary
+            text = str(exc).replace(str(image.unzip_dir), "").strip()
+            raise SystemStructureError(
+                f"component {name}: cannot load the binary of {image.path.name} for this platform ({text})"
+            ) from None
         self.quirks = image.quirks
         if self.quirks.shared_logger:
             self._callbacks = _shared_callbacks()

@@ -20,16 +20,14 @@ rounded to the base-step grid, like libcosim's scenario manager).
 
 from __future__ import annotations
 
-import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import yaml
-
 from .errors import SystemStructureError
-from .structure import evaluate_number
+from .structure import evaluate_number, load_data
 
 if TYPE_CHECKING:
     from .execution import Execution
@@ -37,6 +35,8 @@ if TYPE_CHECKING:
 __all__ = ["Event", "Scenario", "load_scenario"]
 
 _ACTIONS = ("override", "bias", "reset")
+#: latest event time accepted, s (integer-nanosecond time holds about 9.2e9 s)
+MAX_EVENT_TIME = 9e9
 
 
 @dataclass(frozen=True)
@@ -95,15 +95,23 @@ def _parse(data: Any, where: str) -> Scenario:
             raise SystemStructureError(f"{ew}: action {action!r} is not one of {', '.join(_ACTIONS)}")
         if action != "reset" and "value" not in e:
             raise SystemStructureError(f"{ew}: action {action} needs a 'value'")
-        t = evaluate_number(e["time"], f"{ew} time")
+        t = _finite(evaluate_number(e["time"], f"{ew} time"), f"{ew}: time")
         if t < 0:
             raise SystemStructureError(f"{ew}: time {t:g} s is negative")
-        value = evaluate_number(e.get("value", 0.0), f"{ew} value")
+        if t > MAX_EVENT_TIME:
+            raise SystemStructureError(f"{ew}: time {t:g} s is beyond {MAX_EVENT_TIME:g} s")
+        value = _finite(evaluate_number(e.get("value", 0.0), f"{ew} value"), f"{ew}: value")
         events.append(Event(t, str(e["model"]), str(e["variable"]), action, value))
     events.sort(key=lambda ev: ev.time)
     end = data.get("end")
     return Scenario(events, str(data.get("description", "")),
-                    None if end is None else evaluate_number(end, f"{where}: end"))
+                    None if end is None else _finite(evaluate_number(end, f"{where}: end"), f"{where}: end"))
+
+
+def _finite(value: float, where: str) -> float:
+    if not math.isfinite(value):
+        raise SystemStructureError(f"{where} {value!r} is not a finite number")
+    return value
 
 
 def load_scenario(path: Path) -> Scenario:
@@ -116,11 +124,7 @@ def load_scenario(path: Path) -> Scenario:
     """
     if not path.exists():
         raise SystemStructureError(f"scenario file {path} does not exist")
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (ValueError, yaml.YAMLError) as exc:
-        raise SystemStructureError(f"{path.name}: cannot parse ({exc})".replace("\n", " ")) from None
+    data = load_data(path, path.name)
     sc = _parse(data, path.name)
     sc.source = path
     return sc

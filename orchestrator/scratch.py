@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import os
 import shutil
 import signal
 import tempfile
@@ -26,15 +27,66 @@ __all__ = ["cleanup", "install_signal_cleanup", "live_dirs", "make_dir", "remove
 logger = logging.getLogger(__name__)
 
 _DIRS: list[Path] = []
+_OWNERS: dict[Path, int] = {}
 _LOCK = threading.Lock()
+_SWEPT = False
 
 
 def make_dir(prefix: str) -> Path:
-    """A new temporary folder ``<tmp>/<prefix>XXXX``, removed at the latest when the process exits."""
+    """A new temporary folder ``<tmp>/<prefix>XXXX``, removed at the latest when the process exits.
+
+    Beside it, ``<folder>.owner`` stays locked (``flock``) while this process lives; the
+    first call of a process removes the folders whose owner died without cleaning up
+    (``SIGKILL``, power loss), so they do not pile up.
+    """
+    global _SWEPT
+    if not _SWEPT:
+        _SWEPT = True
+        _sweep_orphans()
     path = Path(tempfile.mkdtemp(prefix=prefix))
     with _LOCK:
         _DIRS.append(path)
+        fd = _hold(path)
+        if fd is not None:
+            _OWNERS[path] = fd
     return path
+
+
+def _hold(path: Path) -> int | None:
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows: no orphan sweeping
+        return None
+    try:
+        fd = os.open(f"{path}.owner", os.O_RDWR | os.O_CREAT, 0o600)
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return None
+    return fd
+
+
+def _sweep_orphans() -> None:
+    """Remove ``fcs_*`` folders of the temporary folder whose owner lock is free (owner dead)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover
+        return
+    for owner in Path(tempfile.gettempdir()).glob("fcs_*.owner"):
+        try:
+            fd = os.open(owner, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue  # alive
+        try:
+            shutil.rmtree(str(owner)[: -len(".owner")], ignore_errors=True)
+            owner.unlink(missing_ok=True)
+            logger.debug("removed %s of a process that ended without cleaning up", owner.stem)
+        finally:
+            os.close(fd)
 
 
 def remove_dir(path: Path) -> None:
@@ -42,7 +94,15 @@ def remove_dir(path: Path) -> None:
     with _LOCK:
         if path in _DIRS:
             _DIRS.remove(path)
+        fd = _OWNERS.pop(path, None)
     shutil.rmtree(path, ignore_errors=True)
+    _release(path, fd)
+
+
+def _release(path: Path, fd: int | None) -> None:
+    Path(f"{path}.owner").unlink(missing_ok=True)
+    if fd is not None:
+        os.close(fd)
 
 
 def live_dirs() -> list[Path]:
@@ -56,8 +116,11 @@ def cleanup() -> None:
     with _LOCK:
         dirs = list(_DIRS)
         _DIRS.clear()
+        owners = dict(_OWNERS)
+        _OWNERS.clear()
     for d in dirs:
         shutil.rmtree(d, ignore_errors=True)
+        _release(d, owners.get(d))
 
 
 atexit.register(cleanup)

@@ -305,6 +305,9 @@ def _parse_xml(path: Path, data: bytes | None = None) -> etree._Element:
         raise SystemStructureError(f"{path.name}: malformed XML: {exc}") from None
     except OSError as exc:
         raise SystemStructureError(f"{path}: cannot read ({exc})") from None
+    dtd = tree.getroottree().docinfo.internalDTD
+    if dtd is not None and (list(dtd.iterentities()) or list(dtd.elements())):
+        raise SystemStructureError(f"{path.name}: a document type with declarations (entities) is not accepted")
     return tree
 
 
@@ -457,7 +460,12 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                     typed = [t for t in c if isinstance(t.tag, str) and etree.QName(t).namespace == SSC]
                     ctype_ = _local(typed[0]) if typed else "Real"
                     unit = typed[0].get("unit") if typed else None
-                    conn_map[str(c.get("name"))] = (str(c.get("kind")), ctype_, unit)
+                    cname = str(c.get("name"))
+                    if cname in conn_map:
+                        raise SystemStructureError(
+                            f"{where} line {c.sourceline}: component {name}: duplicate connector {cname!r}"
+                        )
+                    conn_map[cname] = (str(c.get("kind")), ctype_, unit)
             elif tag == "ParameterBindings":
                 for pb in child.findall(_q(SSD, "ParameterBinding")):
                     if pb.get("prefix"):
@@ -491,6 +499,8 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
                                 )
             else:
                 raise _unsupported(child, where)
+        if name in components:
+            raise SystemStructureError(f"{where} line {el.sourceline}: duplicate component name {name!r}")
         components[name] = Component(name, str(src_path), params, decimation)
         connectors[name] = conn_map
     # connections

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ast
 import difflib
+import json
 import math
 import operator
 import re
@@ -366,6 +367,56 @@ def load_yaml(path: Path, where: str | None = None, error: type[Exception] = Sys
         raise error(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
     except RecursionError:
         raise error(f"{where}: nested too deeply") from None
+
+
+def _depth(value: Any, limit: int) -> int:
+    """Nesting depth of lists and mappings, counted without recursion (stops past ``limit``)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack and deepest <= limit:
+        v, d = stack.pop()
+        if isinstance(v, (list, dict)):
+            deepest = max(deepest, d)
+            stack.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
+
+
+def load_data(path: Path, where: str | None = None, error: type[Exception] = SystemStructureError) -> Any:
+    """Read a YAML file with :func:`load_yaml`, or a ``.json`` file within the same bounds
+    (size, nesting depth; duplicate keys refused).
+
+    Raises
+    ------
+    SystemStructureError (or ``error``)
+        Unreadable file, invalid content, too large or nested too deeply, in one line.
+    """
+    if Path(path).suffix.lower() != ".json":
+        return load_yaml(path, where, error)
+    where = where or str(path)
+
+    def no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in pairs:
+            if k in out:
+                raise error(f"{where}: duplicate key {k!r}")
+            out[k] = v
+        return out
+
+    try:
+        size = Path(path).stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{where}: {size} bytes, more than an input file may hold ({MAX_YAML_BYTES})")
+        data = json.loads(Path(path).read_text(encoding="utf-8"), object_pairs_hook=no_duplicates)
+    except OSError as exc:
+        raise error(f"{where}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise error(f"{where}: not UTF-8 text") from None
+    except RecursionError:
+        raise error(f"{where}: nested too deeply") from None
+    except ValueError as exc:
+        raise error(f"{where}: not valid JSON ({exc})") from None
+    if _depth(data, MAX_YAML_DEPTH) > MAX_YAML_DEPTH:
+        raise error(f"{where}: nested deeper than {MAX_YAML_DEPTH} levels")
+    return data
 
 
 def _merge(base: Any, over: Any) -> Any:

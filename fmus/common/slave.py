@@ -579,7 +579,9 @@ class FuzzySlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict[str, Any]:
         return {
             "vars": {m.name: m.getter() for m in self.meta},
-            "internal": _copy(self.internal_state()),
+            # before initialization ends, setup() has not built the internal state yet:
+            # the state is the variables and flags (exiting initialization builds it again)
+            "internal": _copy(self.internal_state()) if self._initialized else None,
             "flags": [self._initializing, self._initialized],
         }
 
@@ -591,7 +593,8 @@ class FuzzySlave(Fmi2Slave):
                 setter(value)
             else:  # outputs: restore the stored attribute directly
                 self._restore_output(m, value)
-        self.set_internal_state(_copy(state["internal"]))
+        if state["internal"] is not None:
+            self.set_internal_state(_copy(state["internal"]))
         self._initializing, self._initialized = state["flags"]
         self._dirty = False
 

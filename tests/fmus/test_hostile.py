@@ -15,7 +15,7 @@ def test_every_hostile_case_is_refused_cleanly(fmu_dir: Path, capsys: pytest.Cap
     """NaN/inf/1e300 inputs, non-finite and out-of-range parameters, zero/negative/NaN
     steps and out-of-order calls: each case ends in a non-OK status with a log message
     naming the cause; no FMU's child process crashes or hangs."""
-    rc = main([str(fmu_dir)])
+    rc = main(["--fmus", str(fmu_dir)])
     out = capsys.readouterr().out
     summary = out.strip().splitlines()[-1]
     tried, passed = int(summary.split()[0]), int(summary.split()[2])

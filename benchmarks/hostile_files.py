@@ -1,0 +1,633 @@
+"""Hostile-input corpus for the command line: files and options an attacker or a careless
+user would give, generated here (no committed blobs), each with the outcome it must have.
+
+Every case runs ``python -m fuzzycosim`` in a child process whose working folder is an
+empty case folder, with ``TMPDIR`` pointing into the case, and is held when
+
+- the exit status is the expected one (2 for a refused input, with one line
+  ``fuzzycosim: error: ...`` naming the cause, and no traceback);
+- nothing was written outside the case's workspace (the case folder holds only its
+  workspace and temporary folder afterwards; absolute targets named by the input do not
+  exist);
+- the temporary folder is empty after the process ended (every exit path cleans up);
+- the child's peak memory stays under the case's bound;
+- the case's own check (files on disk, ``run.json``) passes.
+
+``python -m benchmarks.hostile`` runs this corpus after the FMU cases; the tests run it
+case by case (``tests/orchestrator/test_hostile_corpus.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["CASES", "Case", "Context", "Outcome", "make_context", "run_case"]
+
+ROOT = Path(__file__).resolve().parent.parent
+MiB = 1 << 20
+
+
+@dataclass
+class Context:
+    """What the cases build on: the build folder (FMUs, packed systems) and a system's texts."""
+
+    build: Path
+    ssp: Path  # the packed pendulum-ffb system
+    yaml_text: str  # pendulum-ffb.yaml
+
+
+@dataclass
+class Outcome:
+    """What happened to one case."""
+
+    name: str
+    held: bool
+    reasons: list[str]
+    returncode: int
+    stderr: str
+    peak_rss_mb: float
+    seconds: float
+
+
+@dataclass
+class Case:
+    """One hostile input.
+
+    Attributes
+    ----------
+    name, kind : str
+        What it is; its class (confinement, resources, data, one-line).
+    make : callable
+        ``make(ws, ctx) -> argv`` writes the case's files into the workspace ``ws`` and
+        returns the command line after ``fuzzycosim --workspace ws``.
+    rc : int
+        Expected exit status.
+    text : str, optional
+        Regular expression the error output must match.
+    check : callable, optional
+        ``check(ws) -> problem or None``, after the run.
+    max_rss_mb : float
+        Peak memory bound of the child, MB.
+    signal_after : tuple, optional
+        ``(signal, marker)``: send the signal once ``marker`` (a path relative to ``ws``)
+        exists and holds ``"running"``.
+    fsize : int, optional
+        File-size limit of the child, bytes (``RLIMIT_FSIZE``: writes beyond it fail as
+        on a full disk).
+    concurrent : bool
+        Start a first run and, once it holds the output folder, this one.
+    absent : list of str
+        Absolute paths that must not exist afterwards.
+    then : callable, optional
+        ``then(ctx) -> argv``: a command run after the case, before the checks (the
+        temporary folder must be empty after it).
+    """
+
+    name: str
+    kind: str
+    make: Callable[[Path, Context], list[str]]
+    rc: int = 2
+    text: str | None = None
+    check: Callable[[Path], str | None] | None = None
+    max_rss_mb: float = 400.0
+    signal_after: tuple[int, str] | None = None
+    fsize: int | None = None
+    concurrent: bool = False
+    absent: list[str] = field(default_factory=list)  # absolute paths that must not exist afterwards
+    then: Callable[[Context], list[str]] | None = None  # a command run afterwards (same workspace)
+
+
+# ---------------------------------------------------------------------- helpers
+def _run(ctx: Context, system: str, *extra: str) -> list[str]:
+    return ["run", system, "--build-dir", str(ctx.build), "--no-progress", "--stop", "0.01", *extra]
+
+
+def _ssd(ctx: Context) -> str:
+    with zipfile.ZipFile(ctx.ssp) as zf:
+        return zf.read("SystemStructure.ssd").decode()
+
+
+def _rewrite_ssp(ctx: Context, dst: Path, edit: Callable[[str], str] = lambda s: s,
+                 extra: dict[str, bytes] | None = None) -> Path:
+    """A copy of the packed system with its SSD edited and entries added."""
+    with zipfile.ZipFile(ctx.ssp) as src, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "SystemStructure.ssd":
+                data = edit(data.decode()).encode()
+            out.writestr(info.filename, data)
+        for name, data in (extra or {}).items():
+            out.writestr(name, data)
+    return dst
+
+
+def _yaml(ws: Path, ctx: Context, name: str, edit: Callable[[str], str]) -> Path:
+    p = ws / name
+    p.write_text(edit(ctx.yaml_text))
+    return p
+
+
+def _record(ws: Path, folder: str = "runs/pendulum-ffb") -> dict:
+    try:
+        return json.loads((ws / folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _whole_rows(path: Path) -> str | None:
+    """None if ``path`` is a CSV whose every row has the header's number of fields."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        return f"{path.name} unreadable ({exc})"
+    if not text.endswith("\n"):
+        return f"{path.name} does not end with a whole row"
+    lines = text.splitlines()
+    n = lines[0].count(",")
+    bad = [i for i, line in enumerate(lines) if line.count(",") != n]
+    if bad:
+        return f"{path.name}: row {bad[0]} has another number of fields"
+    for line in lines[1:]:
+        for x in line.split(","):
+            float(x)
+    return None
+
+
+# ---------------------------------------------------------------------- cases
+def _name_escape(ws: Path, ctx: Context) -> list[str]:
+    p = _rewrite_ssp(ctx, ws / "escape.ssp", lambda s: s.replace('name="pendulum-ffb"', 'name="../../escaped"'))
+    return _run(ctx, str(p))
+
+
+def _name_absolute(ws: Path, ctx: Context) -> list[str]:
+    target = ws.parent / "absolute-escape"
+    p = _rewrite_ssp(ctx, ws / "abs.ssp", lambda s: s.replace('name="pendulum-ffb"', f'name="{target}"'))
+    return _run(ctx, str(p))
+
+
+def _source(value: str) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws.parent / "InvertedPendulum.fmu").write_bytes(b"not used")
+        p = _rewrite_ssp(ctx, ws / "src.ssp",
+                         lambda s: s.replace('source="resources/InvertedPendulum.fmu"', f'source="{value}"'))
+        return _run(ctx, str(p))
+    return make
+
+
+def _binding_escape(ws: Path, ctx: Context) -> list[str]:
+    p = _rewrite_ssp(ctx, ws / "ssv.ssp",
+                     lambda s: s.replace('source="resources/plant.ssv"', 'source="../../plant.ssv"'))
+    return _run(ctx, str(p))
+
+
+def _plot_escape(ws: Path, ctx: Context) -> list[str]:
+    p = _rewrite_ssp(ctx, ws / "plot.ssp",
+                     lambda s: s.replace('"file": "fig3_tracking.png"', '"file": "../../pwned.png"'))
+    return _run(ctx, str(p), "--plot")
+
+
+def _design_escape(ws: Path, ctx: Context) -> list[str]:
+    p = _yaml(ws, ctx, "d.yaml", lambda s: re.sub(r"^name: .*$", "name: ../../escaped-design", s, flags=re.M))
+    return ["design", str(p), "--build-dir", str(ws / "build")]
+
+
+def _zip_entry(name: str, data: bytes = b"x", symlink: bool = False) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        info = zipfile.ZipInfo(name)
+        if symlink:
+            info.external_attr = (0o120777 << 16)
+        p = ws / "slip.ssp"
+        shutil.copy(ctx.ssp, p)
+        with zipfile.ZipFile(p, "a") as zf:
+            zf.writestr(info, data)
+        return _run(ctx, str(p))
+    return make
+
+
+def _zip_bomb(ws: Path, ctx: Context) -> list[str]:
+    """One entry of 1 GiB of zeros (about 1 MB compressed) beside a valid system."""
+    p = ws / "bomb.ssp"
+    shutil.copy(ctx.ssp, p)
+    zero = bytes(16 * MiB)
+    with zipfile.ZipFile(p, "a", zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("resources/zeros.bin", "w", force_zip64=True) as fh:
+            for _ in range(64):
+                fh.write(zero)
+    return _run(ctx, str(p))
+
+
+def _many_entries(ws: Path, ctx: Context) -> list[str]:
+    p = ws / "many.ssp"
+    shutil.copy(ctx.ssp, p)
+    with zipfile.ZipFile(p, "a", zipfile.ZIP_STORED) as zf:
+        for i in range(200_000):
+            zf.writestr(f"resources/e/{i}", b"")
+    return _run(ctx, str(p))
+
+
+def _corrupt_crc(ws: Path, ctx: Context) -> list[str]:
+    p = ws / "crc.ssp"
+    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
+        zf.writestr("SystemStructure.ssd", _ssd(ctx))
+    data = bytearray(p.read_bytes())
+    i = data.find(b"<ssd:System ")
+    data[i + 1] ^= 0x20  # one byte of the stored entry changed: its CRC no longer matches
+    p.write_bytes(bytes(data))
+    return _run(ctx, str(p))
+
+
+def _unknown_method(ws: Path, ctx: Context) -> list[str]:
+    p = ws / "method.ssp"
+    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
+        zf.writestr("SystemStructure.ssd", _ssd(ctx))
+    data = bytearray(p.read_bytes())
+    for sig, off in ((b"PK\x03\x04", 8), (b"PK\x01\x02", 10)):  # compression method: 99 (AES), unsupported
+        i = data.find(sig)
+        data[i + off:i + off + 2] = (99).to_bytes(2, "little")
+    p.write_bytes(bytes(data))
+    return _run(ctx, str(p))
+
+
+def _truncated(ws: Path, ctx: Context) -> list[str]:
+    p = ws / "cut.ssp"
+    data = ctx.ssp.read_bytes()
+    p.write_bytes(data[: len(data) // 2])
+    return _run(ctx, str(p))
+
+
+def _ssd_text(body: Callable[[str], str], name: str = "x.ssp") -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        return _run(ctx, str(_rewrite_ssp(ctx, ws / name, body)))
+    return make
+
+
+def _xml_bomb(s: str) -> str:
+    ents = ['<!ENTITY a "xxxxxxxxxx">'] + [f'<!ENTITY {chr(98 + i)} "{("&" + chr(97 + i) + ";") * 10}">'
+                                           for i in range(8)]
+    head, rest = s.split("?>", 1)
+    rest = rest.replace('description="', 'description="&i;', 1)
+    return head + "?>\n<!DOCTYPE ssd [" + "".join(ents) + "]>" + rest
+
+
+def _entity_content(s: str) -> str:
+    head, rest = s.split("?>", 1)
+    a = rest.index("<![CDATA[")
+    b = rest.index("]]>", a)
+    rest = rest[:a] + "&e;" + rest[b + 3:]  # the study annotation's content: an entity reference
+    return head + '?>\n<!DOCTYPE ssd [<!ENTITY e SYSTEM "file:///etc/passwd">]>' + rest
+
+
+def _duplicate_component(s: str) -> str:
+    i = s.index("<ssd:Component ")
+    j = s.index("</ssd:Component>") + len("</ssd:Component>")
+    return s[:j] + s[i:j] + s[j:]
+
+
+def _yaml_case(edit: Callable[[str], str], name: str = "y.yaml", *extra: str) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        return _run(ctx, str(_yaml(ws, ctx, name, edit)), *extra)
+    return make
+
+
+def _alias_bomb(s: str) -> str:
+    lines = ['a: &a ["x","x","x","x","x","x","x","x","x"]']
+    for i in range(1, 10):
+        prev = chr(ord("a") + i - 1)
+        lines.append(f"{chr(ord('a') + i)}: &{chr(ord('a') + i)} [{', '.join([f'*{prev}'] * 9)}]")
+    return "\n".join(lines) + "\n" + re.sub(r"^description: .*$", "description: *j", s, count=1, flags=re.M)
+
+
+def _fmu_path(make_fmu: Callable[[Path, Context], Path]) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        fmu = make_fmu(ws, ctx)
+        p = _yaml(ws, ctx, "f.yaml", lambda s: s.replace("fmu: InvertedPendulum", f"fmu: {fmu.name}"))
+        return _run(ctx, str(p))
+    return make
+
+
+def _garbage_fmu(ws: Path, ctx: Context) -> Path:
+    p = ws / "garbage.fmu"
+    p.write_bytes(os.urandom(3000))
+    return p
+
+
+def _garbage_binary(ws: Path, ctx: Context) -> Path:
+    p = ws / "badbin.fmu"
+    with zipfile.ZipFile(ctx.build / "fmus" / "InvertedPendulum.fmu") as src, zipfile.ZipFile(p, "w") as out:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename.startswith("binaries/"):
+                data = os.urandom(len(data) % 5000 + 100)
+            out.writestr(info.filename, data)
+    return p
+
+
+def _missing_fmu(ws: Path, ctx: Context) -> Path:
+    return ws / "missing.fmu"
+
+
+def _scenario(text: str, suffix: str = ".yaml") -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        p = ws / f"scenario{suffix}"
+        p.write_text(text)
+        return _run(ctx, "pendulum-ffb", "--scenario", str(p))
+    return make
+
+
+def _out_is_file(ws: Path, ctx: Context) -> list[str]:
+    (ws / "afile").write_text("keep me\n")
+    return _run(ctx, "pendulum-ffb", "--out", str(ws / "afile"))
+
+
+def _previous_run(ws: Path) -> None:
+    out = ws / "runs" / "pendulum-ffb"
+    out.mkdir(parents=True)
+    (out / "run.json").write_text(json.dumps({"status": "ok", "system": "previous", "plots": ["old.png"]}))
+    (out / "results.csv").write_text("time,x\n0.0,1.0\n")
+    (out / "old.png").write_bytes(b"old figure")
+
+
+def _long_run(ws: Path, ctx: Context) -> list[str]:
+    _previous_run(ws)
+    return _run(ctx, "pendulum-ffb", "--stop", "60")
+
+
+def _check_interrupted(word: str) -> Callable[[Path], str | None]:
+    def check(ws: Path) -> str | None:
+        rec = _record(ws)
+        if rec.get("status") != "interrupted" or word not in str(rec.get("error")):
+            return f"run.json status {rec.get('status')!r}, error {rec.get('error')!r}"
+        if (ws / "runs/pendulum-ffb/old.png").exists():
+            return "the previous run's figure is still beside the new record"
+        return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
+    return check
+
+
+def _check_killed(ws: Path) -> str | None:
+    rec = _record(ws)
+    if rec.get("status") != "running" or rec.get("system") != "pendulum-ffb":
+        return f"after SIGKILL run.json says {rec.get('status')!r} of {rec.get('system')!r}"
+    return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
+
+
+def _check_disk_full(ws: Path) -> str | None:
+    rec = _record(ws)
+    if rec.get("status") != "failed" or "disk full" not in str(rec.get("error")):
+        return f"run.json status {rec.get('status')!r}, error {rec.get('error')!r}"
+    return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
+
+
+def _check_ok_inside(folder: str) -> Callable[[Path], str | None]:
+    def check(ws: Path) -> str | None:
+        hits = list(ws.glob(folder))
+        return None if hits else f"nothing at {folder} inside the workspace"
+    return check
+
+
+def _huge_yaml(s: str) -> str:
+    return s + "# " + "x" * (5 * MiB) + "\n"
+
+
+CASES: list[Case] = [
+    # --- writes outside the output folder
+    Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
+         check=_check_ok_inside("runs/_.._escaped/run.json")),
+    Case("SSD system name an absolute path", "confinement", _name_absolute, rc=0,
+         check=_check_ok_inside("runs/*absolute-escape/run.json")),
+    Case("component source absolute (/etc/hostname)", "confinement", _source("/etc/hostname"),
+         text="source '/etc/hostname' lies outside the archive"),
+    Case("component source ../InvertedPendulum.fmu", "confinement", _source("../../InvertedPendulum.fmu"),
+         text="lies outside the archive"),
+    Case("parameter binding source ../../plant.ssv", "confinement", _binding_escape, text="lies outside the archive"),
+    Case("plot file ../../pwned.png in the study annotation", "confinement", _plot_escape,
+         text="must be a plain file name"),
+    Case("YAML name ../../escaped-design (design record)", "confinement", _design_escape, rc=0,
+         check=_check_ok_inside("build/design/*escaped-design*")),
+    Case("archive entry ../evil.txt (zip slip)", "confinement", _zip_entry("../evil.txt"),
+         text="refusing archive entry '../evil.txt'"),
+    Case("archive entry /tmp/evil.txt (absolute)", "confinement", _zip_entry("/tmp/fcs-evil.txt"),
+         text="refusing archive entry", absent=["/tmp/fcs-evil.txt"]),
+    Case("archive entry that is a symbolic link", "confinement", _zip_entry("resources/link", b"/etc/passwd", True),
+         text="refusing archive entry 'resources/link'"),
+    # --- resources
+    Case("1 GiB zip bomb in an .ssp", "resources", _zip_bomb, text="compression ratio above 200", max_rss_mb=300),
+    Case("200,000-entry archive", "resources", _many_entries, text="2000[0-9][0-9] entries .limit 20000.",
+         max_rss_mb=400),
+    Case("archive entry name of 5000 characters", "resources", _zip_entry("resources/" + "n" * 5000),
+         text="archive entry name of 5010 characters"),
+    Case("YAML alias bomb (1.2 KB)", "resources", _yaml_case(_alias_bomb), text="aliases", max_rss_mb=300),
+    Case("YAML nested 5000 deep", "resources", _yaml_case(lambda s: s + "x: " + "[" * 5000 + "]" * 5000 + "\n"),
+         text="nested"),
+    Case("YAML of 5 MB", "resources", _yaml_case(_huge_yaml), text="more than a system file may hold"),
+    Case("XML billion laughs in the SSD", "resources", _ssd_text(_xml_bomb),
+         text="a document type with declarations|entity amplification"),
+    Case("--stop 1e9 (1e12 steps)", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e9"),
+         text="exceed the limit of 100000000", max_rss_mb=300),
+    Case("--stop 1e12", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e12"),
+         text="--stop 1e\\+12 is above the largest accepted value"),
+    # --- data mixed or misreported
+    Case("second run into an output folder in use", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb"),
+         concurrent=True, text="is in use by another run"),
+    Case("run killed (SIGKILL) after a previous run; the next command sweeps its temporary folders", "data",
+         _long_run, rc=-9, signal_after=(signal.SIGKILL, "runs/pendulum-ffb/run.json"), check=_check_killed,
+         then=lambda ctx: _run(ctx, "pendulum-ffb", "--out", "runs/other")),
+    Case("run terminated (SIGTERM)", "data", _long_run, rc=143, text="terminated at t = ",
+         signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGTERM")),
+    Case("run interrupted (SIGINT)", "data", _long_run, rc=130, text="interrupted at t = ",
+         signal_after=(signal.SIGINT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("Ctrl-C")),
+    Case("disk full while recording", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2"),
+         fsize=300_000, text="disk full", check=_check_disk_full),
+    Case("--set plant.n_substeps=4294967301", "data",
+         lambda ws, ctx: _run(ctx, "pendulum-ffb", "--set", "plant.n_substeps=4294967301"),
+         text="outside the FMI Integer range"),
+    Case("duplicate component in YAML", "data",
+         _yaml_case(lambda s: s.replace("components:\n", "components:\n  plant:\n    fmu: InvertedPendulum\n", 1)),
+         text="duplicate key 'plant'"),
+    Case("duplicate component in the SSD", "data", _ssd_text(_duplicate_component),
+         text="duplicate component name 'plant'"),
+    Case("duplicate connector in the SSD", "data",
+         _ssd_text(lambda s: s.replace('<ssd:Connector name="m" kind="parameter">',
+                                       '<ssd:Connector name="mc" kind="parameter">', 1)),
+         text="duplicate connector 'mc'"),
+    # --- one line, exit 2
+    Case("FMU file missing", "one-line", _fmu_path(_missing_fmu), text="missing.fmu does not exist"),
+    Case("FMU that is not a zip file", "one-line", _fmu_path(_garbage_fmu), text="cannot read the model description"),
+    Case("FMU with a garbage binary", "one-line", _fmu_path(_garbage_binary), text="cannot load the binary"),
+    Case("--out is a file", "one-line", _out_is_file, text="exists and is not a folder"),
+    Case("--out under /proc", "one-line", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--out", "/proc/fcs-run"),
+         text="cannot write into the output folder"),
+    Case("--stop 1e300", "one-line", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e300"),
+         text="above the largest accepted value"),
+    Case("--realtime 1e-300", "one-line", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--realtime", "1e-300"),
+         text="below the smallest accepted factor"),
+    Case("--init-tolerance nan", "one-line", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--init-tolerance", "nan"),
+         text="must be a finite number > 0"),
+    Case("--scheduler garbage", "one-line",
+         lambda ws, ctx: ["sweep", "pendulum-ffb", "--seeds", "1..2", "--scheduler", "garbage"],
+         text="expected an address like tcp://HOST:PORT"),
+    Case("infinite plant parameter in a designed system", "one-line",
+         _yaml_case(lambda s: s.replace("m: 0.1,", "m: .inf,", 1)), text="plant parameter m = inf is not finite"),
+    Case("scenario event at t = inf", "one-line",
+         _scenario("events:\n  - {time: .inf, model: plant, variable: disturbance, action: bias, value: 1}\n"),
+         text="time inf is not a finite number"),
+    Case("scenario event at t = NaN", "one-line",
+         _scenario("events:\n  - {time: .nan, model: plant, variable: disturbance, action: bias, value: 1}\n"),
+         text="time nan is not a finite number"),
+    Case("scenario JSON nested 100,000 deep", "one-line",
+         _scenario('{"events": ' + "[" * 100_000 + "]" * 100_000 + "}", ".json"), text="nested too deeply"),
+    Case("archive entry with a bad CRC", "one-line", _corrupt_crc, text="corrupt archive"),
+    Case("archive entry with an unknown compression method", "one-line", _unknown_method, text="corrupt archive"),
+    Case("truncated .ssp", "one-line", _truncated, text="not a zip archive"),
+    Case("entity reference in SSD element content", "one-line", _ssd_text(_entity_content),
+         text="a document type with declarations"),
+    Case("YAML with a !!python tag", "one-line",
+         _yaml_case(lambda s: s.replace("description:", "x: !!python/object/apply:os.system ['true']\ndescription:",
+                                        1)), text="not valid YAML"),
+    Case("YAML that is not UTF-8", "one-line",
+         lambda ws, ctx: (((ws / "l1.yaml").write_bytes(b"name: \xff\xfe\n")), _run(ctx, str(ws / "l1.yaml")))[1],
+         text="not UTF-8"),
+]
+
+
+# ---------------------------------------------------------------------- running
+def make_context(build: Path) -> Context:
+    """The corpus context of a build folder (packs ``pendulum-ffb`` if it is not packed yet)."""
+    from fuzzycosim.orchestrator.loader import systems_dir
+
+    ssp = build / "systems" / "pendulum-ffb.ssp"
+    if not ssp.exists():
+        from fuzzycosim.app import pack_systems
+
+        pack_systems(build, ["pendulum-ffb"])
+    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text())
+
+
+def _limits(fsize: int | None) -> Callable[[], None] | None:
+    if fsize is None:
+        return None
+
+    def pre() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes beyond the limit fail with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+    return pre
+
+
+def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "stderr.txt") -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("FUZZYCOSIM_")}
+    env["TMPDIR"] = str(tmp)
+    env["PYTHONPATH"] = str(ROOT)
+    err = open(ws.parent / log, "ab")  # noqa: SIM115 - closed by the child's exit
+    return subprocess.Popen([sys.executable, "-m", "fuzzycosim", "--workspace", str(ws), *argv], cwd=ws, env=env,
+                            stdout=subprocess.DEVNULL, stderr=err, preexec_fn=_limits(fsize))  # noqa: PLW1509
+
+
+def _peak_rss_mb(pid: int) -> float:
+    """The process's peak resident memory so far (``VmHWM``; ``ru_maxrss`` would include
+    the parent's size at ``fork``), MB."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0.0
+
+
+def _wait(p: subprocess.Popen, timeout: float) -> tuple[int, float]:
+    """Wait for the child (killing it after ``timeout`` s); return its status and peak RSS (MB)."""
+    t_end = time.monotonic() + timeout
+    peak = 0.0
+    while True:
+        peak = max(peak, _peak_rss_mb(p.pid))
+        pid, status = os.waitpid(p.pid, os.WNOHANG)
+        if pid:
+            p.returncode = os.waitstatus_to_exitcode(status)
+            return p.returncode, peak
+        if time.monotonic() > t_end:
+            p.kill()
+        time.sleep(0.01)
+
+
+def _wait_for_running(ws: Path, marker: str, timeout: float = 60.0) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        try:
+            if json.loads((ws / marker).read_text()).get("status") == "running":
+                time.sleep(0.5)  # a few steps recorded
+                return True
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.05)
+    return False
+
+
+def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Outcome:
+    """Run one case in ``root/<case>``; return whether it held and why not."""
+    folder = root / re.sub(r"[^A-Za-z0-9]+", "-", case.name).strip("-")
+    shutil.rmtree(folder, ignore_errors=True)
+    ws, tmp = folder / "ws", folder / "tmp"
+    ws.mkdir(parents=True)
+    tmp.mkdir()
+    t0 = time.perf_counter()
+    argv = case.make(ws, ctx)
+    reasons: list[str] = []
+    first = None
+    if case.concurrent:
+        first = _spawn(_run(ctx, "pendulum-ffb", "--stop", "60"), ws, tmp, None, "first-stderr.txt")
+        if not _wait_for_running(ws, "runs/pendulum-ffb/run.json"):
+            reasons.append("the first run did not start")
+    p = _spawn(argv, ws, tmp, case.fsize)
+    if case.signal_after is not None:
+        sig, marker = case.signal_after
+        if _wait_for_running(ws, marker):
+            p.send_signal(sig)
+        else:
+            reasons.append("the run did not start")
+    rc, rss = _wait(p, timeout)
+    if first is not None:
+        first.send_signal(signal.SIGTERM)
+        _wait(first, 30)
+    if case.then is not None:  # a later command, whose start clears what the case left behind
+        _wait(_spawn(case.then(ctx), ws, tmp, None, "then-stderr.txt"), timeout)
+    seconds = time.perf_counter() - t0
+    stderr = (folder / "stderr.txt").read_text(errors="replace") if (folder / "stderr.txt").exists() else ""
+    if rc != case.rc:
+        reasons.append(f"exit status {rc}, expected {case.rc}")
+    if "Traceback" in stderr:
+        reasons.append("a traceback")
+    msg = [line for line in stderr.splitlines() if line.startswith("fuzzycosim:")]
+    if case.rc == 2 and (len(msg) != 1 or not msg[0].startswith("fuzzycosim: error: ")):
+        reasons.append(f"not one error line: {msg!r}")
+    if case.text and not re.search(case.text, stderr):
+        reasons.append(f"error text does not match {case.text!r}")
+    extra = sorted(x.name for x in folder.iterdir()) if folder.exists() else []
+    stray = [x for x in extra if x not in ("ws", "tmp", "stderr.txt", "first-stderr.txt", "then-stderr.txt",
+                                    "InvertedPendulum.fmu")]
+    if stray:
+        reasons.append(f"written outside the workspace: {stray}")
+    for a in case.absent:
+        if Path(a).exists():
+            reasons.append(f"{a} was written")
+            Path(a).unlink()
+    left = list(tmp.iterdir())
+    if left:
+        reasons.append(f"temporary folders left: {[x.name for x in left][:3]}")
+    if rss > case.max_rss_mb:
+        reasons.append(f"peak memory {rss:.0f} MB > {case.max_rss_mb:.0f} MB")
+    if case.check is not None:
+        problem = case.check(ws)
+        if problem:
+            reasons.append(problem)
+    return Outcome(case.name, not reasons, reasons, rc, stderr.strip(), rss, seconds)
