@@ -23,9 +23,7 @@ Jacobi: every component reads the outputs as they were at ``t``.
 
 from __future__ import annotations
 
-import heapq
 import logging
-import math
 import time as _time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -34,11 +32,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .algorithm import FixedStepAlgorithm, Schedule, schedule_order
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
 from .fmu import FmuImage, FmuInstance, RealPort, load_image
 from .structure import SystemStructure
+from .views import ExecutionView, InputModifier
 
-__all__ = ["Execution", "Observer", "RunResult", "SystemState", "NS", "to_ns", "schedule_order"]
+__all__ = ["Execution", "Manipulator", "Observer", "RunResult", "SystemState", "NS", "to_ns", "schedule_order"]
 
 logger = logging.getLogger(__name__)
 
@@ -58,13 +58,22 @@ def to_ns(seconds: float, what: str) -> int:
 
 
 class Observer(Protocol):
-    """Receives the values after initialization and after every base step."""
+    """Receives the values after initialization and after every base step, through a
+    read-only :class:`~.views.ExecutionView`."""
 
-    def start(self, execution: Execution) -> None: ...
+    def start(self, execution: ExecutionView) -> None: ...
 
-    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None: ...
+    def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None: ...
 
-    def finish(self, execution: Execution, error: BaseException | None) -> None: ...
+    def finish(self, execution: ExecutionView, error: BaseException | None) -> None: ...
+
+
+class Manipulator(Protocol):
+    """Changes inputs between steps (a scenario), through an :class:`~.views.InputModifier`."""
+
+    def start(self, execution: InputModifier) -> None: ...
+
+    def before_step(self, execution: InputModifier) -> None: ...
 
 
 @dataclass
@@ -128,101 +137,6 @@ class RunResult:
         return self.stop_time / self.wall_time if self.wall_time > 0 else float("inf")
 
 
-def _feedthrough_inputs(image: FmuImage) -> dict[str, set[str]]:
-    """For each output name, the input names it depends on directly."""
-    md = image.md
-    deps: dict[str, set[str]] = {}
-    for unknown in md.outputs:
-        v = unknown.variable
-        if unknown.dependencies is None:  # no attribute: depends on every input
-            deps[v.name] = {x.name for x in md.modelVariables if x.causality == "input"}
-        else:
-            deps[v.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
-    return deps
-
-
-def schedule_order(
-    system: SystemStructure, images: dict[str, FmuImage], *, break_loops: bool = False
-) -> tuple[list[str], dict[str, bool]]:
-    """Gauss-Seidel order of the components and, per component, whether it has feedthrough.
-
-    Parameters
-    ----------
-    break_loops : bool
-        If the feedthrough connections form a cycle, break it at the first declared
-        component of the cycle (its inputs from the cycle then read the previous step's
-        values) instead of raising.
-
-    Raises
-    ------
-    AlgebraicLoopError
-        If feedthrough connections form a cycle (and ``break_loops`` is false); lists
-        the variables on it.
-    """
-    ft_inputs: dict[str, set[str]] = {}
-    for name in system.components:
-        deps = _feedthrough_inputs(images[name])
-        ft_inputs[name] = set().union(*deps.values()) if deps else set()
-    edges: dict[str, list[tuple[str, str, str]]] = {n: [] for n in system.components}
-    for c in system.connections:
-        if c.target_variable in ft_inputs[c.target_instance]:
-            edges[c.source_instance].append((c.target_instance, c.source, c.target))
-    feed = {n: bool(ft_inputs[n]) for n in system.components}
-    has_inputs = {n: False for n in system.components}
-    for c in system.connections:
-        has_inputs[c.target_instance] = True
-    indeg = {n: 0 for n in system.components}
-    for outs in edges.values():
-        for dst, _, _ in outs:
-            indeg[dst] += 1
-    declared = list(system.components)
-    rank = {n: (feed[n], not has_inputs[n], i) for i, n in enumerate(declared)}
-    order: list[str] = []
-    placed: set[str] = set()
-    ready = [rank[n] + (n,) for n in declared if indeg[n] == 0]
-    heapq.heapify(ready)
-    pending = iter(declared)  # for breaking loops: the first declared component not placed
-    while len(order) < len(declared):
-        if not ready:
-            first = next(n for n in pending if n not in placed)
-            if not break_loops:
-                remaining = [n for n in declared if n not in placed]
-                raise AlgebraicLoopError(_find_cycle(edges, remaining))
-            heapq.heappush(ready, rank[first] + (first,))
-            logger.warning("algebraic loop broken at %s: its inputs from the loop read the "
-                           "previous step", first)
-        n = heapq.heappop(ready)[-1]
-        if n in placed:
-            continue
-        order.append(n)
-        placed.add(n)
-        for dst, _, _ in edges[n]:
-            indeg[dst] -= 1
-            if indeg[dst] == 0 and dst not in placed:
-                heapq.heappush(ready, rank[dst] + (dst,))
-    return order, feed
-
-
-def _find_cycle(edges: dict[str, list[tuple[str, str, str]]], nodes: list[str]) -> list[str]:
-    remaining = set(nodes)
-    start = nodes[0]
-    path: list[tuple[str, str, str]] = []
-    seen: dict[str, int] = {}
-    node = start
-    while node not in seen:
-        seen[node] = len(path)
-        nxt = next((e for e in edges[node] if e[0] in remaining), None)
-        if nxt is None:
-            break
-        path.append(nxt)
-        node = nxt[0]
-    loop = path[seen.get(node, 0):]
-    names: list[str] = []
-    for _, src, dst in loop:
-        names.extend([src, dst])
-    return names or nodes
-
-
 class Execution:
     """A running system.
 
@@ -284,10 +198,15 @@ class Execution:
         self.t_ns = 0
         self.step_index = 0
         self.observers: list[Observer] = []
-        self.manipulators: list[Any] = []
+        self.manipulators: list[Manipulator] = []
+        #: what observers see (read-only) and what manipulators may do (input manipulation)
+        self.view = ExecutionView(self)
+        self.modifier = InputModifier(self)
         self._images: dict[str, FmuImage] = {}
         self._comps: dict[str, _Comp] = {}
         self.order: list[str] = []
+        #: the algorithm's schedule (order, decimation, connection timing), set by initialize()
+        self.schedule: Schedule | None = None
         self.slot_names: list[str] = []
         self._values = np.zeros(0)
         self._started = False
@@ -297,8 +216,8 @@ class Execution:
     def _resolve_fmu(self, fmu: str) -> Path:
         return self.system.resolve_fmu(fmu, self.fmu_dir)
 
-    def add_manipulator(self, manipulator: Any) -> None:
-        """Attach a manipulator (``start(execution)``, ``before_step(execution)``), e.g. a scenario."""
+    def add_manipulator(self, manipulator: Manipulator) -> None:
+        """Attach a manipulator (``start(modifier)``, ``before_step(modifier)``), e.g. a scenario."""
         self.manipulators.append(manipulator)
 
     def add_observer(self, observer: Observer) -> None:
@@ -340,18 +259,15 @@ class Execution:
             if sv.type != "Real" or tv.type != "Real":
                 raise SystemStructureError(f"{where}: only Real connections are supported")
         loops = self.init_tolerance is not None
-        self._loop_vars: list[str] = []
         try:
-            self.order, feed = schedule_order(sys_, images)
+            self.schedule = FixedStepAlgorithm(self.algorithm, break_loops=loops).schedule(sys_, images)
         except AlgebraicLoopError as exc:
-            self._loop_vars = exc.variables
-            if not loops:
-                raise AlgebraicLoopError(exc.variables, hint=(
-                    "solve it iteratively at initialization with an initialization tolerance "
-                    "(--init-tolerance); the run then breaks it with one step of delay")) from None
-            self.order, feed = schedule_order(sys_, images, break_loops=True)
-        if self.algorithm == "jacobi":
-            self.order = list(sys_.components)
+            raise AlgebraicLoopError(exc.variables, hint=(
+                "solve it iteratively at initialization with an initialization tolerance "
+                "(--init-tolerance); the run then breaks it with one step of delay")) from None
+        self._loop_vars = list(self.schedule.loop_variables)
+        self.order = list(self.schedule.order)
+        feed = self.schedule.feedthrough
         # slots: every output of every component
         slot_names: list[str] = []
         for name in sys_.components:
@@ -407,7 +323,7 @@ class Execution:
             self._comps[inst].inst.set_start(var, value, f"parameter override {ref}")
         # initial outputs in dependency order (the Gauss-Seidel order is one); with an
         # algebraic loop, Gauss-Seidel sweeps until the outputs change by <= tolerance
-        init_order, _ = schedule_order(sys_, images, break_loops=loops)
+        init_order = self.schedule.init_order
         for it in range(self.max_init_iterations if loops else 1):
             before = self._values.copy()
             for name in init_order:
@@ -430,13 +346,13 @@ class Execution:
         for name in init_order:
             self._read_outputs(self._comps[name])
         self.sync()
-        period = math.lcm(*(c.decimation for c in self._comps.values()))
+        period = self.schedule.period
         ordered = [self._comps[name] for name in self.order]
         # one list of due components per step of the period, unless that table would be
         # large (decimations whose least common multiple is huge): then computed per step
         self._schedule: list[list[_Comp]] | None = None
         if period * len(ordered) <= _MAX_SCHEDULE_ENTRIES:
-            self._schedule = [[c for c in ordered if k % c.decimation == 0] for k in range(period)]
+            self._schedule = [[self._comps[n] for n in self.schedule.due(k)] for k in range(period)]
         self._ordered = ordered
         for c in self._comps.values():
             c.handle = c.inst.handle
@@ -444,11 +360,11 @@ class Execution:
             c.h_comm = c.decimation * self.h_ns / NS
         self._started = True
         for m in self.manipulators:
-            m.start(self)
+            m.start(self.modifier)
         for obs in self.observers:
-            obs.start(self)
+            obs.start(self.view)
         for obs in self.observers:
-            obs.observe(0, 0, self)
+            obs.observe(0, 0, self.view)
 
     # ------------------------------------------------------------------ stepping
     @staticmethod
@@ -588,7 +504,7 @@ class Execution:
         if self.step_index >= self.n_steps:
             raise ConfigurationError("the run has reached its stop time")
         for m in self.manipulators:
-            m.before_step(self)
+            m.before_step(self.modifier)
         n = self.step_index
         t = self.t_ns / NS
         if self._schedule is not None:
@@ -608,7 +524,7 @@ class Execution:
         self.step_index += 1
         self.t_ns = self.step_index * self.h_ns
         for obs in self.observers:
-            obs.observe(self.t_ns, self.step_index, self)
+            obs.observe(self.t_ns, self.step_index, self.view)
 
     def step_until(self, t_end: float, progress: Callable[[int], None] | None = None) -> None:
         """Step until the simulation time reaches ``t_end`` (rounded to whole base steps)."""
@@ -633,7 +549,7 @@ class Execution:
         finally:
             for obs in self.observers:
                 try:
-                    obs.finish(self, error)
+                    obs.finish(self.view, error)
                 except Exception:  # noqa: BLE001 - an observer must not mask the run's error
                     logger.exception("observer failed while finishing")
             self.close()

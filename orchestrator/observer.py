@@ -17,7 +17,7 @@ import numpy as np
 from .errors import SystemStructureError
 
 if TYPE_CHECKING:
-    from .execution import Execution
+    from .views import ExecutionView
 
 __all__ = ["Recorder", "ProgressObserver", "RealTimePacer", "select_variables"]
 
@@ -100,7 +100,7 @@ class Recorder:
         self._csv_size = 0
         self._width = 1
 
-    def start(self, execution: Execution) -> None:
+    def start(self, execution: ExecutionView) -> None:
         self.names = select_variables(execution.output_names(), self.patterns)
         self._idx = np.array([execution.slot(n) for n in self.names], dtype=int)
         self._width = 1 + len(self.names)
@@ -133,7 +133,7 @@ class Recorder:
             raise
         self._csv_size = start + len(raw)
 
-    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:
+    def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         if step_index % self.decimation:
             return
         t = t_ns / 1e9
@@ -169,7 +169,7 @@ class Recorder:
             self._spilled_rows += len(b)
         self._blocks = []
 
-    def finish(self, execution: Execution, error: BaseException | None) -> None:
+    def finish(self, execution: ExecutionView, error: BaseException | None) -> None:
         if self._fh is not None:
             fh = self._fh
             self._fh = None
@@ -249,7 +249,7 @@ class ProgressObserver:
         self._every = 1
         self._last = 0
 
-    def start(self, execution: Execution) -> None:
+    def start(self, execution: ExecutionView) -> None:
         if not self.enabled:
             return
         from tqdm import tqdm
@@ -258,12 +258,12 @@ class ProgressObserver:
                          unit_scale=True, leave=False, mininterval=0.2)
         self._every = max(1, execution.n_steps // 100)
 
-    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:
+    def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         if self._bar is not None and (step_index - self._last >= self._every):
             self._bar.update(step_index - self._last)
             self._last = step_index
 
-    def finish(self, execution: Execution, error: BaseException | None) -> None:
+    def finish(self, execution: ExecutionView, error: BaseException | None) -> None:
         if self._bar is not None:
             self._bar.update(execution.step_index - self._last)
             self._bar.close()
@@ -284,12 +284,12 @@ class RealTimePacer:
         self._t0 = 0.0
         self.achieved: float | None = None
 
-    def start(self, execution: Execution) -> None:
+    def start(self, execution: ExecutionView) -> None:
         import time
 
         self._t0 = time.perf_counter()
 
-    def observe(self, t_ns: int, step_index: int, execution: Execution) -> None:
+    def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         import time
 
         target = self._t0 + (t_ns / 1e9) / self.factor
@@ -297,7 +297,7 @@ class RealTimePacer:
         if delay > 0:
             time.sleep(delay)
 
-    def finish(self, execution: Execution, error: BaseException | None) -> None:
+    def finish(self, execution: ExecutionView, error: BaseException | None) -> None:
         import time
 
         wall = time.perf_counter() - self._t0

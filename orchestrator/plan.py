@@ -9,28 +9,20 @@ of delay for inputs with direct feedthrough).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-from .execution import _feedthrough_inputs, schedule_order, to_ns
+from .algorithm import FixedStepAlgorithm, Schedule
+from .execution import to_ns
 from .fmu import load_image
 from .structure import SystemStructure
 
-__all__ = ["explain_schedule", "connection_delays"]
+__all__ = ["explain_schedule", "schedule_of"]
 
 
-def connection_delays(
-    system: SystemStructure, order: list[str], algorithm: str, step_index: int = 0
-) -> list[tuple[str, str, bool]]:
-    """``(source, target, reads_current)`` per connection at base step ``step_index``."""
-    pos = {n: i for i, n in enumerate(order)}
-    out = []
-    for c in system.connections:
-        src, dst = c.source_instance, c.target_instance
-        src_steps = step_index % system.components[src].decimation == 0
-        current = algorithm == "gauss-seidel" and src_steps and pos[src] < pos[dst]
-        out.append((c.source, c.target, current))
-    return out
+def schedule_of(system: SystemStructure, fmu_dir: Path, algorithm: str | None = None) -> Schedule:
+    """The schedule a run of ``system`` steps by (the same :class:`FixedStepAlgorithm`)."""
+    images = {name: load_image(system.resolve_fmu(comp.fmu, fmu_dir)) for name, comp in system.components.items()}
+    return FixedStepAlgorithm(algorithm or system.algorithm).schedule(system, images)
 
 
 def explain_schedule(
@@ -45,13 +37,8 @@ def explain_schedule(
     algorithm = algorithm or system.algorithm
     h = step_size or system.step_size
     stop = stop_time or system.stop_time
-    images = {}
-    for name, comp in system.components.items():
-        images[name] = load_image(system.resolve_fmu(comp.fmu, fmu_dir))
-    gs_order, feed = schedule_order(system, images)
-    order = gs_order if algorithm == "gauss-seidel" else list(system.components)
-    ft = {n: set().union(*_feedthrough_inputs(images[n]).values()) if _feedthrough_inputs(images[n])
-          else set() for n in system.components}
+    schedule = schedule_of(system, fmu_dir, algorithm)
+    order = schedule.order
     n_steps = to_ns(stop, "stop time") // to_ns(h, "step size")
     lines = [
         f"System {system.name}: base step {h:g} s, stop {stop:g} s ({n_steps} base steps), "
@@ -62,32 +49,29 @@ def explain_schedule(
     width = max(len(n) for n in system.components)
     for i, name in enumerate(order, 1):
         comp = system.components[name]
-        md = images[name].md
-        kind = "direct feedthrough" if feed[name] else "no direct feedthrough"
+        model = load_image(system.resolve_fmu(comp.fmu, fmu_dir)).md.modelName
+        kind = "direct feedthrough" if schedule.feedthrough[name] else "no direct feedthrough"
         lines.append(
-            f"  {i}. {name:<{width}}  {md.modelName:<20} steps every {comp.decimation} base step(s) "
+            f"  {i}. {name:<{width}}  {model:<20} steps every {comp.decimation} base step(s) "
             f"(h = {comp.decimation * h:g} s), {kind}"
         )
     lines += ["", "Connections (what the consumer reads when it steps from t to t + h):"]
     cw = max((len(c.source) + len(c.target) for c in system.connections), default=0) + 4
-    for src, dst, current in connection_delays(system, order, algorithm):
-        inst, _, var = dst.partition(".")
-        has_ft = var in ft[inst]
-        if current:
+    for t in schedule.timing(system.connections):
+        if t.reads_current:
             what = "same step: the value at t + h (the source stepped first in this base step)"
-        elif has_ft:
+        elif t.feedthrough:
             what = "previous step: the value at t -> ONE STEP OF DELAY (input has direct feedthrough)"
         else:
             what = "previous step: the value at t, held over [t, t + h] (zero-order hold)"
-        arrow = f"{src} -> {dst}"
+        arrow = f"{t.source} -> {t.target}"
         lines.append(f"  {arrow:<{cw}} {what}")
-    decs = [c.decimation for c in system.components.values()]
-    cycle = math.lcm(*decs)
+    cycle = schedule.period
     lines += ["", f"One schedule cycle ({cycle} base step(s), repeats every {cycle * h:g} s):"]
     for k in range(min(cycle, 12)):
-        due = [n for n in order if k % system.components[n].decimation == 0]
         mode = "then" if algorithm == "gauss-seidel" else "in parallel with"
-        lines.append(f"  base step n = {k} (mod {cycle}): " + f" {mode} ".join(f"{n}.doStep" for n in due))
+        lines.append(f"  base step n = {k} (mod {cycle}): "
+                     + f" {mode} ".join(f"{n}.doStep" for n in schedule.due(k)))
         if algorithm == "jacobi":
             lines[-1] += "  (inputs set from the outputs at t, before any step)"
     if cycle > 12:

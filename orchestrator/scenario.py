@@ -30,7 +30,7 @@ from .errors import SystemStructureError
 from .structure import evaluate_number, load_data
 
 if TYPE_CHECKING:
-    from .execution import Execution
+    from .views import InputModifier
 
 __all__ = ["Event", "Scenario", "load_scenario"]
 
@@ -138,14 +138,14 @@ class ScenarioRunner:
         self._next = 0
         self._ns: list[int] = []
 
-    def start(self, execution: Execution) -> None:
+    def start(self, execution: InputModifier) -> None:
         h = execution.h_ns
         self._ns = [-(-round(e.time * 1e9) // h) * h for e in self.scenario.events]  # ceil to grid
         for e in self.scenario.events:
             execution.check_manipulable(e.target)
         self._next = 0
 
-    def before_step(self, execution: Execution) -> None:
+    def before_step(self, execution: InputModifier) -> None:
         while self._next < len(self._ns) and self._ns[self._next] <= execution.t_ns:
             e = self.scenario.events[self._next]
             execution.manipulate(e.target, e.action, e.value)

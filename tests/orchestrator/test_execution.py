@@ -308,3 +308,43 @@ def test_decimated_step_must_divide_stop_time(tmp_path: Path, fmu_dir: Path) -> 
     system = pendulum_system(tmp_path, controller_decimation=2, stop=0.011)
     with pytest.raises(ConfigurationError, match="controller"):
         Execution(system, fmu_dir)
+
+
+def test_observers_get_a_read_only_view_and_manipulators_an_input_handle(fmu_dir: Path) -> None:
+    """An observer can read the clock and the outputs but not change them; a manipulator
+    can manipulate inputs but not reach the instances or the output vector."""
+    from fuzzycosim.orchestrator.views import ExecutionView, InputModifier
+
+    seen: dict[str, object] = {}
+
+    class Probe:
+        def start(self, view: ExecutionView) -> None:
+            seen["view"] = view
+
+        def observe(self, t_ns: int, step_index: int, view: ExecutionView) -> None:
+            seen["angle"] = view.values[view.slot("plant.angle")]
+            try:
+                view.values[0] = 99.0
+            except ValueError:
+                seen["refused"] = True
+
+        def finish(self, view: ExecutionView, error: BaseException | None) -> None:
+            seen["steps"] = view.step_index
+
+    class Kick:
+        def start(self, modifier: InputModifier) -> None:
+            seen["modifier"] = modifier
+            modifier.check_manipulable("plant.disturbance")
+
+        def before_step(self, modifier: InputModifier) -> None:
+            if modifier.step_index == 2:
+                modifier.bias("plant.disturbance", 1.0)
+
+    ex = Execution(load_system("pendulum-ffb"), fmu_dir, stop_time=0.005)
+    ex.add_observer(Probe())
+    ex.add_manipulator(Kick())
+    ex.run()
+    assert isinstance(seen["view"], ExecutionView) and isinstance(seen["modifier"], InputModifier)
+    assert seen["refused"] and seen["steps"] == 5
+    assert not hasattr(seen["view"], "manipulate") and not hasattr(seen["modifier"], "values")
+    assert not hasattr(seen["view"], "_comps") and not hasattr(seen["modifier"], "instances")

@@ -16,7 +16,7 @@ from fuzzycosim.orchestrator.errors import AlgebraicLoopError, FMUError, SystemS
 from fuzzycosim.orchestrator.execution import Execution
 from fuzzycosim.orchestrator.loader import available_systems, load_system
 from fuzzycosim.orchestrator.observer import Recorder
-from fuzzycosim.orchestrator.plan import connection_delays
+from fuzzycosim.orchestrator.plan import schedule_of
 from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
 from fuzzycosim.orchestrator.ssp import read_ssd, read_ssp, safe_extract, validate_xml
 
@@ -113,9 +113,11 @@ def test_gauss_seidel_differs_by_one_step_on_feedthrough_connections(
     connections into the controller (plant and reference outputs, which feed through to
     u); the controller-to-plant connection is a zero-order hold in both."""
     system = load_system(ssps["pendulum-ffb"])
-    order = ["plant", "reference", "disturbance", "controller"]
-    gs = {(s, t): cur for s, t, cur in connection_delays(system, order, "gauss-seidel")}
-    jac = {(s, t): cur for s, t, cur in connection_delays(system, order, "jacobi")}
+    gs_schedule = schedule_of(system, fmu_dir, "gauss-seidel")
+    assert gs_schedule.order == ("plant", "reference", "disturbance", "controller")
+    gs = {(t.source, t.target): t.reads_current for t in gs_schedule.timing(system.connections)}
+    jac = {(t.source, t.target): t.reads_current
+           for t in schedule_of(system, fmu_dir, "jacobi").timing(system.connections)}
     assert gs[("plant.angle", "controller.x[1]")] and gs[("reference.y[1]", "controller.xd[1]")]
     assert not gs[("controller.u[1]", "plant.force")]
     assert not any(jac.values())
