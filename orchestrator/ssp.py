@@ -397,162 +397,23 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     if _local(root) != "SystemStructureDescription" or etree.QName(root).namespace != SSD:
         raise SystemStructureError(f"{where}: root element is not ssd:SystemStructureDescription")
     validate_xml(root, "SystemStructureDescription.xsd", where)
-    base = base_dir or path.parent
-    for child in root:
-        if isinstance(child.tag, str) and _local(child) not in _SUPPORTED_ROOT_CHILDREN:
-            raise _unsupported(child, where)
     sysel = root.find(_q(SSD, "System"))
     assert sysel is not None  # the schema requires it
-    for child in sysel:
-        if isinstance(child.tag, str) and _local(child) not in _SUPPORTED_SYSTEM_CHILDREN:
-            raise _unsupported(child, where)
-    units = _units(root, where)
-    # default experiment
-    stop, step, algorithm, extras = None, None, "jacobi", {}
-    de = root.find(_q(SSD, "DefaultExperiment"))
-    if de is not None:
-        stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
-        for a in de.iter(_q(SSC, "Annotation")):
-            if a.get("type") == "com.opensimulationplatform":
-                fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
-                if fs is not None:
-                    step = _num(fs, "baseStepSize", where)
-            elif a.get("type") in ("org.fuzzycosim.study", "org.fuzzycosim.scenario"):
-                sc = a.find(_q(FCS, "Study"))
-                if sc is None:
-                    sc = a.find(_q(FCS_OLD, "Scenario"))
-                if sc is not None:
-                    algorithm = sc.get("algorithm", "gauss-seidel")
-                    try:
-                        extras = json.loads(sc.text or "{}")
-                        if not isinstance(extras, dict):
-                            raise ValueError("not an object")
-                    except ValueError:
-                        raise SystemStructureError(
-                            f"{where} line {sc.sourceline}: study annotation is not JSON"
-                        ) from None
-    # components
+    _check_children(root, _SUPPORTED_ROOT_CHILDREN, where)
+    _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
+    stop, step, algorithm, extras = _default_experiment(root, where)
+    ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), step)
     components: dict[str, Component] = {}
-    connectors: dict[str, dict[str, tuple[str, str, str | None]]] = {}
-    elements = sysel.find(_q(SSD, "Elements"))
-    for el in (elements if elements is not None else []):
-        if not isinstance(el.tag, str):
-            continue
-        if _local(el) != "Component":
-            raise _unsupported(el, where)
-        name = str(el.get("name"))
-        ctype = el.get("type", FMU_TYPE)
-        if ctype != FMU_TYPE:
-            raise SystemStructureError(
-                f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported"
-            )
-        source = str(el.get("source"))
-        src_path = _source_path(base, source, confine, f"{where} line {el.sourceline}: component {name}")
-        params: dict[str, float] = {}
-        decimation = 1
-        conn_map: dict[str, tuple[str, str, str | None]] = {}
-        for child in el:
-            if not isinstance(child.tag, str):
-                continue
-            tag = _local(child)
-            if tag == "Connectors":
-                for c in child.findall(_q(SSD, "Connector")):
-                    typed = [t for t in c if isinstance(t.tag, str) and etree.QName(t).namespace == SSC]
-                    ctype_ = _local(typed[0]) if typed else "Real"
-                    unit = typed[0].get("unit") if typed else None
-                    cname = str(c.get("name"))
-                    if cname in conn_map:
-                        raise SystemStructureError(
-                            f"{where} line {c.sourceline}: component {name}: duplicate connector {cname!r}"
-                        )
-                    conn_map[cname] = (str(c.get("kind")), ctype_, unit)
-            elif tag == "ParameterBindings":
-                for pb in child.findall(_q(SSD, "ParameterBinding")):
-                    if pb.get("prefix"):
-                        raise SystemStructureError(
-                            f"{where} line {pb.sourceline}: ParameterBinding prefix is not supported"
-                        )
-                    if pb.find(_q(SSD, "ParameterMapping")) is not None:
-                        raise _unsupported(pb.find(_q(SSD, "ParameterMapping")), where)
-                    if pb.get("source"):
-                        ssv = _source_path(base, str(pb.get("source")), confine,
-                                           f"{where} line {pb.sourceline}: parameter binding")
-                        params.update(_read_ssv(ssv, f"{where} line {pb.sourceline}"))
-                    else:
-                        pv = pb.find(_q(SSD, "ParameterValues"))
-                        if pv is None:
-                            raise SystemStructureError(
-                                f"{where} line {pb.sourceline}: ParameterBinding has no source and no values"
-                            )
-                        params.update(_parameter_values(pv, where))
-            elif tag == "Annotations":
-                for a in child.iter(_q(SSC, "Annotation")):
-                    if a.get("type") == "com.opensimulationplatform":
-                        hint = a.find(_q(OSP, "StepSizeHint"))
-                        if hint is not None and step:
-                            ratio = _num(hint, "value", where) / step
-                            decimation = max(1, round(ratio))
-                            if abs(ratio - decimation) > 1e-9 * max(1.0, ratio):
-                                raise SystemStructureError(
-                                    f"{where} line {hint.sourceline}: step size hint of {name} is not a "
-                                    "multiple of the base step"
-                                )
-            else:
-                raise _unsupported(child, where)
-        if name in components:
-            raise SystemStructureError(f"{where} line {el.sourceline}: duplicate component name {name!r}")
-        components[name] = Component(name, str(src_path), params, decimation)
-        connectors[name] = conn_map
-    # connections
-    connections: list[Connection] = []
-    cs = sysel.find(_q(SSD, "Connections"))
-    for c in (cs if cs is not None else []):
-        if not isinstance(c.tag, str):
-            continue
-        line = c.sourceline
-        keys = ("startElement", "startConnector", "endElement", "endConnector")
-        s_el, s_c, e_el, e_c = (c.get(k) for k in keys)
-        if not s_el or not e_el:
-            raise SystemStructureError(
-                f"{where} line {line}: connections to the system's own connectors are not supported"
-            )
-        for el_name, cname in ((s_el, s_c), (e_el, e_c)):
-            if el_name not in components:
-                raise SystemStructureError(f"{where} line {line}: connection names unknown component {el_name!r}")
-            if connectors[el_name] and cname not in connectors[el_name]:
-                raise SystemStructureError(
-                    f"{where} line {line}: component {el_name} has no connector {cname!r}"
-                )
-        factor, offset, explicit = 1.0, 0.0, False
-        for t in c:
-            if not isinstance(t.tag, str):
-                continue
-            if _local(t) == "LinearTransformation":
-                factor = _num(t, "factor", where, "1")
-                offset = _num(t, "offset", where, "0")
-                explicit = True
-            else:
-                raise _unsupported(t, where)
-        s_info = connectors[s_el].get(str(s_c))
-        e_info = connectors[e_el].get(str(e_c))
-        if s_info and e_info:
-            if s_info[1] != e_info[1]:
-                raise SystemStructureError(
-                    f"{where} line {line}: connection {s_el}.{s_c} ({s_info[1]}) -> {e_el}.{e_c} "
-                    f"({e_info[1]}): mismatched types"
-                )
-            su, eu = s_info[2], e_info[2]
-            if su and eu and su != eu and not explicit:
-                f2, o2 = _unit_conversion(su, eu, units, f"{where} line {line}")
-                factor, offset = f2, o2
-        connections.append(Connection(f"{s_el}.{s_c}", f"{e_el}.{e_c}", factor, offset, explicit))
-    try:
-        metrics = [MetricSpec(**m) for m in extras.get("metrics", [])]
-        plots = [PlotSpec(**p) for p in extras.get("plots", [])]
-        record = [str(r) for r in extras.get("record", ["*"])]
-        record_decimation = int(extras.get("record_decimation", 1))
-    except (TypeError, ValueError, AttributeError) as exc:
-        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.study annotation ({exc})") from None
+    connectors: dict[str, dict[str, _ConnectorInfo]] = {}
+    for el in _children(sysel.find(_q(SSD, "Elements"))):
+        comp, conn_map = _read_component(el, ctx)
+        if comp.name in components:
+            raise SystemStructureError(f"{where} line {el.sourceline}: duplicate component name {comp.name!r}")
+        components[comp.name] = comp
+        connectors[comp.name] = conn_map
+    connections = [_read_connection(c, components, connectors, ctx)
+                   for c in _children(sysel.find(_q(SSD, "Connections")))]
+    metrics, plots, record, record_decimation = _study(extras, where)
     system = SystemStructure(
         name=str(root.get("name") or sysel.get("name")),
         description=str(extras.get("description") or sysel.get("description") or ""),
@@ -569,6 +430,191 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     )
     system.validate()
     return system
+
+
+#: a component's connector: (kind, type, unit)
+_ConnectorInfo = tuple[str, str, "str | None"]
+
+
+@dataclass(frozen=True)
+class _Reading:
+    """What the parts of one SSD's reading share."""
+
+    where: str  # the file name, for messages
+    base: Path  # folder relative sources resolve from
+    confine: Path | None  # sources must stay inside (an extracted archive)
+    units: dict[str, tuple[dict[str, int], float, float]]
+    step: float | None  # the base step, for step size hints
+
+
+def _children(el: etree._Element | None) -> list[etree._Element]:
+    """The element children of ``el`` (no comments or processing instructions)."""
+    return [c for c in (el if el is not None else []) if isinstance(c.tag, str)]
+
+
+def _check_children(el: etree._Element, supported: set[str], where: str) -> None:
+    for child in _children(el):
+        if _local(child) not in supported:
+            raise _unsupported(child, where)
+
+
+def _default_experiment(root: etree._Element, where: str) -> tuple[float | None, float | None, str, dict[str, Any]]:
+    """``(stop time, base step, algorithm, study extras)`` of ``DefaultExperiment`` and its
+    annotations (OSP's fixed-step algorithm, the project's study annotation)."""
+    stop, step, algorithm, extras = None, None, "jacobi", {}
+    de = root.find(_q(SSD, "DefaultExperiment"))
+    if de is None:
+        return stop, step, algorithm, extras
+    stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
+    for a in de.iter(_q(SSC, "Annotation")):
+        if a.get("type") == "com.opensimulationplatform":
+            fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
+            if fs is not None:
+                step = _num(fs, "baseStepSize", where)
+        elif a.get("type") in ("org.fuzzycosim.study", "org.fuzzycosim.scenario"):
+            sc = a.find(_q(FCS, "Study"))
+            if sc is None:
+                sc = a.find(_q(FCS_OLD, "Scenario"))
+            if sc is not None:
+                algorithm = sc.get("algorithm", "gauss-seidel")
+                extras = _study_json(sc, where)
+    return stop, step, algorithm, extras
+
+
+def _study_json(sc: etree._Element, where: str) -> dict[str, Any]:
+    try:
+        extras = json.loads(sc.text or "{}")
+        if not isinstance(extras, dict):
+            raise ValueError("not an object")
+    except (ValueError, RecursionError):
+        raise SystemStructureError(f"{where} line {sc.sourceline}: study annotation is not JSON") from None
+    return extras
+
+
+def _read_component(el: etree._Element, ctx: _Reading) -> tuple[Component, dict[str, _ConnectorInfo]]:
+    """One ``ssd:Component``: its FMU, connectors, parameter values and decimation."""
+    where = ctx.where
+    if _local(el) != "Component":
+        raise _unsupported(el, where)
+    name = str(el.get("name"))
+    ctype = el.get("type", FMU_TYPE)
+    if ctype != FMU_TYPE:
+        raise SystemStructureError(f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported")
+    src_path = _source_path(ctx.base, str(el.get("source")), ctx.confine,
+                            f"{where} line {el.sourceline}: component {name}")
+    params: dict[str, float] = {}
+    decimation = 1
+    conn_map: dict[str, _ConnectorInfo] = {}
+    for child in _children(el):
+        tag = _local(child)
+        if tag == "Connectors":
+            conn_map.update(_read_connectors(child, name, where))
+        elif tag == "ParameterBindings":
+            params.update(_read_bindings(child, ctx))
+        elif tag == "Annotations":
+            decimation = _decimation(child, name, ctx) or decimation
+        else:
+            raise _unsupported(child, where)
+    return Component(name, str(src_path), params, decimation), conn_map
+
+
+def _read_connectors(el: etree._Element, component: str, where: str) -> dict[str, _ConnectorInfo]:
+    out: dict[str, _ConnectorInfo] = {}
+    for c in el.findall(_q(SSD, "Connector")):
+        typed = [t for t in c if isinstance(t.tag, str) and etree.QName(t).namespace == SSC]
+        ctype = _local(typed[0]) if typed else "Real"
+        unit = typed[0].get("unit") if typed else None
+        cname = str(c.get("name"))
+        if cname in out:
+            raise SystemStructureError(f"{where} line {c.sourceline}: component {component}: duplicate connector "
+                                       f"{cname!r}")
+        out[cname] = (str(c.get("kind")), ctype, unit)
+    return out
+
+
+def _read_bindings(el: etree._Element, ctx: _Reading) -> dict[str, float]:
+    where = ctx.where
+    params: dict[str, float] = {}
+    for pb in el.findall(_q(SSD, "ParameterBinding")):
+        if pb.get("prefix"):
+            raise SystemStructureError(f"{where} line {pb.sourceline}: ParameterBinding prefix is not supported")
+        mapping = pb.find(_q(SSD, "ParameterMapping"))
+        if mapping is not None:
+            raise _unsupported(mapping, where)
+        if pb.get("source"):
+            ssv = _source_path(ctx.base, str(pb.get("source")), ctx.confine,
+                               f"{where} line {pb.sourceline}: parameter binding")
+            params.update(_read_ssv(ssv, f"{where} line {pb.sourceline}"))
+            continue
+        pv = pb.find(_q(SSD, "ParameterValues"))
+        if pv is None:
+            raise SystemStructureError(f"{where} line {pb.sourceline}: ParameterBinding has no source and no values")
+        params.update(_parameter_values(pv, where))
+    return params
+
+
+def _decimation(el: etree._Element, component: str, ctx: _Reading) -> int | None:
+    """The decimation an OSP step size hint asks for (None without a hint or base step)."""
+    decimation = None
+    for a in el.iter(_q(SSC, "Annotation")):
+        if a.get("type") != "com.opensimulationplatform":
+            continue
+        hint = a.find(_q(OSP, "StepSizeHint"))
+        if hint is None or not ctx.step:
+            continue
+        ratio = _num(hint, "value", ctx.where) / ctx.step
+        decimation = max(1, round(ratio))
+        if abs(ratio - decimation) > 1e-9 * max(1.0, ratio):
+            raise SystemStructureError(
+                f"{ctx.where} line {hint.sourceline}: step size hint of {component} is not a multiple of the base step"
+            )
+    return decimation
+
+
+def _read_connection(c: etree._Element, components: dict[str, Component],
+                     connectors: dict[str, dict[str, _ConnectorInfo]], ctx: _Reading) -> Connection:
+    """One ``ssd:Connection``: endpoints checked, types matched, units converted."""
+    where, line = ctx.where, c.sourceline
+    keys = ("startElement", "startConnector", "endElement", "endConnector")
+    s_el, s_c, e_el, e_c = (c.get(k) for k in keys)
+    if not s_el or not e_el:
+        raise SystemStructureError(f"{where} line {line}: connections to the system's own connectors are not supported")
+    for el_name, cname in ((s_el, s_c), (e_el, e_c)):
+        if el_name not in components:
+            raise SystemStructureError(f"{where} line {line}: connection names unknown component {el_name!r}")
+        if connectors[el_name] and cname not in connectors[el_name]:
+            raise SystemStructureError(f"{where} line {line}: component {el_name} has no connector {cname!r}")
+    factor, offset, explicit = 1.0, 0.0, False
+    for t in _children(c):
+        if _local(t) != "LinearTransformation":
+            raise _unsupported(t, where)
+        factor = _num(t, "factor", where, "1")
+        offset = _num(t, "offset", where, "0")
+        explicit = True
+    s_info = connectors[s_el].get(str(s_c))
+    e_info = connectors[e_el].get(str(e_c))
+    if s_info and e_info:
+        if s_info[1] != e_info[1]:
+            raise SystemStructureError(
+                f"{where} line {line}: connection {s_el}.{s_c} ({s_info[1]}) -> {e_el}.{e_c} ({e_info[1]}): "
+                "mismatched types"
+            )
+        su, eu = s_info[2], e_info[2]
+        if su and eu and su != eu and not explicit:
+            factor, offset = _unit_conversion(su, eu, ctx.units, f"{where} line {line}")
+    return Connection(f"{s_el}.{s_c}", f"{e_el}.{e_c}", factor, offset, explicit)
+
+
+def _study(extras: dict[str, Any], where: str) -> tuple[list[MetricSpec], list[PlotSpec], list[str], int]:
+    """Metrics, plots, recording and decimation of the study annotation."""
+    try:
+        metrics = [MetricSpec(**m) for m in extras.get("metrics", [])]
+        plots = [PlotSpec(**p) for p in extras.get("plots", [])]
+        record = [str(r) for r in extras.get("record", ["*"])]
+        record_decimation = int(extras.get("record_decimation", 1))
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.study annotation ({exc})") from None
+    return metrics, plots, record, record_decimation
 
 
 def _unit_conversion(
