@@ -193,13 +193,13 @@ def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False)
         raise AppError(f"design of {system.name} failed: {exc}") from None
 
 
-def run_system(name: str | Path, **kwargs: Any) -> dict[str, Any]:
+def run_system(name: str | Path | SystemStructure, **kwargs: Any) -> dict[str, Any]:
     """:func:`run_study` returning only its ``run.json`` (the CLI's and the sweeps' form)."""
     return run_study(name, **kwargs).info
 
 
 def run_study(
-    name: str | Path,
+    name: str | Path | SystemStructure,
     *,
     out_dir: Path | None = None,
     stop: float | None = None,
@@ -226,13 +226,15 @@ def run_study(
     ``build=False`` uses the FMUs and designs as they are (sweep workers: the driver
     builds once; a long-lived worker must not rebuild from modules it imported earlier).
 
+    ``name`` may also be a loaded :class:`SystemStructure` (a sweep worker's shipped system).
+
     Raises
     ------
     OrchestratorError
         Any failure; the partial ``results.csv`` and a ``run.json`` with
         ``status: failed`` are kept in ``out_dir``.
     """
-    system = load_system(name)
+    system = name if isinstance(name, SystemStructure) else load_system(name)
     ws = Workspace.at(workspace)
     build_dir = Path(build_dir) if build_dir is not None else ws.build
     fmu_dir = build_dir / "fmus"

@@ -184,13 +184,15 @@ def _cmd_table(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from fuzzycosim.sweep import SweepSpec, load_sweep_spec, parse_range, parse_seeds, run_sweep
 
-    kw: dict[str, Any] = load_sweep_spec(Path(args.spec)) if args.spec else {}
+    if args.max_runs < 1:
+        raise CliError(f"--max-runs {args.max_runs}: must be at least 1")
+    kw: dict[str, Any] = load_sweep_spec(Path(args.spec), args.max_runs) if args.spec else {}
     if args.system:
         kw["systems"] = tuple(args.system)
     if args.param:
         kw["params"] = tuple(kw.get("params", ())) + tuple(parse_range(p) for p in args.param)
     if args.seeds is not None:
-        kw["seeds"] = parse_seeds(args.seeds)
+        kw["seeds"] = parse_seeds(args.seeds, args.max_runs)
     if args.seed_param:
         kw["seed_params"] = tuple(args.seed_param)
     for key in ("sample", "samples", "sample_seed", "stop"):
@@ -213,7 +215,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         load_system(s).name for s in spec.systems))
     meta = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
                      build_dir=Path(args.build_dir), resume=args.resume, retry_failed=args.retry_failed,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, max_runs=args.max_runs)
     c = meta["cluster"]
     print(f"sweep {meta['digest']}: {meta['rows']} runs ({meta['ok']} ok, {meta['failed']} failed), "
           f"wall time {meta['wall_time_s']:.1f} s"
@@ -352,6 +354,10 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="output folder (default runs/sweeps/<systems>)")
     sw.add_argument("--resume", action="store_true", help="finish an interrupted sweep in OUT")
     sw.add_argument("--retry-failed", action="store_true", help="with --resume: run the failed rows again")
+    from fuzzycosim.sweep import MAX_RUNS
+
+    sw.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",
+                    help=f"refuse a sweep of more than N runs, counted before any is built (default {MAX_RUNS:,})")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.add_argument("--build-dir", default=None, help=build_dir_help)
     sw.set_defaults(func=_cmd_sweep)

@@ -10,14 +10,23 @@ worker started with several threads stays correct, merely not faster).
 Without a scheduler address :func:`run_sweep` starts a ``LocalCluster`` of worker
 processes (one per core, one thread each) and closes it at the end; with one it
 submits to that cluster. The specification, and therefore the result table, is the
-same either way. Workers must see the same checkout and build folder (a shared file
-system, or one machine).
+same either way. Workers need no checkout, build folder or shared file system: the
+driver builds and designs once and ships each system with its FMUs to the workers
+(:mod:`fuzzycosim.cluster`: content-addressed, each FMU received once per worker);
+they need only fuzzycosim installed, of the driver's version.
 
-Results: every finished run is appended at once to ``rows.jsonl`` in the output
-folder (nothing finished is lost on an interrupt or a crash of the driver); at the
+A sweep is counted before it is expanded: more than ``max_runs`` runs (default
+:data:`MAX_RUNS`, ``--max-runs``) is an error, so a mistyped grid never fills memory.
+
+Results travel back to the driver: every finished run is appended at once to
+``rows.jsonl`` in the output folder (nothing finished is lost on an interrupt or a crash of the driver); at the
 end ``results.parquet`` (pyarrow), ``results.csv``, ``sweep.json`` (specification,
-versions, cluster, wall time) and ``summary.png`` are written. ``resume=True``
-finishes the runs of the same specification that are missing from ``rows.jsonl``.
+versions, cluster, wall time) and ``summary.png`` are written; with
+``trajectories`` each run's ``results.csv`` and ``run.json`` come back with its row and
+are written under ``runs/`` there. ``resume=True`` finishes the runs of the same sweep
+that are missing from ``rows.jsonl``; the same sweep means the same specification and
+the same inputs (system files, the files they extend, designed gains, FMU build
+hashes): after any of them changed, resuming is refused.
 
 A run that fails is a row with ``status = "failed"`` and its message. A worker that
 dies is handled by Dask: its tasks are rescheduled on the other workers (a task whose
@@ -39,6 +48,7 @@ import socket
 import tempfile
 import threading
 import time
+import zlib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -46,11 +56,22 @@ from typing import Any
 
 import numpy as np
 
+from fuzzycosim.cluster import (
+    SystemBundle,
+    bundle_system,
+    cache_root,
+    check_versions,
+    describe_change,
+    input_hashes,
+    installed_version,
+    materialize,
+)
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
 from fuzzycosim.orchestrator.fmu import load_image
 from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.structure import (
     MetricSpec,
+    SystemStructure,
     check_keys,
     evaluate_number,
     load_yaml,
@@ -59,9 +80,12 @@ from fuzzycosim.orchestrator.structure import (
 )
 
 __all__ = [
+    "MAX_RUNS",
     "ParamRange",
     "SweepError",
     "SweepSpec",
+    "check_size",
+    "count_runs",
     "expand_runs",
     "execute_run",
     "load_sweep_spec",
@@ -69,6 +93,7 @@ __all__ = [
     "parse_seeds",
     "plot_sweep",
     "read_table",
+    "run_shipped",
     "run_sweep",
 ]
 
@@ -78,6 +103,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ("grid", "random", "lhs")
 #: columns that vary between identical sweeps (timings, placement)
 VOLATILE_COLUMNS = ("wall_time_s", "worker", "worker_peak_rss_mb")
+#: default largest number of runs a sweep may have (``max_runs``, ``--max-runs``)
+MAX_RUNS = 100_000
+#: files of a run that come back to the driver with ``trajectories``
+TRAJECTORY_FILES = ("results.csv", "run.json")
 
 
 class SweepError(OrchestratorError):
@@ -157,8 +186,12 @@ def parse_range(text: str) -> ParamRange:
     return ParamRange(key, float(lo), float(hi), n, pct[0])
 
 
-def parse_seeds(text: str | Iterable[int] | None) -> tuple[int, ...]:
-    """``A..B`` (inclusive), ``A,B,C`` or ``A``; an iterable of integers passes through."""
+def parse_seeds(text: str | Iterable[int] | None, max_count: int = MAX_RUNS) -> tuple[int, ...]:
+    """``A..B`` (inclusive), ``A,B,C`` or ``A``; an iterable of integers passes through.
+
+    A range of more than ``max_count`` seeds is refused before it is built (a sweep
+    cannot have more runs than seeds, see :data:`MAX_RUNS`).
+    """
     if text is None:
         return ()
     if not isinstance(text, str):
@@ -169,6 +202,9 @@ def parse_seeds(text: str | Iterable[int] | None) -> tuple[int, ...]:
             a, b = int(m.group(1)), int(m.group(2))
             if a > b:
                 raise SweepError(f"--seeds {text!r}: A must not exceed B")
+            if b - a + 1 > max_count:
+                raise SweepError(f"--seeds {text!r}: {b - a + 1:,} seeds, more runs than the limit of "
+                                 f"{max_count:,} (--max-runs)")
             seeds = tuple(range(a, b + 1))
         elif re.fullmatch(r"\s*\d+(\s*,\s*\d+)*\s*", text):
             seeds = tuple(int(s) for s in text.split(","))
@@ -276,7 +312,7 @@ class SweepSpec:
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:12]
 
 
-def load_sweep_spec(path: Path) -> dict[str, Any]:
+def load_sweep_spec(path: Path, max_runs: int = MAX_RUNS) -> dict[str, Any]:
     """Read a sweep specification file (YAML) into keyword arguments of :class:`SweepSpec`.
 
     Keys: ``systems``, ``params`` (mapping of key to ``LOW:HIGH[:N]``), ``seeds``
@@ -297,7 +333,7 @@ def load_sweep_spec(path: Path) -> dict[str, Any]:
     if "params" in data:
         out["params"] = tuple(parse_range(f"{k}={v}") for k, v in (data["params"] or {}).items())
     if data.get("seeds") is not None:
-        out["seeds"] = parse_seeds(str(data["seeds"]))
+        out["seeds"] = parse_seeds(str(data["seeds"]), max_runs)
     for key in ("seed_params", "plot_metrics"):
         if key in data:
             out[key] = tuple(str(s) for s in data[key] or ())
@@ -362,20 +398,57 @@ def _unit_points(spec: SweepSpec) -> np.ndarray:
     return qmc.LatinHypercube(d=d, seed=spec.sample_seed).random(spec.samples)
 
 
-def expand_runs(spec: SweepSpec, fmu_dir: Path) -> list[dict[str, Any]]:
-    """The sweep's runs in their fixed order (system, point, seed).
+def count_runs(spec: SweepSpec) -> int:
+    """The number of runs of a (valid) sweep, counted without building any: systems x
+    points x seeds (an exact integer, however large)."""
+    if not spec.params:
+        points = 1
+    elif spec.sample == "grid":
+        points = math.prod(int(p.n or 1) for p in spec.params)
+    else:
+        points = int(spec.samples or 0)
+    return len(spec.systems) * points * max(1, len(spec.seeds))
 
-    Each run: ``run`` (index), ``system``, ``point``, ``seed`` (or None), ``params``
-    (``{key: value}`` of the swept parameters) and ``sets`` (every override: fixed,
-    swept and seed).
+
+def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> int:
+    """Validate ``spec`` and count its runs; return the count.
 
     Raises
     ------
     SweepError
-        A swept, fixed or seed parameter that no component of a system has; a seeded
-        sweep of a system without seed parameter.
+        Invalid specification, or more than ``max_runs`` runs (one line with the count
+        and how it arises).
     """
     spec.validate()
+    n = count_runs(spec)
+    if n > max_runs:
+        if spec.params and spec.sample == "grid":
+            how = " x ".join(str(p.n) for p in spec.params) + " grid points"
+        elif spec.params:
+            how = f"{spec.samples:,} samples"
+        else:
+            how = "1 point"
+        how = f"{len(spec.systems)} system(s) x {how}" + (f" x {len(spec.seeds):,} seeds" if spec.seeds else "")
+        raise SweepError(f"the sweep has {n:,} runs ({how}), more than the limit of {max_runs:,}; "
+                         "sweep fewer points or raise --max-runs")
+    return n
+
+
+def expand_runs(spec: SweepSpec, fmu_dir: Path, max_runs: int = MAX_RUNS) -> list[dict[str, Any]]:
+    """The sweep's runs in their fixed order (system, point, seed).
+
+    Each run: ``run`` (index), ``system``, ``point``, ``seed`` (or None), ``params``
+    (``{key: value}`` of the swept parameters) and ``sets`` (every override: fixed,
+    swept and seed). The runs are counted first (:func:`check_size`): none is built
+    when there are more than ``max_runs``.
+
+    Raises
+    ------
+    SweepError
+        More than ``max_runs`` runs; a swept, fixed or seed parameter that no component
+        of a system has; a seeded sweep of a system without seed parameter.
+    """
+    check_size(spec, max_runs)
     unit = _unit_points(spec)
     runs: list[dict[str, Any]] = []
     for system in spec.systems:
@@ -425,28 +498,55 @@ def _row_head(task: Mapping[str, Any]) -> dict[str, Any]:
             **task["params"]}
 
 
-def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
+def _failed_row(task: Mapping[str, Any], error: str, worker: str | None = None) -> dict[str, Any]:
+    """The row of a run that never ran (it failed before or outside the co-simulation)."""
+    return {**_row_head(task), "status": "failed", "error": error, "wall_time_s": None, "worker": worker,
+            "worker_peak_rss_mb": None}
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def execute_run(task: Mapping[str, Any], system: SystemStructure | None = None,
+                files: dict[str, bytes] | None = None, tmp_root: Path | None = None) -> dict[str, Any]:
     """Run one co-simulation of a sweep (in a worker process); return its table row.
 
     Never raises for a failing run: the row then has ``status = "failed"`` and
     ``error``. The row holds ``run``, ``system``, ``point``, ``seed``, the swept
     parameters, every metric value, ``status``, ``error``, ``wall_time_s``, ``worker``
     (host:pid) and ``worker_peak_rss_mb``.
+
+    Parameters
+    ----------
+    task
+        One run of :func:`expand_runs` with ``stop``, ``metrics``, ``record_decimation``
+        and ``build_dir``; with ``trajectory_dir`` the run's files are kept there.
+    system
+        The system to run (a shipped one, :func:`run_shipped`); default: ``task["system"]``
+        loaded by name, its FMUs from ``task["build_dir"]``.
+    files
+        When given, the run's :data:`TRAJECTORY_FILES` are put into it (zlib-compressed)
+        before its temporary folder is removed.
+    tmp_root
+        Where the run's temporary folder is made (default: the system's temporary folder).
     """
     from fuzzycosim.app import run_system
 
     with _RUN_LOCK:
         row = _row_head(task)
         keep = task.get("trajectory_dir")
-        run_dir = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="fcs-sweep-"))
+        if tmp_root is not None:
+            Path(tmp_root).mkdir(parents=True, exist_ok=True)
+        run_dir = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="fcs-sweep-", dir=tmp_root))
         t0 = time.perf_counter()
         status, error, metrics = "ok", None, {}
         try:
             metric_specs = [MetricSpec(**m) for m in task.get("metrics", ())]
-            info = run_system(task["system"], out_dir=run_dir, stop=task.get("stop"), progress=False,
-                              sets=dict(task["sets"]), build_dir=Path(task["build_dir"]),
-                              record_decimation=task.get("record_decimation"), metrics=metric_specs,
-                              build=False)
+            info = run_system(system if system is not None else task["system"], out_dir=run_dir,
+                              stop=task.get("stop"), progress=False, sets=dict(task["sets"]),
+                              build_dir=Path(task["build_dir"]), record_decimation=task.get("record_decimation"),
+                              metrics=metric_specs, build=False)
             metrics = {k: m["value"] for k, m in info["metrics"].items()}
         except (OrchestratorError, ConfigurationError) as exc:
             status, error = "failed", str(exc) or type(exc).__name__
@@ -454,12 +554,52 @@ def execute_run(task: Mapping[str, Any]) -> dict[str, Any]:
             logger.exception("run %s raised", task["run"])
             status, error = "failed", f"{type(exc).__name__}: {exc}"
         finally:
+            if files is not None:
+                for name in TRAJECTORY_FILES:
+                    try:
+                        files[name] = zlib.compress((run_dir / name).read_bytes(), 3)
+                    except OSError:  # a run that failed before writing it
+                        pass
             if not keep:
                 shutil.rmtree(run_dir, ignore_errors=True)
         row.update({k: (None if v is None else float(v)) for k, v in metrics.items()})
         row.update({"status": status, "error": error, "wall_time_s": time.perf_counter() - t0,
-                    "worker": f"{socket.gethostname()}:{os.getpid()}", "worker_peak_rss_mb": _peak_rss_mb()})
+                    "worker": _worker_name(), "worker_peak_rss_mb": _peak_rss_mb()})
         return row
+
+
+def run_shipped(task: Mapping[str, Any], bundle: SystemBundle, blobs: Mapping[str, bytes]) -> dict[str, Any]:
+    """A sweep worker's task: run ``task`` on the shipped system; return its row and files.
+
+    Parameters
+    ----------
+    task
+        As for :func:`execute_run`, plus ``version`` (the driver's fuzzycosim version) and
+        ``trajectories`` (return the run's files).
+    bundle
+        The system (:func:`fuzzycosim.cluster.bundle_system`).
+    blobs
+        The FMU bytes by SHA-256 (scattered data: each worker holds one copy).
+
+    Returns
+    -------
+    dict
+        ``row`` (the table row, a failed one if the worker has another fuzzycosim version
+        or the system cannot be unpacked) and ``files`` (name -> zlib-compressed bytes,
+        with ``trajectories``). Nothing of the run stays on the worker's disk.
+    """
+    mine, theirs = installed_version(), task.get("version")
+    if theirs is not None and mine != theirs:
+        return {"row": _failed_row(task, f"worker {_worker_name()} has fuzzycosim {mine}, the driver {theirs}; "
+                                         f"install the same version everywhere", _worker_name()), "files": {}}
+    try:
+        system = materialize(bundle, blobs)
+    except OrchestratorError as exc:
+        return {"row": _failed_row(task, str(exc), _worker_name()), "files": {}}
+    files: dict[str, bytes] | None = {} if task.get("trajectories") else None
+    root = cache_root()
+    row = execute_run({**task, "build_dir": str(root)}, system, files, root / "runs")
+    return {"row": row, "files": files or {}}
 
 
 # ---------------------------------------------------------------------- driver side
@@ -650,6 +790,31 @@ def _open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, 
     return client, cluster, info
 
 
+def _submit(client: Any, tasks: list[dict[str, Any]], bundles: Mapping[str, SystemBundle],
+            blobs: Mapping[str, bytes], digest: str) -> list[Any]:
+    """Scatter each FMU and each system once (content-addressed keys, on every worker),
+    then submit one task per run that names the data it needs."""
+    fmu_futures = client.scatter({f"fcs-fmu-{sha}": data for sha, data in blobs.items()}, broadcast=True,
+                                 hash=False)
+    system_futures = client.scatter({f"fcs-system-{b.digest}": b for b in bundles.values()}, broadcast=True,
+                                    hash=False)
+    futures = []
+    for t in tasks:
+        bundle = bundles[t["system"]]
+        needed = {sha: fmu_futures[f"fcs-fmu-{sha}"] for sha in bundle.shas}
+        futures.append(client.submit(run_shipped, t, system_futures[f"fcs-system-{bundle.digest}"], needed,
+                                     key=f"fcs-run-{digest}-{t['run']}", pure=False))
+    return futures
+
+
+def _write_trajectory(folder: Path, files: Mapping[str, bytes]) -> None:
+    """A run's files as they came back from its worker, under ``OUT/runs/runNNNNN``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        if name in TRAJECTORY_FILES:  # plain names of our own list: nothing path-like from a worker
+            (folder / name).write_bytes(zlib.decompress(data))
+
+
 def run_sweep(
     spec: SweepSpec,
     out_dir: Path,
@@ -661,6 +826,7 @@ def run_sweep(
     retry_failed: bool = False,
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
+    max_runs: int = MAX_RUNS,
 ) -> dict[str, Any]:
     """Run a sweep; write its table, metadata and summary plot; return ``sweep.json``.
 
@@ -675,62 +841,78 @@ def run_sweep(
         Address of a running Dask scheduler (``tcp://HOST:PORT``); None starts a
         ``LocalCluster`` of ``workers`` processes (default: one per core).
     resume
-        Keep the rows already in ``out_dir`` (same specification required) and run
-        only the missing ones.
+        Keep the rows already in ``out_dir`` (same specification and inputs required)
+        and run only the missing ones.
     retry_failed
         With ``resume``: run the failed rows again too.
     on_row
         Called in the driver with each row as it arrives (after it is on disk).
+    max_runs
+        Largest number of runs accepted (counted before any is built).
 
     Raises
     ------
     SweepError
-        Invalid specification, unreachable scheduler, ``resume`` of a different sweep,
-        or an interrupt (the finished rows are kept; ``resume`` finishes the rest).
+        Invalid specification, too many runs, unreachable scheduler, ``resume`` of a
+        different sweep (other specification, or a system file, designed gain or FMU
+        changed since), or an interrupt (the finished rows are kept; ``resume``
+        finishes the rest).
+    VersionMismatch
+        A worker has another version of fuzzycosim, or none.
     """
-    from fuzzycosim.app import VERSIONED, ensure_built, ensure_design, versions
+    from fuzzycosim.app import VERSIONED, design_overrides, ensure_built, ensure_design, versions
 
     build_dir = Path(build_dir) if build_dir is not None else Path.cwd() / "build"
     out_dir = Path(out_dir)
     t_start = time.perf_counter()
-    ensure_built(build_dir / "fmus")
-    for name in spec.systems:  # build and design in the driver, not in racing workers
+    check_size(spec, max_runs)  # before anything is built
+    fmu_dir = build_dir / "fmus"
+    ensure_built(fmu_dir)
+    bundles: dict[str, SystemBundle] = {}
+    blobs: dict[str, bytes] = {}
+    inputs: dict[str, Any] = {}
+    for name in spec.systems:  # build and design in the driver, once; ship the result
         system = load_system(name)
-        if system.design:
-            ensure_design(system, build_dir)
-    runs = expand_runs(spec, build_dir / "fmus")
+        gains = design_overrides(ensure_design(system, build_dir)) if system.design else {}
+        bundles[name], fmu_bytes = bundle_system(name, system, fmu_dir, gains)
+        blobs.update(fmu_bytes)
+        inputs[name] = input_hashes(system, fmu_dir, gains)
+    runs = expand_runs(spec, fmu_dir, max_runs)
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path, rows_path = out_dir / "sweep.json", out_dir / "rows.jsonl"
-    digest = spec.digest()
+    digest = hashlib.sha256(json.dumps({"specification": spec.to_dict(), "inputs": inputs},
+                                       sort_keys=True).encode()).hexdigest()[:12]
     done: dict[int, dict[str, Any]] = {}
     if resume:
         try:
             previous = json.loads(meta_path.read_text())
         except (OSError, ValueError):
             raise SweepError(f"--resume: {meta_path} is missing or unreadable; nothing to resume") from None
-        if previous.get("digest") != digest:
+        if previous.get("specification") != json.loads(json.dumps(spec.to_dict())):
             raise SweepError(f"--resume: {out_dir} holds a different sweep (specification {previous.get('digest')}, "
                              f"this one {digest}); give the same options or another --out")
+        if previous.get("digest") != digest:
+            raise SweepError(f"--resume: the inputs of the sweep in {out_dir} changed since it began "
+                             f"({describe_change(previous.get('inputs'), inputs)}); its rows would mix two models: "
+                             "run it again without --resume or give another --out")
         done = {k: v for k, v in _read_rows(rows_path).items()
                 if k < len(runs) and not (retry_failed and v["status"] != "ok")}
     else:
         rows_path.unlink(missing_ok=True)
         for stale in ("results.parquet", "results.csv", "summary.png"):
             (out_dir / stale).unlink(missing_ok=True)
-    meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(),
+        if spec.trajectories:
+            shutil.rmtree(out_dir / "runs", ignore_errors=True)
+    version = installed_version()
+    meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(), "inputs": inputs,
                             "versions": versions((*VERSIONED, "dask", "distributed", "pyarrow")),
                             "runs": len(runs), "status": "running",
                             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "out": str(out_dir)}
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     todo = [r for r in runs if r["run"] not in done]
     metrics = [asdict(m) for m in spec.metrics]
-    tasks = []
-    for r in todo:
-        task = dict(r, build_dir=str(build_dir), stop=spec.stop, metrics=metrics,
-                    record_decimation=spec.record_decimation)
-        if spec.trajectories:
-            task["trajectory_dir"] = str(out_dir / "runs" / f"run{r['run']:05d}")
-        tasks.append(task)
+    tasks = [dict(r, stop=spec.stop, metrics=metrics, record_decimation=spec.record_decimation, version=version,
+                  trajectories=spec.trajectories) for r in todo]
     logger.info("sweep %s: %d runs, %d already done", digest, len(runs), len(done))
     rows = dict(done)
     interrupted = False
@@ -738,24 +920,39 @@ def run_sweep(
     t_runs = time.perf_counter()
     if tasks:
         client, cluster, cluster_info = _open_client(scheduler, workers)
+        try:
+            check_versions(client)
+            futures = _submit(client, tasks, bundles, blobs, digest)
+        except BaseException:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+            raise
         from dask.distributed import as_completed
         from tqdm import tqdm
 
         bar = tqdm(total=len(runs), initial=len(done), desc=f"sweep {digest}", unit="run", disable=not progress,
                    dynamic_ncols=True)
-        futures = client.map(execute_run, tasks, key=[f"fcs-run-{digest}-{t['run']}" for t in tasks], pure=False)
         by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+        pending = {f.key: f for f in futures}
+        completed = as_completed(futures)
+        del futures  # a finished run's result is released once it is on the driver's disk
         try:
             with rows_path.open("a") as journal:
-                for fut in as_completed(futures):
+                for fut in completed:
                     task = by_key[fut.key]
+                    files: dict[str, bytes] = {}
                     try:
-                        row = fut.result()
+                        out = fut.result()
+                        row, files = out["row"], out["files"]
                     except Exception as exc:  # KilledWorker and the like: the run itself never finished
-                        row = {**_row_head(task), "status": "failed", "error": f"{type(exc).__name__}: {exc}",
-                               "wall_time_s": None, "worker": None, "worker_peak_rss_mb": None}
+                        row = _failed_row(task, f"{type(exc).__name__}: {exc}")
+                    pending.pop(fut.key, None)
+                    del fut
                     if row["run"] in rows and rows[row["run"]]["status"] == "ok":
                         continue  # delivered once by Dask; guard the table anyway
+                    if files:
+                        _write_trajectory(out_dir / "runs" / f"run{row['run']:05d}", files)
                     rows[row["run"]] = row
                     journal.write(json.dumps(row) + "\n")
                     journal.flush()
@@ -766,7 +963,7 @@ def run_sweep(
                         on_row(row)
         except KeyboardInterrupt:
             interrupted = True
-            client.cancel(futures)
+            client.cancel(list(pending.values()))
         finally:
             bar.close()
             client.close()
