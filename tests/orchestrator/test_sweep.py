@@ -1,5 +1,6 @@
-"""Sweeps on Dask: specification parsing, run expansion, and sweeps on real clusters
-(local default, a killed worker, interrupt and resume, an external scheduler on loopback)."""
+"""Sweeps on Dask: specification parsing, run counting and expansion, and sweeps on real
+clusters (local default, a killed worker, interrupt and resume, resume refused after an
+input changed, an external scheduler on loopback whose workers have no checkout)."""
 
 from __future__ import annotations
 
