@@ -798,13 +798,17 @@ def _submit(client: Any, tasks: list[dict[str, Any]], bundles: Mapping[str, Syst
                                  hash=False)
     system_futures = client.scatter({f"fcs-system-{b.digest}": b for b in bundles.values()}, broadcast=True,
                                     hash=False)
-    futures = []
-    for t in tasks:
-        bundle = bundles[t["system"]]
+    by_key: dict[str, Any] = {}
+    for name, bundle in bundles.items():  # one graph update per system
+        mine = [t for t in tasks if t["system"] == name]
+        if not mine:
+            continue
         needed = {sha: fmu_futures[f"fcs-fmu-{sha}"] for sha in bundle.shas}
-        futures.append(client.submit(run_shipped, t, system_futures[f"fcs-system-{bundle.digest}"], needed,
-                                     key=f"fcs-run-{digest}-{t['run']}", pure=False))
-    return futures
+        keys = [f"fcs-run-{digest}-{t['run']}" for t in mine]
+        futures = client.map(run_shipped, mine, bundle=system_futures[f"fcs-system-{bundle.digest}"], blobs=needed,
+                             key=keys, pure=False)
+        by_key.update(zip(keys, futures, strict=True))
+    return [by_key[f"fcs-run-{digest}-{t['run']}"] for t in tasks]
 
 
 def _write_trajectory(folder: Path, files: Mapping[str, bytes]) -> None:
@@ -901,8 +905,8 @@ def run_sweep(
         rows_path.unlink(missing_ok=True)
         for stale in ("results.parquet", "results.csv", "summary.png"):
             (out_dir / stale).unlink(missing_ok=True)
-        if spec.trajectories:
-            shutil.rmtree(out_dir / "runs", ignore_errors=True)
+        for stale in (out_dir / "runs").glob("run[0-9][0-9][0-9][0-9][0-9]"):  # trajectories of an earlier sweep
+            shutil.rmtree(stale, ignore_errors=True)
     version = installed_version()
     meta: dict[str, Any] = {"digest": digest, "specification": spec.to_dict(), "inputs": inputs,
                             "versions": versions((*VERSIONED, "dask", "distributed", "pyarrow")),
