@@ -469,6 +469,21 @@ def test_workers_without_the_checkout_run_every_system_and_the_studies(stripped_
     assert not list(stripped_cluster["cwd"].iterdir())
     left = [p for p in stripped_cluster["tmp"].rglob("*") if p.name in ("results.csv", "run.json")]
     assert not left, left
+    # each worker holds each FMU at most once (one folder per content hash), whatever the number of runs
+    from dask.distributed import Client
+
+    used = {load_system(s).resolve_fmu(c.fmu, ROOT / "build" / "fmus") for s in available_systems()
+            for c in load_system(s).components.values()}
+    with Client(address, timeout="30s") as client:  # on loopback the workers' folders can be listed here
+        folders = [Path(w["local_directory"]) / "fuzzycosim" / "fmus"
+                   for w in client.scheduler_info()["workers"].values()]
+    assert len(folders) == 2
+    seen: set[str] = set()
+    for folder in folders:  # a worker writes an FMU when it first runs a system that uses it, once
+        names = [f.name for f in folder.rglob("*.fmu")]
+        assert len(names) == len(set(names)) and set(names) <= {p.name for p in used}
+        seen |= set(names)
+    assert seen == {p.name for p in used}
 
 
 @pytest.mark.slow
