@@ -19,9 +19,10 @@ A sweep is counted before it is expanded: more than ``max_runs`` runs (default
 :data:`MAX_RUNS`, ``--max-runs``) is an error, so a mistyped grid never fills memory.
 
 Results travel back to the driver: every finished run is appended at once to
-``rows.jsonl`` in the output folder (nothing finished is lost on an interrupt or a crash of the driver); at the
-end ``results.parquet`` (pyarrow), ``results.csv``, ``sweep.json`` (specification,
-versions, cluster, wall time) and ``summary.png`` are written; with
+``rows.jsonl`` in the output folder (nothing finished is lost on an interrupt or a
+crash of the driver); at the end ``results.parquet`` (pyarrow), ``results.csv``,
+``sweep.json`` (specification, versions, cluster, wall time) and ``summary.png`` are
+written; with
 ``trajectories`` each run's ``results.csv`` and ``run.json`` come back with its row and
 are written under ``runs/`` there. ``resume=True`` finishes the runs of the same sweep
 that are missing from ``rows.jsonl``; the same sweep means the same specification and
@@ -308,7 +309,8 @@ class SweepSpec:
         }
 
     def digest(self) -> str:
-        """Short hash of the specification (task keys, resume check)."""
+        """Short hash of the specification alone (the digest of a sweep, its task keys and
+        resume check, also covers its inputs: see :func:`run_sweep`)."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:12]
 
 
