@@ -10,8 +10,9 @@ fuzzycosim.orchestrator
     The co-simulation engine: system structure (SSP), execution, observers, scenarios.
 fuzzycosim.systems
     The papers' systems (YAML), their design recipes and tables.
-fuzzycosim.app, fuzzycosim.sweep, fuzzycosim.cli
-    The application layer (build, design, run a study, sweeps) and the command line.
+fuzzycosim.app, fuzzycosim.sweep, fuzzycosim.cluster, fuzzycosim.cli
+    The application layer (build, design, run a study, sweeps and what they ship to
+    cluster workers) and the command line.
 """
 
 from __future__ import annotations
