@@ -437,6 +437,10 @@ CASES: list[Case] = [
          text="exceed the limit of 100000000", max_rss_mb=300),
     Case("--stop 1e12", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e12"),
          text="--stop 1e\\+12 is above the largest accepted value"),
+    Case("sweep grid of 1e10 points", "resources",
+         lambda ws, ctx: ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.2:100000",
+                          "--param", "plant.l=0.4:0.6:100000", "--out", "sweep"],
+         text="more than the limit of 100,000", max_rss_mb=300),
     # --- data mixed or misreported
     Case("second run into an output folder in use", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb"),
          concurrent=True, text="is in use by another run"),
