@@ -136,6 +136,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"({info['algorithm']}), wall time {info['wall_time_s']:.2f} s, "
           f"real-time factor {info['real_time_factor']:.2f}"
           + (f" (target {args.realtime:g})" if args.realtime else ""))
+    if info.get("terminated_by"):
+        print(f"  ended at t = {info['terminated_by']['time']:.9g} s: {info['terminated_by']['instance']} "
+              "asked to end the simulation")
     for k, m in info["metrics"].items():
         unit = "" if m["unit"] in ("", "1") else f" {m['unit']}"  # no bare "1" for dimensionless values
         shown = f"{m['value']:.6g}{unit}" if m["value"] is not None else f"n/a ({m['note']})"

@@ -199,6 +199,9 @@ class Execution:
         self.step_index = 0
         self.observers: list[Observer] = []
         self.manipulators: list[Manipulator] = []
+        #: ``{"instance", "time"}`` once a component asked to end the simulation (the run
+        #: then ends after that base step, without error)
+        self.terminated_by: dict[str, Any] | None = None
         #: what observers see (read-only) and what manipulators may do (input manipulation)
         self.view = ExecutionView(self)
         self.modifier = InputModifier(self)
@@ -485,7 +488,7 @@ class Execution:
                 function = "fmi2DoStep"
                 status = c.do_step_fn(handle, t, c.h_comm, 1)
                 if status > 1:
-                    inst.status_error(function, status)
+                    self._refused_step(c, status, t)
                 op = c.outputs
                 if op is not None and op.n:
                     function = "fmi2GetReal"
@@ -497,10 +500,24 @@ class Execution:
                 inst.access_violation(function, exc)
             c.stale = c.has_cold
 
+    def _refused_step(self, c: _Comp, status: int, t: float) -> None:
+        """A ``fmi2DoStep`` above warning: the end of the simulation if the FMU asks for it
+        (``fmi2Discard`` and ``fmi2GetBooleanStatus(fmi2Terminated)`` true, FMI 2.0
+        section 4.2.3), else its error."""
+        if status == 2 and c.inst.asks_to_terminate():
+            if self.terminated_by is None:
+                self.terminated_by = {"instance": c.name, "time": t + c.h_comm}
+                logger.info("%s asks to end the simulation at t = %.9g s", c.name, t + c.h_comm)
+            return
+        c.inst.status_error("fmi2DoStep", status)
+
     def step(self) -> None:
         """Advance one base step."""
         if not self._started:
             raise ConfigurationError("initialize() must be called before step()")
+        if self.terminated_by is not None:
+            raise ConfigurationError(f"the run has ended: {self.terminated_by['instance']} asked to end the "
+                                     f"simulation at t = {self.terminated_by['time']:.9g} s")
         if self.step_index >= self.n_steps:
             raise ConfigurationError("the run has reached its stop time")
         for m in self.manipulators:
@@ -516,7 +533,15 @@ class Execution:
             for c in due:
                 self._write_inputs(c, snapshot)
             for c in due:
-                c.inst.do_step(t, c.h_comm)
+                inst = c.inst
+                inst.check_usable("fmi2DoStep")
+                inst.time = t
+                try:
+                    status = c.do_step_fn(c.handle, t, c.h_comm, 1)
+                except OSError as exc:  # an access violation inside the FMU
+                    inst.access_violation("fmi2DoStep", exc)
+                if status > 1:
+                    self._refused_step(c, status, t)
             for c in due:
                 self._read_outputs(c)
         else:
@@ -529,7 +554,7 @@ class Execution:
     def step_until(self, t_end: float, progress: Callable[[int], None] | None = None) -> None:
         """Step until the simulation time reaches ``t_end`` (rounded to whole base steps)."""
         target = min(self.n_steps, to_ns(t_end, "end time") // self.h_ns)
-        while self.step_index < target:
+        while self.step_index < target and self.terminated_by is None:
             self.step()
             if progress is not None:
                 progress(self.step_index)
@@ -664,6 +689,7 @@ class Execution:
             "parameter_overrides": self.overrides,
             "init_iterations": self.init_iterations,
             "init_tolerance": self.init_tolerance,
+            "terminated_by": self.terminated_by,
         }
 
 

@@ -216,6 +216,7 @@ class FmuInstance:
         self.fatal = False
         self._library_loaded = True  # fmpy loads the library in FMU2Slave's constructor
         self._instantiated = False
+        self._stepping = False  # initialization ended: fmi2DoStep and fmi2Terminate allowed
         self._terminated = False
 
     def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
@@ -255,6 +256,7 @@ class FmuInstance:
 
     def exit_initialization_mode(self) -> None:
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._stepping = True
 
     def _raw(self, function: str) -> Any:
         """The ctypes function itself (argument types set by fmpy), for the per-step calls:
@@ -307,9 +309,12 @@ class FmuInstance:
         """``fmi2Reset``: back to the state after instantiation."""
         self._call("fmi2Reset", self._fmu.reset)
         self._terminated = False
+        self._stepping = False
 
     def terminate(self) -> None:
-        if self._instantiated and not self._terminated and not self.fatal:
+        """``fmi2Terminate``, if the FMI state machine allows it: only after initialization
+        ended (an instance that failed in initialization mode is freed, not terminated)."""
+        if self._instantiated and self._stepping and not self._terminated and not self.fatal:
             self._terminated = True
             self._call("fmi2Terminate", self._fmu.terminate)
 
@@ -355,10 +360,32 @@ class FmuInstance:
         else:
             raise SystemStructureError(f"{where}: {self.name}.{name} of type {v.type} unsupported")
 
+    def asks_to_terminate(self) -> bool:
+        """``fmi2GetBooleanStatus(fmi2Terminated)``: whether the FMU wants the simulation to
+        end (asked after a discarded step); False if it cannot say."""
+        fn = self._fmu._functions.get("fmi2GetBooleanStatus")
+        if fn is None or self.fatal:
+            return False
+        flag = ctypes.c_int(0)
+        try:
+            status = fn(self._fmu.component, 3, ctypes.byref(flag))  # 3 = fmi2Terminated
+        except OSError:
+            return False
+        return status == 0 and bool(flag.value)
+
+    def check_capability(self, flag: str, what: str) -> None:
+        """Raise a one-line error unless the model description declares ``flag`` true
+        (``canGetAndSetFMUstate``, ``canSerializeFMUstate``, ...)."""
+        if not getattr(self.image.md.coSimulation, flag, False):
+            raise SystemStructureError(f"component {self.name}: {self.image.md.modelName} cannot {what} "
+                                       f"({flag} is not true in its model description)")
+
     def get_state(self) -> ctypes.c_void_p:
+        self.check_capability("canGetAndSetFMUstate", "save its state")
         return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
 
     def set_state(self, state: ctypes.c_void_p) -> None:
+        self.check_capability("canGetAndSetFMUstate", "restore a state")
         self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
 
     def free_state(self, state: ctypes.c_void_p) -> None:

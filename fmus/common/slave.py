@@ -506,6 +506,10 @@ class FuzzySlave(Fmi2Slave):
         except FmuStepError as exc:
             self._error(f"at t = {current_time:.9g} s: {exc}")
             return False
+        if self.stop_requested:  # FMI 2.0: fmi2Discard, then fmi2GetBooleanStatus(fmi2Terminated) is true
+            self.log(f"{self.fmu_name} '{self.instance_name}': asks to end the simulation at "
+                     f"t = {current_time + step_size:.9g} s", Fmi2Status.ok)
+            return False
         return True
 
     def terminate(self) -> None:

@@ -88,8 +88,10 @@ def test_status_queries(faulty: Path) -> None:
     assert get_real_status(inst.handle, 2, ctypes.byref(real)) == 0 and real.value == 1e-3  # lastSuccessfulTime
     assert get_bool_status(inst.handle, 3, ctypes.byref(flag)) == 0 and flag.value == 0  # terminated
     inst.make_real_port(["x"], "test").write([5.0])
-    inst.do_step(1e-3, 1e-3)
+    do_step = fns["fmi2DoStep"]
+    assert do_step(inst.handle, 1e-3, 1e-3, 1) == 2  # fmi2Discard: the slave asks to stop
     assert get_bool_status(inst.handle, 3, ctypes.byref(flag)) == 0 and flag.value == 1
+    assert inst.asks_to_terminate()
     inst.terminate()
     inst.free()
 
@@ -121,3 +123,54 @@ def test_fixed_parameter_after_initialization_is_refused(faulty: Path) -> None:
     assert info.value.status == 3
     assert any("parameter gain is fixed" in m for m in inst.log)
     inst.free()
+
+
+def test_run_ends_where_an_fmu_asks_to_terminate(faulty: Path, tmp_path: Path) -> None:
+    """An FMU that asks to end the simulation (fmi2Discard + fmi2Terminated, as the
+    Reference FMU Stair does) ends the run there without error, under both algorithms;
+    the run records which instance asked and when."""
+    from fuzzycosim.orchestrator.execution import Execution
+    from fuzzycosim.orchestrator.loader import load_system
+    from fuzzycosim.orchestrator.observer import Recorder
+    from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
+
+    (tmp_path / "sys.yaml").write_text(
+        "name: stopper\nstop_time: 1.0\nstep_size: 0.01\n"
+        f"components:\n  f: {{fmu: {faulty}}}\n  g: {{fmu: {faulty}}}\n"
+        "connections:\n  - [f.y, g.x]\nrecord: ['*']\n")
+    (tmp_path / "sc.yaml").write_text(
+        "events:\n  - {time: 0.5, model: f, variable: x, action: override, value: 5.0}\n")
+    for algorithm in ("gauss-seidel", "jacobi"):
+        ex = Execution(load_system(tmp_path / "sys.yaml"), tmp_path, algorithm=algorithm)
+        rec = Recorder(["*"])
+        ex.add_observer(rec)
+        ex.add_manipulator(ScenarioRunner(load_scenario(tmp_path / "sc.yaml")))
+        result = ex.run()
+        assert result.error is None
+        assert ex.terminated_by == {"instance": "f", "time": pytest.approx(0.51)}
+        assert ex.step_index == 51 and rec.time[-1] == pytest.approx(0.51)
+        assert ex.metadata()["terminated_by"]["instance"] == "f"
+        with pytest.raises(Exception, match="asked to end the simulation"):
+            ex.step()
+
+
+def test_call_order_on_the_error_path_and_capability_flags(faulty: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An instance left in initialization mode is freed without fmi2Terminate (FMI 2.0
+    forbids it there); fmi2GetFMUstate is refused by the master when the model
+    description does not declare canGetAndSetFMUstate."""
+    from fuzzycosim.orchestrator.errors import SystemStructureError
+
+    img = load_image(faulty)
+    inst = FmuInstance("in_init", img)
+    inst.instantiate()
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.terminate()
+    assert not inst._terminated and not any("ERROR" in m for m in inst.log)
+    inst.free()
+    monkeypatch.setattr(img.md.coSimulation, "canGetAndSetFMUstate", False)
+    other = _started(faulty, "no_state")
+    with pytest.raises(SystemStructureError, match="cannot save its state .canGetAndSetFMUstate is not true"):
+        other.get_state()
+    other.terminate()
+    other.free()
