@@ -156,7 +156,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     build_dir = Path(args.build_dir)
     ensure_built(build_dir / "fmus")
     print(explain_schedule(system, build_dir / "fmus", algorithm=args.algorithm,
-                           step_size=args.step, stop_time=args.stop))
+                           step_size=args.step, stop_time=args.stop,
+                           break_loops=args.init_tolerance is not None))
     return 0
 
 
@@ -332,6 +333,8 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="master algorithm")
     pl.add_argument("--step", type=float, help="base step, s")
     pl.add_argument("--stop", type=float, help="stop time, s")
+    pl.add_argument("--init-tolerance", type=float, metavar="TOL",
+                    help="as for run: an algebraic loop is solved at initialization and broken in the schedule")
     pl.add_argument("--build-dir", default=None, help=build_dir_help)
     pl.set_defaults(func=_cmd_plan)
     ex = command("export", "export a system as one co-simulation FMU (the whole loop)",

@@ -217,7 +217,10 @@ class Execution:
 
     # ------------------------------------------------------------------ setup
     def _resolve_fmu(self, fmu: str) -> Path:
-        return self.system.resolve_fmu(fmu, self.fmu_dir)
+        path = self.system.resolve_fmu(fmu, self.fmu_dir)
+        if not path.exists() and Path(fmu).suffix != ".fmu":  # one of the project's FMUs, by name
+            raise SystemStructureError(f"FMU {fmu!r} is not in {self.fmu_dir} (run 'fuzzycosim build')")
+        return path
 
     def add_manipulator(self, manipulator: Manipulator) -> None:
         """Attach a manipulator (``start(modifier)``, ``before_step(modifier)``), e.g. a scenario."""

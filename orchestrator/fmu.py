@@ -91,7 +91,7 @@ def load_image(path: Path) -> FmuImage:
         If the file is missing or not a co-simulation FMU 2.0.
     """
     if not path.exists():
-        raise SystemStructureError(f"FMU {path} does not exist (run 'fuzzycosim build')")
+        raise SystemStructureError(f"FMU {path} does not exist")
     key = (str(path.resolve()), hashlib.sha256(path.read_bytes()).hexdigest())
     if key in _IMAGES and _IMAGES[key].unzip_dir.is_dir():
         return _IMAGES[key]

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .algorithm import FixedStepAlgorithm, Schedule
+from .errors import ConfigurationError
 from .execution import to_ns
 from .fmu import load_image
 from .structure import SystemStructure
@@ -19,10 +20,11 @@ from .structure import SystemStructure
 __all__ = ["explain_schedule", "schedule_of"]
 
 
-def schedule_of(system: SystemStructure, fmu_dir: Path, algorithm: str | None = None) -> Schedule:
+def schedule_of(system: SystemStructure, fmu_dir: Path, algorithm: str | None = None,
+                break_loops: bool = False) -> Schedule:
     """The schedule a run of ``system`` steps by (the same :class:`FixedStepAlgorithm`)."""
     images = {name: load_image(system.resolve_fmu(comp.fmu, fmu_dir)) for name, comp in system.components.items()}
-    return FixedStepAlgorithm(algorithm or system.algorithm).schedule(system, images)
+    return FixedStepAlgorithm(algorithm or system.algorithm, break_loops=break_loops).schedule(system, images)
 
 
 def explain_schedule(
@@ -32,12 +34,21 @@ def explain_schedule(
     algorithm: str | None = None,
     step_size: float | None = None,
     stop_time: float | None = None,
+    break_loops: bool = False,
 ) -> str:
-    """Human-readable schedule of a system (components, order, delays, decimation)."""
+    """Human-readable schedule of a system (components, order, delays, decimation).
+
+    Raises
+    ------
+    ConfigurationError
+        Without a base step (an SSD that names none and no ``step_size``).
+    """
     algorithm = algorithm or system.algorithm
     h = step_size or system.step_size
     stop = stop_time or system.stop_time
-    schedule = schedule_of(system, fmu_dir, algorithm)
+    if not (h and h > 0):
+        raise ConfigurationError(f"system {system.name} names no base step; give one (--step)")
+    schedule = schedule_of(system, fmu_dir, algorithm, break_loops)
     order = schedule.order
     n_steps = to_ns(stop, "stop time") // to_ns(h, "step size")
     lines = [

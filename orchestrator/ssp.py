@@ -29,7 +29,7 @@ from lxml import etree
 
 from .archive import safe_extract
 from .errors import SystemStructureError
-from .structure import Component, Connection, MetricSpec, PlotSpec, SystemStructure
+from .structure import Component, Connection, MetricSpec, PlotSpec, SystemStructure, _local_path
 
 __all__ = [
     "SSD",
@@ -447,9 +447,15 @@ class _Reading:
     step: float | None  # the base step, for step size hints
 
 
+#: purely graphical SSD elements (positions, icons, routing): they do not change the system
+_GRAPHICAL = {"SystemGeometry", "ElementGeometry", "ConnectorGeometry", "ConnectionGeometry", "GraphicalElements"}
+
+
 def _children(el: etree._Element | None) -> list[etree._Element]:
-    """The element children of ``el`` (no comments or processing instructions)."""
-    return [c for c in (el if el is not None else []) if isinstance(c.tag, str)]
+    """The element children of ``el``, without comments, processing instructions and the
+    purely graphical elements other tools write (geometry, notes)."""
+    return [c for c in (el if el is not None else [])
+            if isinstance(c.tag, str) and etree.QName(c).localname not in _GRAPHICAL]
 
 
 def _check_children(el: etree._Element, supported: set[str], where: str) -> None:
@@ -500,8 +506,8 @@ def _read_component(el: etree._Element, ctx: _Reading) -> tuple[Component, dict[
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         raise SystemStructureError(f"{where} line {el.sourceline}: component {name} of type {ctype} is not supported")
-    src_path = _source_path(ctx.base, str(el.get("source")), ctx.confine,
-                            f"{where} line {el.sourceline}: component {name}")
+    at = f"{where} line {el.sourceline}: component {name}"
+    src_path = _source_path(ctx.base, _local_path(str(el.get("source")), at), ctx.confine, at)
     params: dict[str, float] = {}
     decimation = 1
     conn_map: dict[str, _ConnectorInfo] = {}

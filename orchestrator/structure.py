@@ -24,6 +24,7 @@ import json
 import math
 import operator
 import re
+from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -221,8 +222,15 @@ class SystemStructure:
 
     def resolve_fmu(self, fmu: str, fmu_dir: Path) -> Path:
         """Where a component's FMU is: ``<fmu_dir>/<Name>.fmu`` for a name, or a ``.fmu`` path
-        (relative to the folder of the file that names it)."""
-        p = Path(fmu)
+        (relative to the folder of the file that names it).
+
+        Raises
+        ------
+        SystemStructureError
+            For a source that is a URI other than ``file:`` (``proxyfmu://`` of libcosim,
+            ``http://``): only local FMU files can be loaded.
+        """
+        p = Path(_local_path(fmu, f"system {self.name}"))
         if p.suffix == ".fmu":
             if not p.is_absolute() and self.source is not None:
                 p = Path(self.source).parent / p
@@ -239,8 +247,8 @@ class SystemStructure:
                         f"component {inst!r} (known: {sorted(self.components)})"
                     )
                 split_variable(ref, f"system {self.name}")
-        targets = [c.target for c in self.connections]
-        dup = sorted({t for t in targets if targets.count(t) > 1})
+        counts = Counter(c.target for c in self.connections)
+        dup = sorted(t for t, n in counts.items() if n > 1)
         if dup:
             raise SystemStructureError(f"system {self.name}: inputs connected twice: {dup}")
         for comp in self.components.values():
@@ -270,6 +278,21 @@ class SystemStructure:
             "step_size": self.step_size,
             "algorithm": self.algorithm,
         }
+
+
+def _local_path(source: str, where: str) -> str:
+    """A component source as a local path: ``file:`` URIs decoded; other schemes refused."""
+    m = re.match(r"([A-Za-z][A-Za-z0-9+.-]+):", source)
+    if m is None or len(m.group(1)) == 1:  # no scheme, or a Windows drive letter
+        return source
+    if m.group(1).lower() == "file":
+        from urllib.parse import unquote, urlparse
+
+        return unquote(urlparse(source).path)
+    raise SystemStructureError(
+        f"{where}: FMU source {source!r}: {m.group(1)}: sources are not supported (a local .fmu file is needed; "
+        "libcosim's proxyfmu:// runs an FMU in a separate process, which this orchestrator does not)"
+    )
 
 
 def safe_name(name: str) -> str:
