@@ -47,7 +47,7 @@ TARGETS = {"overhead_us": 3.0, "ours/mono": 1.3, "ours/libcosim": 0.25, "car_rtf
 def _design_overrides(system, build_dir: Path) -> dict[str, float]:  # noqa: ANN001
     from fuzzycosim.app import design_overrides, ensure_design
 
-    return design_overrides(ensure_design(system, build_dir)) if system.design else {}
+    return design_overrides(ensure_design(system, build_dir)) if system.study.design else {}
 
 
 def _ours(system, fmu_dir: Path, overrides: dict[str, float], stop: float) -> tuple[float, int, int]:  # noqa: ANN001
@@ -201,7 +201,7 @@ def _memory_child(steps: int, build_dir: Path) -> None:
     system = load_system(noop_system(build_dir, stop=steps * h, step=h, decimation=100, record=True))
     with tempfile.TemporaryDirectory() as d:
         ex = Execution(system, fmu_dir)
-        ex.add_observer(Recorder(system.record, 100, Path(d) / "results.csv", keep=False))
+        ex.add_observer(Recorder(system.study.record, 100, Path(d) / "results.csv", keep=False))
         ex.run()
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         size = (Path(d) / "results.csv").stat().st_size

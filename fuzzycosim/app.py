@@ -191,8 +191,8 @@ def ensure_design(system: SystemStructure, build_dir: Path, force: bool = False)
     from fuzzycosim.controllers import ControllerError
     from fuzzycosim.systems.designs import design_system
 
-    assert system.design is not None
-    spec = dict(system.design)
+    assert system.study.design is not None
+    spec = dict(system.study.design)
     for key in ("recipe", "component"):
         if key not in spec:
             raise AppError(f"system {system.name}: design needs {key!r}")
@@ -273,7 +273,7 @@ def run_study(
         ensure_built(fmu_dir)
     overrides: dict[str, float] = {}
     design_record = None
-    if system.design:
+    if system.study.design:
         design_record = ensure_design(system, build_dir)
         overrides.update(design_overrides(design_record))
     driven = {c.target: c.source for c in system.connections}
@@ -308,8 +308,9 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
                    algorithm: str | None, build_dir: Path) -> RunResult:
     out_dir = folder.path
     folder.clear_previous()
-    recorder = Recorder(system.record, record_decimation or system.record_decimation, out_dir / "results.csv")
-    metric_specs = {m.name: m for m in system.metrics}
+    study = system.study
+    recorder = Recorder(study.record, record_decimation or study.record_decimation, out_dir / "results.csv")
+    metric_specs = {m.name: m for m in system.study.metrics}
     metric_specs.update({m.name: m for m in metrics or []})
     execution.add_observer(recorder)
     scenario_info = None
@@ -337,7 +338,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         "scenario": scenario_info,
     }
     rows = execution.n_steps // recorder.decimation + 1
-    csv_bytes = rows * 20 * (1 + len(system.record) * 4)
+    csv_bytes = rows * 20 * (1 + len(system.study.record) * 4)
     if csv_bytes > LARGE_RESULTS_BYTES:
         logger.warning("%s: %d rows will be recorded (results.csv of the order of %.0f GB); "
                        "record fewer signals or set a record decimation", system.name, rows, csv_bytes / 1e9)
@@ -387,7 +388,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         raise error
     if plot:
         compare = {}
-        for spec in system.plots:
+        for spec in system.study.plots:
             other = spec.compare_with
             if other and other not in compare:
                 other_dir = out_dir / "compare" / safe_name(other)
@@ -398,7 +399,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
                                algorithm=algorithm, progress=progress, build_dir=build_dir,
                                scenario=scenario)
                 compare[other] = read_results_csv(other_dir / "results.csv")
-        info["plots"] = [p.name for p in plot_run(system.plots, recorder.as_dict(), out_dir,
+        info["plots"] = [p.name for p in plot_run(system.study.plots, recorder.as_dict(), out_dir,
                                                    system.name, compare)]
         folder.write_record(info)
     data = recorder.as_dict()
@@ -473,7 +474,7 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
     for name in names or available_systems():
         system = load_system(name)
         extra: dict[str, dict[str, float]] = {}
-        if system.design:
+        if system.study.design:
             rec = ensure_design(system, build_dir)
             extra[rec["component"]] = dict(rec["parameters"])
         path = build_dir / "systems" / f"{safe_name(system.name)}.ssp"
@@ -512,7 +513,7 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
                 value = float(start) if v.type == "Real" else int(float(start))
                 parameters.append((f"{cname}.{v.name}", v.type, v.unit or "1", desc, value,
                                    v.variability == "tunable"))
-    for ref in select_variables(available, patterns or system.record):
+    for ref in select_variables(available, patterns or system.study.record):
         outputs.append((ref, *meta[ref]))
     model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
     folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"

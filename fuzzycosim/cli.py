@@ -80,7 +80,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 def _cmd_design(args: argparse.Namespace) -> int:
     system = load_system(args.system)
-    if not system.design:
+    if not system.study.design:
         raise CliError(f"system {system.name} declares no design")
     rec = ensure_design(system, Path(args.build_dir), force=args.force)
     from fuzzycosim.systems.designs import design_path  # as ensure_design: the recipes load on use

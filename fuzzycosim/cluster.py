@@ -157,8 +157,8 @@ class SystemBundle:
 
 def _structure_record(system: SystemStructure) -> dict[str, Any]:
     """Everything of a loaded system that a run depends on, as plain data."""
-    return {"structure": system.to_dict(), "record": list(system.record),
-            "record_decimation": system.record_decimation, "metrics": [asdict(m) for m in system.metrics],
+    return {"structure": system.to_dict(), "record": list(system.study.record),
+            "record_decimation": system.study.record_decimation, "metrics": [asdict(m) for m in system.study.metrics],
             "explicit": [c.explicit for c in system.connections]}
 
 
@@ -186,7 +186,7 @@ def bundle_system(key: str, system: SystemStructure, fmu_dir: Path,
     for ref, value in (design or {}).items():
         comp, _, var = ref.partition(".")
         shipped.components[comp].parameters[var] = float(value)
-    shipped.design = None
+    shipped.study.design = None
     blobs: dict[str, bytes] = {}
     fmus: dict[str, tuple[str, str]] = {}
     for name, comp in system.components.items():

@@ -662,7 +662,7 @@ def sweep_units(spec: SweepSpec, fmu_dir: Path) -> dict[str, str]:
     units: dict[str, str] = {}
     for name in spec.systems:
         system = load_system(name)
-        for m in (*system.metrics, *spec.metrics):
+        for m in (*system.study.metrics, *spec.metrics):
             units.setdefault(m.name, m.unit)
         for p in spec.params:
             inst, _, var = p.key.partition(".")
@@ -879,7 +879,7 @@ def run_sweep(
     inputs: dict[str, Any] = {}
     for name in spec.systems:  # build and design in the driver, once; ship the result
         system = load_system(name)
-        gains = design_overrides(ensure_design(system, build_dir)) if system.design else {}
+        gains = design_overrides(ensure_design(system, build_dir)) if system.study.design else {}
         bundles[name], fmu_bytes = bundle_system(name, system, fmu_dir, gains)
         blobs.update(fmu_bytes)
         inputs[name] = input_hashes(system, fmu_dir, gains)

@@ -29,7 +29,7 @@ from lxml import etree
 
 from .archive import safe_extract
 from .errors import SystemStructureError
-from .structure import Component, Connection, MetricSpec, PlotSpec, SystemStructure, _local_path
+from .structure import Component, Connection, MetricSpec, PlotSpec, Study, SystemStructure, _local_path
 
 __all__ = [
     "SSD",
@@ -184,7 +184,7 @@ def write_ssd(
     alg = etree.SubElement(a, _q(OSP, "Algorithm"))
     etree.SubElement(alg, _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(system.step_size))
     a2 = etree.SubElement(anns, _q(SSC, "Annotation"), type="org.fuzzycosim.study")
-    sc = etree.SubElement(a2, _q(FCS, "Study"), algorithm=system.algorithm)
+    sc = etree.SubElement(a2, _q(FCS, "Study"), algorithm=system.study.algorithm)
     sc.text = etree.CDATA(json.dumps(_study_extras(system), indent=1))
     validate_xml(root, "SystemStructureDescription.xsd", f"system {system.name}")
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
@@ -193,10 +193,10 @@ def write_ssd(
 def _study_extras(system: SystemStructure) -> dict[str, Any]:
     return {
         "description": system.description,
-        "record": system.record,
-        "record_decimation": system.record_decimation,
-        "metrics": [m.__dict__ for m in system.metrics],
-        "plots": [p.__dict__ for p in system.plots],
+        "record": system.study.record,
+        "record_decimation": system.study.record_decimation,
+        "metrics": [m.__dict__ for m in system.study.metrics],
+        "plots": [p.__dict__ for p in system.study.plots],
     }
 
 
@@ -421,11 +421,8 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         connections=connections,
         stop_time=stop if stop is not None else 1.0,
         step_size=step if step is not None else 0.0,
-        algorithm=algorithm,
-        record=record,
-        record_decimation=record_decimation,
-        metrics=metrics,
-        plots=plots,
+        study=Study(algorithm=algorithm, record=record, record_decimation=record_decimation, metrics=metrics,
+                    plots=plots),
         source=path,
     )
     system.validate()

@@ -35,6 +35,7 @@ import yaml
 from .errors import SystemStructureError
 
 __all__ = [
+    "Study",
     "safe_name",
     "load_yaml_system",
     "check_keys",
@@ -203,8 +204,37 @@ class PlotSpec:
 
 
 @dataclass
+class Study:
+    """What a study does with a system, beyond what SSP holds: the master algorithm, what
+    is recorded, the metrics, the figures and the gain-design recipe.
+
+    Written into an ``.ssp`` as the ``org.fuzzycosim.study`` annotation (other tools
+    ignore it), read back from it or from a system file's top-level keys.
+    """
+
+    algorithm: str = "gauss-seidel"
+    record: list[str] = field(default_factory=lambda: ["*"])
+    record_decimation: int = 1
+    metrics: list[MetricSpec] = field(default_factory=list)
+    plots: list[PlotSpec] = field(default_factory=list)
+    design: dict[str, Any] | None = None
+
+
+@dataclass
 class SystemStructure:
-    """A whole co-simulation system with its default experiment and scenario metadata."""
+    """A co-simulation system as SSP 1.0 holds it (components with their FMUs and parameter
+    sets, connections with their linear transformations, the default experiment), and the
+    :class:`Study` run on it.
+
+    Attributes
+    ----------
+    stop_time, step_size : float
+        The default experiment, s (``step_size`` 0.0: the file names no base step).
+    study : Study
+        Algorithm, recording, metrics, figures, design recipe.
+    source : Path, optional
+        The file it was read from (relative FMU paths resolve from its folder).
+    """
 
     name: str
     description: str
@@ -212,13 +242,13 @@ class SystemStructure:
     connections: list[Connection]
     stop_time: float
     step_size: float
-    algorithm: str = "gauss-seidel"
-    record: list[str] = field(default_factory=lambda: ["*"])
-    record_decimation: int = 1
-    metrics: list[MetricSpec] = field(default_factory=list)
-    plots: list[PlotSpec] = field(default_factory=list)
-    design: dict[str, Any] | None = None
+    study: Study = field(default_factory=Study)
     source: Path | None = None
+
+    @property
+    def algorithm(self) -> str:
+        """The study's master algorithm (``"gauss-seidel"`` or ``"jacobi"``)."""
+        return self.study.algorithm
 
     def resolve_fmu(self, fmu: str, fmu_dir: Path) -> Path:
         """Where a component's FMU is: ``<fmu_dir>/<Name>.fmu`` for a name, or a ``.fmu`` path
@@ -276,7 +306,7 @@ class SystemStructure:
             ],
             "stop_time": self.stop_time,
             "step_size": self.step_size,
-            "algorithm": self.algorithm,
+            "algorithm": self.study.algorithm,
         }
 
 
@@ -608,12 +638,14 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         connections=connections,
         stop_time=evaluate_number(_require(data, "stop_time", where), f"{where}: stop_time"),
         step_size=evaluate_number(_require(data, "step_size", where), f"{where}: step_size"),
-        algorithm=str(data.get("algorithm", "gauss-seidel")),
-        record=[str(r) for r in (data.get("record") or ["*"])],
-        record_decimation=int(data.get("record_decimation", 1)),
-        metrics=metrics,
-        plots=plots,
-        design=dict(data["design"]) if data.get("design") else None,
+        study=Study(
+            algorithm=str(data.get("algorithm", "gauss-seidel")),
+            record=[str(r) for r in (data.get("record") or ["*"])],
+            record_decimation=int(data.get("record_decimation", 1)),
+            metrics=metrics,
+            plots=plots,
+            design=dict(data["design"]) if data.get("design") else None,
+        ),
         source=source,
     )
     system.validate()

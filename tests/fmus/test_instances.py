@@ -132,12 +132,12 @@ def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path:
     from fuzzycosim.orchestrator.execution import Execution
     from fuzzycosim.orchestrator.observer import Recorder
     from fuzzycosim.orchestrator.ssp import write_ssp
-    from fuzzycosim.orchestrator.structure import Component, SystemStructure
+    from fuzzycosim.orchestrator.structure import Component, Study, SystemStructure
 
     comps = {f"c_{n}": Component(f"c_{n}", n) for n in NAMES}
     comps["c_second_pendulum"] = Component("c_second_pendulum", "InvertedPendulum", {"angle0": 0.02})
     system = SystemStructure(name="all-fmus", description="every FMU, unconnected", components=comps,
-                             connections=[], stop_time=0.1, step_size=1e-3, algorithm="jacobi")
+                             connections=[], stop_time=0.1, step_size=1e-3, study=Study(algorithm="jacobi"))
     ssp = write_ssp(system, fmu_paths, tmp_path / "all.ssp").path
     signals = ["c_InvertedPendulum.angle", "c_second_pendulum.angle", "c_ReferenceGenerator.y[1]",
                "c_FFBController.u[1]", "c_TwoLinkArm.q_true[1]", "c_ArmFFBController.u[1]",

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 ])
 def test_direct_run_equals_the_cosimulation(name: str, stop: float, refs: list[str], fmu_dir: Path) -> None:
     system = load_system(name)
-    ov = design_overrides(ensure_design(system, ROOT / "build")) if system.design else {}
+    ov = design_overrides(ensure_design(system, ROOT / "build")) if system.study.design else {}
     ex = Execution(system, fmu_dir, stop_time=stop, parameter_overrides=ov)
     ex.run()
     _, direct = run_direct(system, fmu_dir, ov, stop)

@@ -59,8 +59,8 @@ def test_ssp_round_trip(name: str, ssps: dict[str, Path], tmp_path: Path) -> Non
             assert back.components[comp].parameters[k] == v
     assert "K[1,1]" in back.components["controller"].parameters  # the designed gain travels
     assert back.step_size == original.step_size and back.stop_time == original.stop_time
-    assert back.algorithm == original.algorithm
-    assert [m.name for m in back.metrics] == [m.name for m in original.metrics]
+    assert back.study.algorithm == original.study.algorithm
+    assert [m.name for m in back.study.metrics] == [m.name for m in original.study.metrics]
 
 
 def test_ssp_run_equals_yaml_run(ssps: dict[str, Path], fmu_dir: Path) -> None:

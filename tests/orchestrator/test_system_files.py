@@ -37,7 +37,7 @@ def test_extends_overrides_the_base(tmp_path: Path) -> None:
     assert {k: v for k, v in heavy.components["plant"].parameters.items() if k != "m"} == \
         {k: v for k, v in base.components["plant"].parameters.items() if k != "m"}
     assert [c.source for c in heavy.connections] == [c.source for c in base.connections]
-    assert heavy.design == base.design
+    assert heavy.study.design == base.study.design
 
 
 def test_extends_cycle_and_missing_base(tmp_path: Path) -> None:
