@@ -164,6 +164,7 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     from benchmarks.noop import build_noop, noop_system
     from benchmarks.noop.model import NoOpSlave
     from fuzzycosim.app import ensure_built
+    from fuzzycosim.orchestrator.binding import bind
     from fuzzycosim.orchestrator.loader import load_system
     from fuzzycosim.orchestrator.ssp import write_ssp
 
@@ -172,7 +173,7 @@ def bench_noop(build_dir: Path, repeat: int, n: int = 20_000) -> dict[str, float
     h = 1e-3
     system = load_system(noop_system(build_dir, stop=n * h, step=h))
     ssp = build_dir / "bench" / "noop-pair.ssp"
-    write_ssp(system, {"NoOp": fmu_dir / "NoOp.fmu"}, ssp)
+    write_ssp(bind(system, fmu_dir), ssp)
     fmu_steps = 2 * n
     res: dict[str, list[float]] = {k: [] for k in ("raw FMI", "raw FMI, pythonfmu wrapper", "fmpy naive", "ours",
                                                     "libcosim", "no FMI")}

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from fuzzycosim.orchestrator import scratch
+from fuzzycosim.orchestrator.binding import bind
 from fuzzycosim.orchestrator.errors import FMUError, OrchestratorError
 from fuzzycosim.orchestrator.execution import Execution
 from fuzzycosim.orchestrator.loader import available_systems, load_system
@@ -469,7 +470,6 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
     from fuzzycosim.orchestrator.ssp import write_ssp
 
     fmu_dir = build_dir / "fmus"
-    fmu_paths = {p.stem: p for p in fmu_dir.glob("*.fmu")}
     out = []
     for name in names or available_systems():
         system = load_system(name)
@@ -478,7 +478,7 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
             rec = ensure_design(system, build_dir)
             extra[rec["component"]] = dict(rec["parameters"])
         path = build_dir / "systems" / f"{safe_name(system.name)}.ssp"
-        write_ssp(system, fmu_paths, path, extra)
+        write_ssp(bind(system, fmu_dir), path, extra)
         out.append(path)
     return out
 

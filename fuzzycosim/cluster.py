@@ -40,6 +40,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from fuzzycosim.orchestrator.binding import bind
 from fuzzycosim.orchestrator.errors import OrchestratorError
 from fuzzycosim.orchestrator.structure import MAX_EXTENDS, SystemStructure, load_yaml
 
@@ -189,8 +190,9 @@ def bundle_system(key: str, system: SystemStructure, fmu_dir: Path,
     shipped.study.design = None
     blobs: dict[str, bytes] = {}
     fmus: dict[str, tuple[str, str]] = {}
-    for name, comp in system.components.items():
-        path = system.resolve_fmu(comp.fmu, fmu_dir)
+    bound = bind(system, fmu_dir)  # each FMU read once, connections checked, as for a run
+    for name in system.components:
+        path = bound.images[name].path
         try:
             data = path.read_bytes()
         except OSError as exc:

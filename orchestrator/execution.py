@@ -32,9 +32,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .algorithm import FixedStepAlgorithm, Schedule, schedule_order
+from .algorithm import Schedule, schedule_order
+from .binding import BoundSystem, bind
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
-from .fmu import FmuImage, FmuInstance, RealPort, load_image
+from .fmu import FmuImage, FmuInstance, RealPort
 from .structure import SystemStructure
 from .views import ExecutionView, InputModifier
 
@@ -142,8 +143,9 @@ class Execution:
 
     Parameters
     ----------
-    system : SystemStructure
-        The system.
+    system : SystemStructure or BoundSystem
+        The system (bound to its FMUs at :meth:`initialize` if it is not yet, see
+        :func:`~.binding.bind`).
     fmu_dir : Path
         Where FMUs named in the system by name are found (``<fmu_dir>/<Name>.fmu``).
     step_size, stop_time : float, optional
@@ -156,7 +158,7 @@ class Execution:
 
     def __init__(
         self,
-        system: SystemStructure,
+        system: SystemStructure | BoundSystem,
         fmu_dir: Path,
         *,
         step_size: float | None = None,
@@ -166,6 +168,9 @@ class Execution:
         init_tolerance: float | None = None,
         max_init_iterations: int = 100,
     ) -> None:
+        self._given = system
+        self.bound: BoundSystem | None = system if isinstance(system, BoundSystem) else None
+        system = system.system if isinstance(system, BoundSystem) else system
         self.system = system
         self.init_tolerance = init_tolerance
         self.max_init_iterations = max_init_iterations
@@ -216,12 +221,6 @@ class Execution:
         self._closed = False
 
     # ------------------------------------------------------------------ setup
-    def _resolve_fmu(self, fmu: str) -> Path:
-        path = self.system.resolve_fmu(fmu, self.fmu_dir)
-        if not path.exists() and Path(fmu).suffix != ".fmu":  # one of the project's FMUs, by name
-            raise SystemStructureError(f"FMU {fmu!r} is not in {self.fmu_dir} (run 'fuzzycosim build')")
-        return path
-
     def add_manipulator(self, manipulator: Manipulator) -> None:
         """Attach a manipulator (``start(modifier)``, ``before_step(modifier)``), e.g. a scenario."""
         self.manipulators.append(manipulator)
@@ -244,29 +243,13 @@ class Execution:
     def initialize(self) -> None:
         """Load, instantiate and initialize every component; propagate initial outputs."""
         sys_ = self.system
-        images: dict[str, FmuImage] = {}
-        cache: dict[Path, FmuImage] = {}
-        for name, comp in sys_.components.items():
-            path = self._resolve_fmu(comp.fmu)
-            if path not in cache:
-                cache[path] = load_image(path)
-            images[name] = cache[path]
+        self.bound = bind(self._given, self.fmu_dir)
+        images = self.bound.images
         self._images = images
-        self._unique_images = list(cache.values())
-        # check connection endpoints against the model descriptions
-        for c in sys_.connections:
-            where = f"system {sys_.name}: connection {c.source} -> {c.target}"
-            sv = images[c.source_instance].variable(c.source_variable, where)
-            tv = images[c.target_instance].variable(c.target_variable, where)
-            if sv.causality != "output":
-                raise SystemStructureError(f"{where}: {c.source} is not an output")
-            if tv.causality != "input":
-                raise SystemStructureError(f"{where}: {c.target} is not an input")
-            if sv.type != "Real" or tv.type != "Real":
-                raise SystemStructureError(f"{where}: only Real connections are supported")
+        self._unique_images = self.bound.unique_images
         loops = self.init_tolerance is not None
         try:
-            self.schedule = FixedStepAlgorithm(self.algorithm, break_loops=loops).schedule(sys_, images)
+            self.schedule = self.bound.schedule(self.algorithm, break_loops=loops)
         except AlgebraicLoopError as exc:
             raise AlgebraicLoopError(exc.variables, hint=(
                 "solve it iteratively at initialization with an initialization tolerance "

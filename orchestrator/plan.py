@@ -11,24 +11,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .algorithm import FixedStepAlgorithm, Schedule
+from .algorithm import Schedule
+from .binding import BoundSystem, bind
 from .errors import ConfigurationError
 from .execution import to_ns
-from .fmu import load_image
 from .structure import SystemStructure
 
 __all__ = ["explain_schedule", "schedule_of"]
 
 
-def schedule_of(system: SystemStructure, fmu_dir: Path, algorithm: str | None = None,
+def schedule_of(system: SystemStructure | BoundSystem, fmu_dir: Path, algorithm: str | None = None,
                 break_loops: bool = False) -> Schedule:
-    """The schedule a run of ``system`` steps by (the same :class:`FixedStepAlgorithm`)."""
-    images = {name: load_image(system.resolve_fmu(comp.fmu, fmu_dir)) for name, comp in system.components.items()}
-    return FixedStepAlgorithm(algorithm or system.algorithm, break_loops=break_loops).schedule(system, images)
+    """The schedule a run of ``system`` steps by (the same binding and algorithm as :class:`Execution`)."""
+    return bind(system, fmu_dir).schedule(algorithm, break_loops=break_loops)
 
 
 def explain_schedule(
-    system: SystemStructure,
+    system: SystemStructure | BoundSystem,
     fmu_dir: Path,
     *,
     algorithm: str | None = None,
@@ -43,12 +42,14 @@ def explain_schedule(
     ConfigurationError
         Without a base step (an SSD that names none and no ``step_size``).
     """
-    algorithm = algorithm or system.algorithm
+    bound = bind(system, fmu_dir)
+    system = bound.system
+    algorithm = algorithm or system.study.algorithm
     h = step_size or system.step_size
     stop = stop_time or system.stop_time
     if not (h and h > 0):
         raise ConfigurationError(f"system {system.name} names no base step; give one (--step)")
-    schedule = schedule_of(system, fmu_dir, algorithm, break_loops)
+    schedule = bound.schedule(algorithm, break_loops=break_loops)
     order = schedule.order
     n_steps = to_ns(stop, "stop time") // to_ns(h, "step size")
     lines = [
@@ -60,7 +61,7 @@ def explain_schedule(
     width = max(len(n) for n in system.components)
     for i, name in enumerate(order, 1):
         comp = system.components[name]
-        model = load_image(system.resolve_fmu(comp.fmu, fmu_dir)).md.modelName
+        model = bound.images[name].md.modelName
         kind = "direct feedthrough" if schedule.feedthrough[name] else "no direct feedthrough"
         lines.append(
             f"  {i}. {name:<{width}}  {model:<20} steps every {comp.decimation} base step(s) "

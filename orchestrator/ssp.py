@@ -28,6 +28,7 @@ from typing import Any
 from lxml import etree
 
 from .archive import safe_extract
+from .binding import BoundSystem
 from .errors import SystemStructureError
 from .structure import Component, Connection, MetricSpec, PlotSpec, Study, SystemStructure, _local_path
 
@@ -209,8 +210,7 @@ class SspPackage:
 
 
 def write_ssp(
-    system: SystemStructure,
-    fmu_paths: dict[str, Path],
+    bound: BoundSystem,
     out: Path,
     extra_parameters: dict[str, dict[str, float]] | None = None,
 ) -> SspPackage:
@@ -218,24 +218,20 @@ def write_ssp(
 
     Parameters
     ----------
-    system : SystemStructure
-        The system (component ``fmu`` names are keys of ``fmu_paths``).
-    fmu_paths : dict
-        ``{fmu name: path of the built .fmu}``.
+    bound : BoundSystem
+        The system bound to its FMUs (:func:`~.binding.bind`): the FMUs packed and the
+        model descriptions the connectors are written from.
     out : Path
         Archive to write.
     extra_parameters : dict, optional
         ``{component: {variable: value}}`` merged over the system's parameter sets
         (the designed gains).
     """
-    from fmpy import read_model_description
-
+    system = bound.system
     mds, sources, ssvs, files = {}, {}, {}, {}
     for name, comp in system.components.items():
-        fmu = fmu_paths.get(comp.fmu)
-        if fmu is None:
-            raise SystemStructureError(f"system {system.name}: FMU {comp.fmu!r} of {name} is not built")
-        md = read_model_description(str(fmu))
+        fmu = bound.images[name].path
+        md = bound.images[name].md
         mds[name] = md
         arc = f"resources/{Path(fmu).name}"
         sources[name] = arc

@@ -129,6 +129,7 @@ def test_every_fmu_in_one_process(fmu_paths: dict[str, Path]) -> None:
 def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path: Path, fmu_dir: Path) -> None:
     """All FMUs (two instances of the pendulum) in one libcosim execution, as in ours."""
     from benchmarks.libcosim_run import run_libcosim
+    from fuzzycosim.orchestrator.binding import bind
     from fuzzycosim.orchestrator.execution import Execution
     from fuzzycosim.orchestrator.observer import Recorder
     from fuzzycosim.orchestrator.ssp import write_ssp
@@ -138,7 +139,7 @@ def test_every_fmu_together_under_libcosim(fmu_paths: dict[str, Path], tmp_path:
     comps["c_second_pendulum"] = Component("c_second_pendulum", "InvertedPendulum", {"angle0": 0.02})
     system = SystemStructure(name="all-fmus", description="every FMU, unconnected", components=comps,
                              connections=[], stop_time=0.1, step_size=1e-3, study=Study(algorithm="jacobi"))
-    ssp = write_ssp(system, fmu_paths, tmp_path / "all.ssp").path
+    ssp = write_ssp(bind(system, fmu_dir), tmp_path / "all.ssp").path
     signals = ["c_InvertedPendulum.angle", "c_second_pendulum.angle", "c_ReferenceGenerator.y[1]",
                "c_FFBController.u[1]", "c_TwoLinkArm.q_true[1]", "c_ArmFFBController.u[1]",
                "c_ArmFBController.u[2]", "c_TSFFAController.u[1]"]

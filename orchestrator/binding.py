@@ -1,0 +1,103 @@
+"""A system bound to its FMUs: loaded and checked once, then taken by every consumer.
+
+:func:`bind` resolves each component's FMU (from the folder of the file that names it, or
+the project's build folder for a name), reads each distinct FMU once, and checks every
+connection against the model descriptions (the endpoints exist, an output feeds an
+input, the types match). The :class:`BoundSystem` it returns is what execution, the
+schedule (``plan``), the SSP writer and the system-as-FMU export take, so that each of
+them sees the same files and the same checks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .algorithm import FixedStepAlgorithm, Schedule
+from .errors import SystemStructureError
+from .fmu import FmuImage, load_image
+from .structure import SystemStructure
+
+__all__ = ["BoundSystem", "bind"]
+
+
+@dataclass(frozen=True)
+class BoundSystem:
+    """A checked system and its loaded FMUs.
+
+    Attributes
+    ----------
+    system : SystemStructure
+        The system (with its study).
+    fmu_dir : Path
+        Where FMUs named by name were looked up.
+    images : dict
+        The loaded FMU of each component (components of one FMU share one image).
+    """
+
+    system: SystemStructure
+    fmu_dir: Path
+    images: dict[str, FmuImage]
+
+    @property
+    def fmu_paths(self) -> dict[str, Path]:
+        """The FMU file of each component."""
+        return {name: img.path for name, img in self.images.items()}
+
+    @property
+    def unique_images(self) -> list[FmuImage]:
+        """Each distinct FMU once."""
+        seen: dict[int, FmuImage] = {}
+        for img in self.images.values():
+            seen.setdefault(id(img), img)
+        return list(seen.values())
+
+    def schedule(self, algorithm: str | None = None, *, break_loops: bool = False) -> Schedule:
+        """The fixed-step schedule of the system (default: its study's algorithm)."""
+        return FixedStepAlgorithm(algorithm or self.system.study.algorithm,
+                                  break_loops=break_loops).schedule(self.system, self.images)
+
+
+def resolve(system: SystemStructure, fmu: str, fmu_dir: Path) -> Path:
+    """The FMU file of a component source, with the build hint for the project's FMUs by name.
+
+    Raises
+    ------
+    SystemStructureError
+        A project FMU (named without ``.fmu``) that is not built.
+    """
+    path = system.resolve_fmu(fmu, fmu_dir)
+    if not path.exists() and Path(fmu).suffix != ".fmu":
+        raise SystemStructureError(f"FMU {fmu!r} is not in {fmu_dir} (run 'fuzzycosim build')")
+    return path
+
+
+def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
+    """Load every FMU of ``system`` once and check its connections; a bound system is returned as is.
+
+    Raises
+    ------
+    SystemStructureError
+        A missing or unreadable FMU; a connection whose ends do not exist, do not go from an
+        output to an input, or are not both Real.
+    """
+    if isinstance(system, BoundSystem):
+        return system
+    cache: dict[Path, FmuImage] = {}
+    images: dict[str, FmuImage] = {}
+    for name, comp in system.components.items():
+        path = resolve(system, comp.fmu, fmu_dir)
+        if path not in cache:
+            cache[path] = load_image(path)
+        images[name] = cache[path]
+    for c in system.connections:
+        where = f"system {system.name}: connection {c.source} -> {c.target}"
+        sv = images[c.source_instance].variable(c.source_variable, where)
+        tv = images[c.target_instance].variable(c.target_variable, where)
+        if sv.causality != "output":
+            raise SystemStructureError(f"{where}: {c.source} is not an output")
+        if tv.causality != "input":
+            raise SystemStructureError(f"{where}: {c.target} is not an input")
+        if sv.type != "Real" or tv.type != "Real":
+            raise SystemStructureError(f"{where}: only Real connections are supported")
+    return BoundSystem(system, Path(fmu_dir), images)
