@@ -58,7 +58,7 @@ class Outcome:
     returncode: int
     stderr: str
     peak_rss_mb: float
-    seconds: float
+    seconds: float  # of the command (the input's generation excluded)
 
 
 @dataclass
@@ -433,6 +433,10 @@ CASES: list[Case] = [
     Case("YAML of 5 MB", "resources", _yaml_case(_huge_yaml), text="more than a system file may hold"),
     Case("XML billion laughs in the SSD", "resources", _ssd_text(_xml_bomb),
          text="a document type with declarations|entity amplification"),
+    Case("--stop 1e4 (1e7 steps): memory flat, no preallocation", "resources",
+         lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e4"), rc=143, text="terminated at t = ",
+         signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), max_rss_mb=200,
+         check=_check_interrupted("SIGTERM")),
     Case("--stop 1e9 (1e12 steps)", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e9"),
          text="exceed the limit of 100000000", max_rss_mb=300),
     Case("--stop 1e12", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e12"),
@@ -584,8 +588,8 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
     ws, tmp = folder / "ws", folder / "tmp"
     ws.mkdir(parents=True)
     tmp.mkdir()
-    t0 = time.perf_counter()
     argv = case.make(ws, ctx)
+    t0 = time.perf_counter()
     reasons: list[str] = []
     first = None
     if case.concurrent:
