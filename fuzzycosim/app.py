@@ -365,7 +365,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         info["realtime_achieved"] = pacer.achieved
     info["results"] = "results.csv"
     units = execution.describe(recorder.names)
-    info["columns"] = [{"name": "time", "unit": "s", "description": "simulation time"},
+    info["columns"] = [{"name": "time", "unit": "s", "description": "simulation time", "type": "Real"},
                        *({"name": n, **units[n]} for n in recorder.names)]
     if error is None:
         info["status"] = "ok"

@@ -79,7 +79,7 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     ------
     SystemStructureError
         A missing or unreadable FMU; a connection whose ends do not exist, do not go from an
-        output to an input, or are not both Real.
+        output to an input, or differ in type (or are Strings).
     """
     if isinstance(system, BoundSystem):
         return system
@@ -98,6 +98,12 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
             raise SystemStructureError(f"{where}: {c.source} is not an output")
         if tv.causality != "input":
             raise SystemStructureError(f"{where}: {c.target} is not an input")
-        if sv.type != "Real" or tv.type != "Real":
-            raise SystemStructureError(f"{where}: only Real connections are supported")
+        widening = sv.type in ("Integer", "Enumeration") and tv.type == "Real"  # exact: any 32-bit integer
+        if sv.type != tv.type and not widening:
+            raise SystemStructureError(f"{where}: {sv.type} output to {tv.type} input (connected variables must "
+                                       "have the same type, or go from Integer or Enumeration to Real)")
+        if sv.type == "String":
+            raise SystemStructureError(f"{where}: String connections are not supported")
+        if c.explicit and tv.type != "Real":
+            raise SystemStructureError(f"{where}: a linear transformation applies to connections into Real inputs only")
     return BoundSystem(system, Path(fmu_dir), images)

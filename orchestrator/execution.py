@@ -35,13 +35,17 @@ import numpy as np
 from .algorithm import Schedule, schedule_order
 from .binding import BoundSystem, bind
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
-from .fmu import FmuImage, FmuInstance, RealPort
+from .fmu import DiscretePort, FmuImage, FmuInstance, RealPort
 from .structure import SystemStructure
 from .views import ExecutionView, InputModifier
 
 __all__ = ["Execution", "Manipulator", "Observer", "RunResult", "SystemState", "NS", "to_ns", "schedule_order"]
 
 logger = logging.getLogger(__name__)
+
+#: output types the value vector holds (as float64) and the discrete port kind of each
+_SLOT_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
+_PORT_KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
 
 #: largest per-step schedule table kept (steps of the period x components)
 _MAX_SCHEDULE_ENTRIES = 1_000_000
@@ -99,6 +103,8 @@ class _Comp:
     cold_slots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     stale: bool = False
     has_cold: bool = False
+    discrete_in: list[tuple[DiscretePort, np.ndarray]] = field(default_factory=list)  # (port, source slots)
+    discrete_out: list[tuple[DiscretePort, np.ndarray]] = field(default_factory=list)  # (port, own slots)
     handle: Any = None  # fmi2Component, fixed from instantiation on
     do_step_fn: Any = None
     h_comm: float = 0.0  # communication step, s
@@ -261,9 +267,10 @@ class Execution:
         slot_names: list[str] = []
         for name in sys_.components:
             for v in images[name].md.modelVariables:
-                if v.causality == "output" and v.type == "Real":
+                if v.causality == "output" and v.type in _SLOT_TYPES:
                     slot_names.append(f"{name}.{v.name}")
         self.slot_names = slot_names
+        self.slot_types = [images[ref.partition(".")[0]].variables[ref.partition(".")[2]].type for ref in slot_names]
         self._slot_index = {n: i for i, n in enumerate(slot_names)}
         self._values = np.zeros(len(slot_names))
         for name, comp in sys_.components.items():
@@ -278,7 +285,14 @@ class Execution:
         for x in sys_.connections:
             links_of[x.target_instance].append(x)
         for name, c in self._comps.items():
-            outs = outs_of[name]
+            variables = c.inst.image.variables
+            outs = [o for o in outs_of[name] if variables[o].type == "Real"]
+            # Integer, Enumeration and Boolean outputs: read after every step of the component
+            for kind in ("Integer", "Boolean"):
+                names = [o for o in outs_of[name] if _PORT_KIND[variables[o].type] == kind]
+                if names:
+                    c.discrete_out.append((c.inst.make_discrete_port(names, kind, f"component {name}"),
+                                           np.array([self._slot_index[f"{name}.{o}"] for o in names], dtype=int)))
             hot = [o for o in outs if f"{name}.{o}" in sources]
             cold = [o for o in outs if f"{name}.{o}" not in sources]
             c.outputs = c.inst.make_real_port(hot, f"component {name}")
@@ -286,7 +300,13 @@ class Execution:
             c.cold = c.inst.make_real_port(cold, f"component {name}")
             c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
             c.has_cold = bool(cold)
-            links = links_of[name]
+            links = [x for x in links_of[name] if variables[x.target_variable].type == "Real"]
+            for kind in ("Integer", "Boolean"):
+                typed = [x for x in links_of[name] if _PORT_KIND.get(variables[x.target_variable].type) == kind]
+                if typed:
+                    c.discrete_in.append((c.inst.make_discrete_port([x.target_variable for x in typed], kind,
+                                                                    f"component {name}"),
+                                          np.array([self._slot_index[x.source] for x in typed], dtype=int)))
             c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
             c.factors = np.array([x.factor for x in links])
@@ -372,6 +392,8 @@ class Execution:
         if c.inputs is not None and c.inputs.n:
             self._gather_inputs(c, source)
             c.inputs.write()
+        for port, src in c.discrete_in:
+            port.write(source[src])
 
     # ------------------------------------------------------------------ manipulation
     def _input_slot(self, ref: str) -> tuple[_Comp, int]:
@@ -432,6 +454,8 @@ class Execution:
     def _read_outputs(self, c: _Comp) -> None:
         if c.outputs is not None and c.outputs.n:
             self._values[c.out_slots] = c.outputs.read()
+        for port, slots in c.discrete_out:
+            self._values[slots] = port.read()
         c.stale = c.has_cold
 
     def _read_cold(self, c: _Comp) -> None:
@@ -471,6 +495,8 @@ class Execution:
                     status = ip.set_fn(handle, ip.vr, ip.n, ip.buf)
                     if status > 1:
                         inst.status_error(function, status)
+                for port, src in c.discrete_in:
+                    port.write(values[src])
                 function = "fmi2DoStep"
                 status = c.do_step_fn(handle, t, c.h_comm, 1)
                 if status > 1:
@@ -482,6 +508,8 @@ class Execution:
                     if status > 1:
                         inst.status_error(function, status)
                     values[c.out_slots] = op.values
+                for port, slots in c.discrete_out:
+                    values[slots] = port.read()
             except OSError as exc:  # an access violation inside the FMU
                 inst.access_violation(function, exc)
             c.stale = c.has_cold
@@ -627,11 +655,11 @@ class Execution:
             comp = self._comps.get(inst)
             v = comp.inst.image.variables.get(var) if comp is not None else None
             if v is None:
-                out[ref] = {"unit": "", "description": ""}
+                out[ref] = {"unit": "", "description": "", "type": ""}
                 continue
             declared = getattr(v, "declaredType", None)
             unit = v.unit or (declared.unit if declared is not None else None) or ("1" if v.type == "Real" else "")
-            out[ref] = {"unit": unit, "description": v.description or ""}
+            out[ref] = {"unit": unit, "description": v.description or "", "type": v.type}
         return out
 
     def instances(self) -> Iterable[FmuInstance]:

@@ -36,7 +36,7 @@ from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
 from .structure import safe_name
 
-__all__ = ["FmuInstance", "FmuImage", "load_image"]
+__all__ = ["DiscretePort", "FmuInstance", "FmuImage", "RealPort", "load_image"]
 
 logger = logging.getLogger(__name__)
 
@@ -336,29 +336,73 @@ class FmuInstance:
             self._fmu.freeLibrary()
 
     # ------------------------------------------------------------------ values
+    def make_discrete_port(self, names: list[str], kind: str, where: str) -> DiscretePort:
+        """Preallocated buffers for Integer/Enumeration (``kind="Integer"``) or Boolean ``names``."""
+        vrs = [self.image.variable(n, where).valueReference for n in names]
+        return DiscretePort(self, names, vrs, kind)
+
     def make_real_port(self, names: list[str], where: str) -> RealPort:
         """Preallocated value-reference and value arrays for ``names``."""
         vrs = [self.image.variable(n, where).valueReference for n in names]
         return RealPort(self, names, vrs)
 
-    def set_start(self, name: str, value: float, where: str) -> None:
+    def set_start(self, name: str, value: float | bool | str, where: str) -> None:
+        """Set a parameter or input start value of any FMI 2.0 type.
+
+        Real takes numbers; Integer whole numbers in the 32-bit range; Boolean ``true``/
+        ``false`` or 1/0; String text; Enumeration an item's value or name.
+
+        Raises
+        ------
+        SystemStructureError
+            For an output or local variable, or a value that does not fit the type.
+        """
         v = self.image.variable(name, where)
+        ref = f"{self.name}.{name}"
         if v.causality not in ("parameter", "input"):
             raise SystemStructureError(
-                f"{where}: {self.name}.{name} has causality {v.causality}; only parameters "
-                "and inputs take start values"
+                f"{where}: {ref} has causality {v.causality}; only parameters and inputs take start values"
             )
-        if v.type == "Integer":
-            if not float(value).is_integer():
-                raise SystemStructureError(f"{where}: {self.name}.{name} must be an integer")
-            if not -(2**31) <= int(value) < 2**31:  # fmi2Integer is a 32-bit int: a larger value would wrap
-                raise SystemStructureError(f"{where}: {self.name}.{name} = {int(value)} is outside the FMI "
+        vr = [v.valueReference]
+        if v.type == "Real":
+            if isinstance(value, str):
+                raise SystemStructureError(f"{where}: {ref} is Real; {value!r} is not a number")
+            self._call("fmi2SetReal", self._fmu.setReal, vr, [float(value)])
+        elif v.type in ("Integer", "Enumeration"):
+            number = self._enumeration_value(v, value, where) if v.type == "Enumeration" else value
+            if isinstance(number, str) or not float(number).is_integer():
+                raise SystemStructureError(f"{where}: {ref} must be an integer, got {value!r}")
+            if not -(2**31) <= int(number) < 2**31:  # fmi2Integer is a 32-bit int: a larger value would wrap
+                raise SystemStructureError(f"{where}: {ref} = {int(number)} is outside the FMI "
                                            "Integer range [-2147483648, 2147483647]")
-            self._call("fmi2SetInteger", self._fmu.setInteger, [v.valueReference], [int(value)])
-        elif v.type == "Real":
-            self._call("fmi2SetReal", self._fmu.setReal, [v.valueReference], [float(value)])
+            self._call("fmi2SetInteger", self._fmu.setInteger, vr, [int(number)])
+        elif v.type == "Boolean":
+            truth = {"true": True, "false": False, "1": True, "0": False}
+            if isinstance(value, str) and value.lower() in truth:
+                flag = truth[value.lower()]
+            elif isinstance(value, (bool, int, float)) and not isinstance(value, str) and value in (0, 1):
+                flag = bool(value)
+            else:
+                raise SystemStructureError(f"{where}: {ref} is Boolean; {value!r} is not true/false")
+            self._call("fmi2SetBoolean", self._fmu.setBoolean, vr, [flag])
+        elif v.type == "String":
+            text = value if isinstance(value, str) else (f"{value:g}" if isinstance(value, float) else str(value))
+            self._call("fmi2SetString", self._fmu.setString, vr, [text])
         else:
-            raise SystemStructureError(f"{where}: {self.name}.{name} of type {v.type} unsupported")
+            raise SystemStructureError(f"{where}: {ref} of type {v.type} unsupported")
+
+    @staticmethod
+    def _enumeration_value(v: ScalarVariable, value: float | bool | str, where: str) -> float | str:
+        """An Enumeration's value from its item name (or the number itself), checked against the items."""
+        items = getattr(getattr(v, "declaredType", None), "items", None) or []
+        by_name = {it.name: int(it.value) for it in items}
+        if isinstance(value, str):
+            if value not in by_name:
+                raise SystemStructureError(f"{where}: {v.name} has no item {value!r} (items: {sorted(by_name)})")
+            return float(by_name[value])
+        if by_name and int(value) not in by_name.values():
+            raise SystemStructureError(f"{where}: {v.name} = {value!r} is not one of its items {by_name}")
+        return float(value)
 
     def asks_to_terminate(self) -> bool:
         """``fmi2GetBooleanStatus(fmi2Terminated)``: whether the FMU wants the simulation to
@@ -420,3 +464,43 @@ class RealPort:
                 self.values[:] = values
             inst = self.inst
             inst._raw_call("fmi2SetReal", self.set_fn, inst.handle, self.vr, self.n, self.buf)
+
+
+class DiscretePort:
+    """A fixed set of Integer (and Enumeration) or Boolean variables of one instance, read
+    or written in one FMI call; :attr:`values` holds them as float64 (exact for 32-bit
+    integers), as the master's value vector does."""
+
+    def __init__(self, inst: FmuInstance, names: list[str], vrs: list[int], kind: str) -> None:
+        if kind not in ("Integer", "Boolean"):
+            raise ValueError(kind)
+        self.inst = inst
+        self.names = names
+        self.kind = kind
+        self.n = len(vrs)
+        self.vr = (ctypes.c_uint * self.n)(*vrs)
+        self.buf = (ctypes.c_int * self.n)()  # fmi2Integer and fmi2Boolean are both int
+        self.values = np.zeros(self.n)
+        self.get_fn = inst._raw(f"fmi2Get{kind}")
+        self.set_fn = inst._raw(f"fmi2Set{kind}")
+
+    def read(self) -> np.ndarray:
+        """Get the values into :attr:`values` (Boolean as 0.0/1.0)."""
+        if self.n:
+            inst = self.inst
+            inst._raw_call(f"fmi2Get{self.kind}", self.get_fn, inst.handle, self.vr, self.n, self.buf)
+            self.values[:] = self.buf
+            if self.kind == "Boolean":
+                self.values[:] = self.values != 0.0
+        return self.values
+
+    def write(self, values: np.ndarray | None = None) -> None:
+        """Set the values from ``values`` or :attr:`values` (rounded to integers; Boolean: != 0)."""
+        if self.n:
+            if values is not None:
+                self.values[:] = values
+            ints = np.rint(self.values) if self.kind == "Integer" else (self.values != 0.0)
+            for i, x in enumerate(ints):
+                self.buf[i] = int(x)
+            inst = self.inst
+            inst._raw_call(f"fmi2Set{self.kind}", self.set_fn, inst.handle, self.vr, self.n, self.buf)

@@ -98,12 +98,16 @@ class Recorder:
         self._view: np.ndarray | None = None
         self._fh = None
         self._csv_size = 0
+        self._discrete: list[bool] | None = None
         self._width = 1
 
     def start(self, execution: ExecutionView) -> None:
         self.names = select_variables(execution.output_names(), self.patterns)
         self._idx = np.array([execution.slot(n) for n in self.names], dtype=int)
         self._width = 1 + len(self.names)
+        types = [execution.output_type(n) for n in self.names]
+        # Integer, Enumeration and Boolean columns are written as integers (exact), the rest in full precision
+        self._discrete = [t != "Real" for t in types] if any(t != "Real" for t in types) else None
         if self.csv_path is not None:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.csv_path, "wb", buffering=0)  # noqa: SIM115 - closed in finish()
@@ -148,7 +152,12 @@ class Recorder:
             self._view = None
         self._n += 1
         if self._fh is not None:
-            self._write_line(repr(t) + "," + ",".join(repr(float(v)) for v in vals) + "\n")
+            if self._discrete is None:
+                cells = ",".join(repr(float(v)) for v in vals)
+            else:
+                cells = ",".join(str(int(v)) if d else repr(float(v))
+                                 for v, d in zip(vals, self._discrete, strict=True))
+            self._write_line(repr(t) + "," + cells + "\n")
 
     def _new_block(self) -> None:
         kept = sum(b.nbytes for b in self._blocks)

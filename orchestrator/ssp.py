@@ -104,13 +104,20 @@ def _unit_element(parent: etree._Element, name: str, unit: Any) -> None:
     etree.SubElement(u, _q(SSC, "BaseUnit"), attrs)
 
 
-def write_ssv(name: str, values: dict[str, tuple[str, float | int]]) -> bytes:
-    """A parameter set (``.ssv``): ``{variable: (type, value)}`` with type Real or Integer."""
+def write_ssv(name: str, values: dict[str, tuple[str, float | int | bool | str]]) -> bytes:
+    """A parameter set (``.ssv``): ``{variable: (type, value)}``, any FMI 2.0 type."""
     root = etree.Element(_q(SSV, "ParameterSet"), nsmap={"ssv": SSV}, version="1.0", name=name)
     params = etree.SubElement(root, _q(SSV, "Parameters"))
     for var, (kind, value) in values.items():
         p = etree.SubElement(params, _q(SSV, "Parameter"), name=var)
-        text = repr(float(value)) if kind == "Real" else str(int(value))
+        if kind == "Real":
+            text = repr(float(value))
+        elif kind == "Boolean":
+            text = "true" if value in (True, 1, 1.0, "true") else "false"
+        elif kind == "String":
+            text = str(value)
+        else:  # Integer, Enumeration
+            text = str(int(value))
         etree.SubElement(p, _q(SSV, kind), value=text)
     validate_xml(root, "SystemStructureParameterValues.xsd", f"parameter set {name}")
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
@@ -315,7 +322,7 @@ def _read_ssv(path: Path, where: str) -> dict[str, float]:
     return _parameter_values(root, path.name)
 
 
-def _parameter_values(pset: etree._Element, where: str) -> dict[str, float]:
+def _parameter_values(pset: etree._Element, where: str) -> dict[str, float | str]:
     out = {}
     for p in pset.iter(_q(SSV, "Parameter")):
         name = p.get("name")
@@ -324,13 +331,22 @@ def _parameter_values(pset: etree._Element, where: str) -> dict[str, float]:
             raise SystemStructureError(f"{where} line {p.sourceline}: parameter {name} has no value")
         t = typed[0]
         kind = _local(t)
-        if kind not in ("Real", "Integer", "Boolean"):
+        if kind not in ("Real", "Integer", "Boolean", "String", "Enumeration"):
             raise SystemStructureError(
                 f"{where} line {t.sourceline}: parameter {name} of type {kind} is not supported"
             )
         raw = t.get("value")
         try:
-            value = float(raw == "true") if kind == "Boolean" else float(raw)
+            if kind == "String":
+                value = str(raw) if raw is not None else ""
+            elif kind == "Boolean":
+                if raw not in ("true", "false", "1", "0"):
+                    raise ValueError(raw)
+                value = float(raw in ("true", "1"))
+            elif kind == "Enumeration":  # an item's name (SSP) or its value
+                value = float(raw) if raw is not None and raw.lstrip("-").isdigit() else str(raw)
+            else:
+                value = float(raw)
         except (TypeError, ValueError):
             raise SystemStructureError(
                 f"{where} line {t.sourceline}: parameter {name} has value {raw!r}"

@@ -310,6 +310,20 @@ class SystemStructure:
         }
 
 
+def _parameter_value(value: Any, where: str) -> float | bool | str:
+    """A parameter of a system file: a number or an expression of ``pi`` (Real, Integer,
+    Enumeration), ``true``/``false`` (Boolean), or other text (String). Whether the value
+    fits the variable's type is checked against the FMU when it is set."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str):
+        try:
+            return evaluate_number(value, where)
+        except SystemStructureError:
+            return value
+    return evaluate_number(value, where)
+
+
 def _local_path(source: str, where: str) -> str:
     """A component source as a local path: ``file:`` URIs decoded; other schemes refused."""
     m = re.match(r"([A-Za-z][A-Za-z0-9+.-]+):", source)
@@ -592,10 +606,8 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         if not isinstance(craw, Mapping):
             raise SystemStructureError(f"{cw}: must be a mapping with 'fmu'")
         check_keys(craw, COMPONENT_KEYS, cw)
-        params = {
-            str(k): evaluate_number(v, f"{cw} parameter {k}")
-            for k, v in (craw.get("parameters") or {}).items()
-        }
+        params = {str(k): _parameter_value(v, f"{cw} parameter {k}")
+                  for k, v in (craw.get("parameters") or {}).items()}
         dec = craw.get("decimation", 1)
         if not isinstance(dec, int) or isinstance(dec, bool):
             raise SystemStructureError(f"{cw}: decimation must be an integer, got {dec!r}")

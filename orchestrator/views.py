@@ -71,6 +71,10 @@ class ExecutionView(_Clock):
         """Every output of every component, as ``instance.variable``."""
         return self._ex.output_names()
 
+    def output_type(self, ref: str) -> str:
+        """FMI type of the output ``instance.variable`` (Real, Integer, Enumeration, Boolean)."""
+        return self._ex.slot_types[self._ex.slot(ref)]
+
     def slot(self, ref: str) -> int:
         """Index in :attr:`values` of the output ``instance.variable``."""
         return self._ex.slot(ref)

@@ -26,6 +26,9 @@ class FakeExecution:
     def slot(self, name: str) -> int:
         return self.names.index(name)
 
+    def output_type(self, name: str) -> str:
+        return "Real"
+
 
 def _feed(rec: Recorder, ex: FakeExecution, n: int, h_ns: int = 1_000_000) -> np.ndarray:
     rec.start(ex)

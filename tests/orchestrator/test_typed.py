@@ -1,0 +1,129 @@
+"""Every FMI 2.0 type through the orchestrator, with a foreign FMU written in C
+(``tests/fmus/typed``): start values of all types, Integer and Boolean connections, an
+Integer output into a Real input, typed recording, an FMU that asks to terminate, and an
+FMU without state support."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzycosim.cli import main
+from fuzzycosim.orchestrator.errors import SystemStructureError
+from fuzzycosim.orchestrator.execution import Execution
+from fuzzycosim.orchestrator.loader import load_system
+from fuzzycosim.orchestrator.observer import Recorder
+
+HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+
+
+@pytest.fixture(scope="module")
+def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    spec = importlib.util.spec_from_file_location("typed_fmu", HERE.parent / "fmus" / "typed" / "__init__.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.build_typed(tmp_path_factory.mktemp("typed"))
+
+
+def _system(folder: Path, typed: Path, extra: str = "", stop: float = 1.0) -> Path:
+    """counter.count (Integer) -> follower.increment (Integer); counter.odd (Boolean) ->
+    follower.enable (Boolean); counter.count (Integer) -> plant.force (Real); String and
+    Enumeration parameters."""
+    p = folder / "mixed.yaml"
+    p.write_text(f"""name: mixed
+stop_time: {stop}
+step_size: 0.1
+components:
+  counter:
+    fmu: {typed}
+    parameters: {{label: counting sheep, mode: up, gain: 0.5{extra}}}
+  follower:
+    fmu: {typed}
+    parameters: {{mode: 1, label: "2.5"}}
+  plant:
+    fmu: InvertedPendulum
+connections:
+  - [counter.count, follower.increment]
+  - [counter.odd, follower.enable]
+  - {{from: counter.count, to: plant.force, factor: 0.01}}
+record: ['counter.*', 'follower.*', plant.angle]
+""")
+    return p
+
+
+def test_mixed_types_run_and_record(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    for algorithm in ("gauss-seidel", "jacobi"):
+        ex = Execution(load_system(_system(tmp_path, typed)), fmu_dir, algorithm=algorithm)
+        rec = Recorder(["counter.*", "follower.*", "plant.angle"], csv_path=tmp_path / f"{algorithm}.csv")
+        ex.add_observer(rec)
+        ex.run()
+        count = rec.series("counter.count")
+        np.testing.assert_array_equal(count, np.arange(11))
+        np.testing.assert_array_equal(rec.series("counter.odd"), np.arange(11) % 2)
+        np.testing.assert_array_equal(rec.series("counter.y"), 0.5 * np.arange(11))
+        follower = rec.series("follower.count")
+        # the follower adds the counter's count while the counter's count is odd
+        expected = [0]
+        first = algorithm == "gauss-seidel" and ex.order.index("counter") < ex.order.index("follower")
+        for k in range(10):
+            src = k + 1 if first else k  # the follower reads the counter's new count if it stepped first
+            expected.append(expected[-1] + (src if src % 2 else 0))
+        np.testing.assert_array_equal(follower, expected)
+        assert rec.series("plant.angle")[-1] != rec.series("plant.angle")[0]  # the Integer drove a Real input
+        header, *rows = (tmp_path / f"{algorithm}.csv").read_text().splitlines()
+        cols = header.split(",")
+        last = dict(zip(cols, rows[-1].split(","), strict=True))
+        assert last["counter.count"] == "10" and last["counter.odd"] == "0"  # integers written as integers
+        assert last["follower.count"] == str(int(expected[-1]))
+
+
+def test_start_values_of_every_type_are_checked(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    cases = [("mode: up", "mode: sideways", "has no item 'sideways'"),
+             ("mode: up", "mode: 3", "is not one of its items"),
+             ("gain: 0.5", "gain: 0.5, stop_at: 2.5", "must be an integer"),
+             ("gain: 0.5", "gain: many", "is Real; 'many' is not a number")]
+    for old, new, message in cases:
+        p = _system(tmp_path, typed)
+        p.write_text(p.read_text().replace(old, new, 1))
+        ex = Execution(load_system(p), fmu_dir)
+        with pytest.raises(SystemStructureError, match=message):
+            ex.initialize()
+        ex.close()
+
+
+def test_connection_types_are_checked(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    text = _system(tmp_path, typed).read_text().replace("[counter.odd, follower.enable]",
+                                                        "[counter.y, follower.enable]")
+    (tmp_path / "bad.yaml").write_text(text)
+    ex = Execution(load_system(tmp_path / "bad.yaml"), fmu_dir)
+    with pytest.raises(SystemStructureError, match="Real output to Boolean input"):
+        ex.initialize()
+
+
+def test_stop_request_ends_the_cli_run_with_exit_0(typed: Path, tmp_path: Path, fmu_dir: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    p = _system(tmp_path, typed, ", stop_at: 4")
+    rc = main(["run", str(p), "--out", str(tmp_path / "out"), "--build-dir", str(fmu_dir.parent), "--no-progress"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "ended at t = 0.4 s: counter asked to end the simulation" in out
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "ok" and info["terminated_by"] == {"instance": "counter", "time": pytest.approx(0.4)}
+    assert info["steps"] == 4
+    assert {c["name"]: c["type"] for c in info["columns"]}["counter.odd"] == "Boolean"
+
+
+def test_no_state_support_is_a_clear_error(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    ex = Execution(load_system(_system(tmp_path, typed)), fmu_dir)
+    ex.initialize()
+    try:
+        with pytest.raises(SystemStructureError, match="cannot save its state"):
+            ex.save_state()
+    finally:
+        ex.close()
