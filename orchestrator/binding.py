@@ -10,6 +10,7 @@ them sees the same files and the same checks.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from .fmu import FmuImage, load_image
 from .structure import SystemStructure
 
 __all__ = ["BoundSystem", "bind"]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -78,8 +81,10 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     Raises
     ------
     SystemStructureError
-        A missing or unreadable FMU; a connection whose ends do not exist, do not go from an
-        output to an input, or differ in type (or are Strings).
+        A missing or unreadable FMU; an FMU that can be instantiated only once per process
+        but is used by several components; a connection
+        whose ends do not exist, do not go from an output to an input, or differ in type
+        (or are Strings).
     """
     if isinstance(system, BoundSystem):
         return system
@@ -90,6 +95,19 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
         if path not in cache:
             cache[path] = load_image(path)
         images[name] = cache[path]
+    users: dict[int, list[str]] = {}
+    for name, img in images.items():
+        users.setdefault(id(img), []).append(name)
+        if getattr(img.md.coSimulation, "needsExecutionTool", False) and len(users[id(img)]) == 1:
+            # reported, not refused: whether the tool is there cannot be checked from outside (this
+            # project's FMUs declare it because they need a Python 3 installation)
+            logger.info("%s: %s declares needsExecutionTool", name, img.md.modelName)
+    for names in users.values():
+        cs = images[names[0]].md.coSimulation
+        if len(names) > 1 and getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
+            raise SystemStructureError(
+                f"system {system.name}: components {', '.join(names)} share {images[names[0]].md.modelName}, which "
+                "can be instantiated only once per process (canBeInstantiatedOnlyOncePerProcess)")
     for c in system.connections:
         where = f"system {system.name}: connection {c.source} -> {c.target}"
         sv = images[c.source_instance].variable(c.source_variable, where)

@@ -481,6 +481,12 @@ def _default_experiment(root: etree._Element, where: str) -> tuple[float | None,
     if de is None:
         return stop, step, algorithm, extras
     stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
+    start = _num(de, "startTime", where) if de.get("startTime") is not None else 0.0
+    if start != 0.0:
+        raise SystemStructureError(
+            f"{where} line {de.sourceline}: DefaultExperiment startTime={de.get('startTime')} is not supported "
+            "(runs start at t = 0; shift the experiment or set the FMUs' start values)"
+        )
     for a in de.iter(_q(SSC, "Annotation")):
         if a.get("type") == "com.opensimulationplatform":
             fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")

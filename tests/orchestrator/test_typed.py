@@ -127,3 +127,37 @@ def test_no_state_support_is_a_clear_error(typed: Path, tmp_path: Path, fmu_dir:
             ex.save_state()
     finally:
         ex.close()
+
+
+@pytest.mark.parametrize("flag, message", [
+    ("canBeInstantiatedOnlyOncePerProcess", "can be instantiated only once per process"),
+])
+def test_capability_flags_are_checked_before_use(typed: Path, tmp_path: Path, fmu_dir: Path, flag: str,
+                                                 message: str) -> None:
+    import zipfile
+
+    patched = tmp_path / "Flagged.fmu"
+    with zipfile.ZipFile(typed) as src, zipfile.ZipFile(patched, "w") as out:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                flagged = f'canGetAndSetFMUstate="false" {flag}="true"'.encode()
+                data = data.replace(b'canGetAndSetFMUstate="false"', flagged)
+            out.writestr(info, data)
+    p = _system(tmp_path, typed)
+    p.write_text(p.read_text().replace(str(typed), str(patched)))
+    ex = Execution(load_system(p), fmu_dir)
+    with pytest.raises(SystemStructureError, match=message):
+        ex.initialize()
+
+
+def test_start_time_other_than_zero_is_named(tmp_path: Path, fmu_dir: Path) -> None:
+    from ssd_samples import GOOD_SSD
+
+    from fuzzycosim.orchestrator.ssp import read_ssd
+
+    p = tmp_path / "s.ssd"
+    p.write_text(GOOD_SSD.replace("{fmus}", str(fmu_dir)).replace("{extra_connection}", "")
+                 .replace('startTime="0"', 'startTime="5"'))
+    with pytest.raises(SystemStructureError, match="DefaultExperiment startTime=5 is not supported"):
+        read_ssd(p)
