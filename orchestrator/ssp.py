@@ -19,9 +19,10 @@ SSP 1.0 schemas that fmpy ships.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +47,8 @@ __all__ = [
     "write_ssp",
     "write_ssv",
 ]
+
+logger = logging.getLogger(__name__)
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -269,7 +272,7 @@ def write_ssp(
 
 
 # ---------------------------------------------------------------------- reading
-_SUPPORTED_SYSTEM_CHILDREN = {"Elements", "Connections", "Connectors", "Annotations"}
+_SUPPORTED_SYSTEM_CHILDREN = {"Elements", "Connections", "Connectors", "ParameterBindings", "Annotations"}
 _SUPPORTED_ROOT_CHILDREN = {"System", "Units", "DefaultExperiment", "Annotations", "Enumerations"}
 
 
@@ -415,16 +418,9 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
     stop, step, algorithm, extras = _default_experiment(root, where)
     ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), step)
-    components: dict[str, Component] = {}
-    connectors: dict[str, dict[str, _ConnectorInfo]] = {}
-    for el in _children(sysel.find(_q(SSD, "Elements"))):
-        comp, conn_map = _read_component(el, ctx)
-        if comp.name in components:
-            raise SystemStructureError(f"{where} line {el.sourceline}: duplicate component name {comp.name!r}")
-        components[comp.name] = comp
-        connectors[comp.name] = conn_map
-    connections = [_read_connection(c, components, connectors, ctx)
-                   for c in _children(sysel.find(_q(SSD, "Connections")))]
+    tree = _Tree()
+    _read_system(sysel, (), ctx, tree)
+    components, connections = _flatten(tree, ctx)
     metrics, plots, record, record_decimation = _study(extras, where)
     system = SystemStructure(
         name=str(root.get("name") or sysel.get("name")),
@@ -529,7 +525,7 @@ def _read_component(el: etree._Element, ctx: _Reading) -> tuple[Component, dict[
     for child in _children(el):
         tag = _local(child)
         if tag == "Connectors":
-            conn_map.update(_read_connectors(child, name, where))
+            conn_map.update(_read_connectors(child, f"component {name}", where))
         elif tag == "ParameterBindings":
             params.update(_read_bindings(child, ctx))
         elif tag == "Annotations":
@@ -540,6 +536,7 @@ def _read_component(el: etree._Element, ctx: _Reading) -> tuple[Component, dict[
 
 
 def _read_connectors(el: etree._Element, component: str, where: str) -> dict[str, _ConnectorInfo]:
+    """The connectors of a component (``component NAME``) or a system (``system NAME``)."""
     out: dict[str, _ConnectorInfo] = {}
     for c in el.findall(_q(SSD, "Connector")):
         typed = [t for t in c if isinstance(t.tag, str) and etree.QName(t).namespace == SSC]
@@ -547,8 +544,7 @@ def _read_connectors(el: etree._Element, component: str, where: str) -> dict[str
         unit = typed[0].get("unit") if typed else None
         cname = str(c.get("name"))
         if cname in out:
-            raise SystemStructureError(f"{where} line {c.sourceline}: component {component}: duplicate connector "
-                                       f"{cname!r}")
+            raise SystemStructureError(f"{where} line {c.sourceline}: {component}: duplicate connector {cname!r}")
         out[cname] = (str(c.get("kind")), ctype, unit)
     return out
 
@@ -592,19 +588,82 @@ def _decimation(el: etree._Element, component: str, ctx: _Reading) -> int | None
     return decimation
 
 
-def _read_connection(c: etree._Element, components: dict[str, Component],
-                     connectors: dict[str, dict[str, _ConnectorInfo]], ctx: _Reading) -> Connection:
-    """One ``ssd:Connection``: endpoints checked, types matched, units converted."""
+#: an endpoint in the system tree: (element path from the root system, connector name)
+_End = tuple[tuple[str, ...], str]
+
+
+@dataclass
+class _Link:
+    """One ``ssd:Connection`` of some level of the tree."""
+
+    start: _End
+    end: _End
+    factor: float
+    offset: float
+    explicit: bool
+    line: int
+
+
+@dataclass
+class _Tree:
+    """What the levels of a system tree hold, by element path."""
+
+    components: dict[tuple[str, ...], Component] = field(default_factory=dict)
+    connectors: dict[tuple[str, ...], dict[str, _ConnectorInfo]] = field(default_factory=dict)
+    systems: set[tuple[str, ...]] = field(default_factory=set)
+    links: list[_Link] = field(default_factory=list)
+    bindings: dict[tuple[str, ...], dict[str, float | str]] = field(default_factory=dict)
+
+
+#: the separator of flattened instance names of nested systems (``sub/plant``): not a dot,
+#: which separates the instance from the variable in ``instance.variable``
+NESTED = "/"
+
+
+def _read_system(sysel: etree._Element, path: tuple[str, ...], ctx: _Reading, tree: _Tree) -> None:
+    """Read one ``ssd:System`` level into ``tree`` (components, subsystems, connectors,
+    connections and system-level parameter bindings), recursively."""
+    where = ctx.where
+    _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
+    tree.systems.add(path)
+    tree.connectors[path] = _read_connectors(sysel.find(_q(SSD, "Connectors")), f"system {'/'.join(path) or 'root'}",
+                                             where) if sysel.find(_q(SSD, "Connectors")) is not None else {}
+    pbs = sysel.find(_q(SSD, "ParameterBindings"))
+    if pbs is not None:
+        tree.bindings[path] = _read_bindings(pbs, ctx)
+    for el in _children(sysel.find(_q(SSD, "Elements"))):
+        name = str(el.get("name"))
+        if NESTED in name or "." in name:
+            raise SystemStructureError(f"{where} line {el.sourceline}: element name {name!r} contains "
+                                       f"{NESTED!r} or '.'")
+        sub = (*path, name)
+        if sub in tree.components or sub in tree.systems:
+            raise SystemStructureError(f"{where} line {el.sourceline}: duplicate component name {name!r}")
+        if _local(el) == "System":
+            _read_system(el, sub, ctx, tree)
+            continue
+        comp, conn_map = _read_component(el, ctx)
+        tree.components[sub] = comp
+        tree.connectors[sub] = conn_map
+    for c in _children(sysel.find(_q(SSD, "Connections"))):
+        tree.links.append(_read_link(c, path, tree, ctx))
+
+
+def _read_link(c: etree._Element, path: tuple[str, ...], tree: _Tree, ctx: _Reading) -> _Link:
+    """One ``ssd:Connection`` of the system at ``path``: endpoints checked (an element of
+    this system, or the system's own connector when the element is omitted)."""
     where, line = ctx.where, c.sourceline
-    keys = ("startElement", "startConnector", "endElement", "endConnector")
-    s_el, s_c, e_el, e_c = (c.get(k) for k in keys)
-    if not s_el or not e_el:
-        raise SystemStructureError(f"{where} line {line}: connections to the system's own connectors are not supported")
-    for el_name, cname in ((s_el, s_c), (e_el, e_c)):
-        if el_name not in components:
+    ends = []
+    for el_key, c_key in (("startElement", "startConnector"), ("endElement", "endConnector")):
+        el_name, cname = c.get(el_key), str(c.get(c_key))
+        node = (*path, el_name) if el_name else path
+        if el_name and node not in tree.components and node not in tree.systems:
             raise SystemStructureError(f"{where} line {line}: connection names unknown component {el_name!r}")
-        if connectors[el_name] and cname not in connectors[el_name]:
-            raise SystemStructureError(f"{where} line {line}: component {el_name} has no connector {cname!r}")
+        declared = tree.connectors.get(node, {})
+        if (declared or node in tree.systems) and cname not in declared:
+            what = f"component {el_name}" if node in tree.components else f"system {'/'.join(node) or 'root'}"
+            raise SystemStructureError(f"{where} line {line}: {what} has no connector {cname!r}")
+        ends.append((node, cname))
     factor, offset, explicit = 1.0, 0.0, False
     for t in _children(c):
         if _local(t) != "LinearTransformation":
@@ -612,18 +671,68 @@ def _read_connection(c: etree._Element, components: dict[str, Component],
         factor = _num(t, "factor", where, "1")
         offset = _num(t, "offset", where, "0")
         explicit = True
-    s_info = connectors[s_el].get(str(s_c))
-    e_info = connectors[e_el].get(str(e_c))
+    return _Link(ends[0], ends[1], factor, offset, explicit, line)
+
+
+def _flatten(tree: _Tree, ctx: _Reading) -> tuple[dict[str, Component], list[Connection]]:
+    """Components with flattened names (``sub/plant``) and the connections between them,
+    followed through system connectors; system-level parameter bindings applied."""
+    where = ctx.where
+    names = {p: NESTED.join(p) for p in tree.components}
+    components = {}
+    for p, comp in tree.components.items():
+        components[names[p]] = Component(names[p], comp.fmu, dict(comp.parameters), comp.decimation)
+    for sys_path, values in tree.bindings.items():  # "element.variable" relative to that system
+        for ref, value in values.items():
+            el, _, var = ref.partition(".")
+            target = (*sys_path, *el.split(NESTED))
+            if not var or target not in tree.components:
+                raise SystemStructureError(f"{where}: system parameter binding {ref!r} names no component variable")
+            components[names[target]].parameters.setdefault(var, value)
+    incoming: dict[_End, _Link] = {}
+    for link in tree.links:
+        if link.end in incoming:
+            raise SystemStructureError(f"{where} line {link.line}: {'/'.join(link.end[0])}.{link.end[1]} has two "
+                                       "incoming connections")
+        incoming[link.end] = link
+    connections = []
+    for end, link in incoming.items():
+        if end[0] not in tree.components:
+            continue  # into a system connector: followed from the component input it feeds
+        factor, offset, explicit, start, seen = link.factor, link.offset, link.explicit, link.start, {end}
+        while start[0] not in tree.components:  # a system's connector: follow what feeds it
+            upstream = incoming.get(start)
+            if upstream is None or start in seen:
+                start = None
+                break
+            seen.add(start)
+            factor, offset = factor * upstream.factor, factor * upstream.offset + offset
+            explicit = explicit or upstream.explicit
+            start = upstream.start
+        if start is None:
+            logger.debug("%s: %s.%s is fed by an unconnected system input; it keeps its start value",
+                         where, names[end[0]], end[1])
+            continue
+        connections.append(_connection(start, end, factor, offset, explicit, names, tree, ctx, link.line))
+    return components, connections
+
+
+def _connection(start: _End, end: _End, factor: float, offset: float, explicit: bool,
+                names: dict[tuple[str, ...], str], tree: _Tree, ctx: _Reading, line: int) -> Connection:
+    """The connection between two component connectors: types matched, units converted."""
+    where = ctx.where
+    s_name, e_name = f"{names[start[0]]}.{start[1]}", f"{names[end[0]]}.{end[1]}"
+    s_info = tree.connectors[start[0]].get(start[1])
+    e_info = tree.connectors[end[0]].get(end[1])
     if s_info and e_info:
-        if s_info[1] != e_info[1]:
+        if s_info[1] != e_info[1] and not (s_info[1] in ("Integer", "Enumeration") and e_info[1] == "Real"):
             raise SystemStructureError(
-                f"{where} line {line}: connection {s_el}.{s_c} ({s_info[1]}) -> {e_el}.{e_c} ({e_info[1]}): "
-                "mismatched types"
+                f"{where} line {line}: connection {s_name} ({s_info[1]}) -> {e_name} ({e_info[1]}): mismatched types"
             )
         su, eu = s_info[2], e_info[2]
         if su and eu and su != eu and not explicit:
             factor, offset = _unit_conversion(su, eu, ctx.units, f"{where} line {line}")
-    return Connection(f"{s_el}.{s_c}", f"{e_el}.{e_c}", factor, offset, explicit)
+    return Connection(s_name, e_name, factor, offset, explicit)
 
 
 def _study(extras: dict[str, Any], where: str) -> tuple[list[MetricSpec], list[PlotSpec], list[str], int]:

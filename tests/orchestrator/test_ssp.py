@@ -190,7 +190,7 @@ def test_foreign_ssd_inline_parameters_and_unit_conversion(tmp_path: Path, fmu_d
         (lambda s: s.replace("<ssd:Units>", "<ssd:SignalDictionaries/><ssd:Units>"),
          "SignalDictionaries"),
         (lambda s: s.replace('endConnector="force"', 'endConnector="torque"'), "no connector 'torque'"),
-        (lambda s: s.replace('<ssc:Real unit="kN"/>', "<ssc:Integer/>"), "mismatched types"),
+        (lambda s: s.replace('<ssc:Real unit="kN"/>', "<ssc:Boolean/>"), "mismatched types"),
         (lambda s: s.replace('m="1" s="-2" factor="1000"', 'm="1" s="-1" factor="1000"'),
          "different dimensions"),
         (lambda s: s.replace("</ssd:System>", "<ssd:Elements/></ssd:System>"), "conform"),
@@ -208,10 +208,9 @@ def test_bad_ssd_is_one_clear_error(tmp_path: Path, fmu_dir: Path, mutation, mes
 
 
 def test_unsupported_element_names_element_and_line(tmp_path: Path, fmu_dir: Path) -> None:
-    nested = ('<ssd:System name="sub"><ssd:Elements><ssd:Component name="inner" source="x.fmu"/>'
-              "</ssd:Elements></ssd:System>\n      ")
-    text = GOOD_SSD.replace('<ssd:Component name="gen"', nested + '<ssd:Component name="gen"')
-    with pytest.raises(SystemStructureError, match=r"line \d+: element <System> is not supported"):
+    dictionary = '<ssd:SignalDictionaryReference name="signals" dictionary="bus"/>\n      '
+    text = GOOD_SSD.replace('<ssd:Component name="gen"', dictionary + '<ssd:Component name="gen"')
+    with pytest.raises(SystemStructureError, match=r"line \d+: element <SignalDictionaryReference> is not supported"):
         read_ssd(_ssd(tmp_path, fmu_dir, text))
 
 
