@@ -13,6 +13,7 @@ regressor ``Y_d = blkdiag(xi^T, ..., xi^T)`` (seed 000 (5)-(7); seed 001 (11)).
 Basis functions are computed in log space (sum of log-memberships, subtract the
 maximum, exponentiate, normalise), so ``xi`` is finite, non-negative and sums to one
 even far outside the universe of discourse, where every membership underflows to 0.
+The computation is the compiled kernel :func:`fuzzy_basis` (see :mod:`controllers.jit`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from .errors import ControllerError, ParameterError
+from .jit import kernel
+from .linalg import pairwise_sum
 
 __all__ = [
     "DiagonalRuleBase",
@@ -33,6 +36,7 @@ __all__ = [
     "ProductRuleBase",
     "RuleBase",
     "block_regressor",
+    "fuzzy_basis",
     "gaussian_membership",
     "rule_table",
 ]
@@ -63,6 +67,83 @@ def gaussian_membership(
         raise ParameterError("sigma must be > 0")
     d = (np.asarray(z, dtype=float) - c) / sg
     return np.exp(-0.5 * d * d)
+
+
+@kernel
+def fuzzy_basis(
+    z: np.ndarray, centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray,
+    idx: np.ndarray, xi: np.ndarray,
+) -> int:
+    """Fuzzy basis functions ``xi_l = mu_l / sum_k mu_k`` of an indexed rule base.
+
+    Product inference, singleton fuzzifier, Gaussian sets (seed 000 (5)-(6); seed 001
+    (11)-(12)), in log space: for premise ``j`` the log-memberships
+    ``-0.5 ((z_j - c) / sigma)^2`` are shifted by their maximum (if a square overflows,
+    the set(s) nearest in units of ``sigma`` get 0 and the others ``-inf``, the limit of
+    the normalised grades); rule ``l`` sums the shifted values of its sets; the sums are
+    shifted by their maximum, exponentiated and divided by their (pairwise) sum.
+
+    Parameters
+    ----------
+    z : ndarray, shape (h,)
+        Premise values.
+    centers, sigmas : ndarray, shape (n_1 + ... + n_h,)
+        Centres and widths of every premise's sets, premise after premise.
+    starts : ndarray of int, shape (h + 1,)
+        Premise ``j``'s sets are ``centers[starts[j]:starts[j + 1]]``.
+    idx : ndarray of int, shape (r, h)
+        ``idx[l, j]``: the set of premise ``j`` in rule ``l``.
+    xi : ndarray, shape (r,)
+        Output: the basis functions (finite, >= 0, summing to one up to rounding).
+
+    Returns
+    -------
+    int
+        -1, or the index of the first non-finite premise (``xi`` is then undefined).
+    """
+    h = z.shape[0]
+    r = idx.shape[0]
+    lm = np.empty(centers.shape[0])
+    for l in range(r):
+        xi[l] = 0.0
+    for j in range(h):
+        zj = z[j]
+        if not math.isfinite(zj):
+            return j
+        a, b = starts[j], starts[j + 1]
+        finite = True
+        for k in range(a, b):
+            d = (zj - centers[k]) / sigmas[k]
+            v = -0.5 * d * d
+            lm[k] = v
+            if not math.isfinite(v):
+                finite = False
+        if not finite:
+            amin = math.inf
+            for k in range(a, b):
+                ad = abs((zj - centers[k]) / sigmas[k])
+                if ad < amin:
+                    amin = ad
+            for k in range(a, b):
+                lm[k] = 0.0 if abs((zj - centers[k]) / sigmas[k]) == amin else -math.inf
+        top = lm[a]
+        for k in range(a + 1, b):
+            if lm[k] > top:
+                top = lm[k]
+        for k in range(a, b):
+            lm[k] = lm[k] - top
+        for l in range(r):
+            xi[l] = xi[l] + lm[a + idx[l, j]]
+    top = xi[0]
+    for l in range(1, r):
+        if xi[l] > top:
+            top = xi[l]
+    for l in range(r):
+        xi[l] = math.exp(xi[l] - top)
+    total = pairwise_sum(xi)
+    for l in range(r):
+        xi[l] = xi[l] / total
+    return -1
 
 
 @dataclass(frozen=True)
@@ -166,8 +247,16 @@ class _IndexedRuleBase:
 
     def __init__(self, partitions: Sequence[GaussianPartition], idx: np.ndarray) -> None:
         self._partitions = tuple(partitions)
-        self._idx = np.asarray(idx, dtype=int)
+        self._idx = np.ascontiguousarray(idx, dtype=np.int64)
         self._idx.setflags(write=False)
+        self._centers = np.array([c for p in self._partitions for c in p.centers], dtype=float)
+        self._sigmas = np.concatenate([p._sigma_array() for p in self._partitions]).astype(float)
+        self._starts = np.cumsum([0] + [p.size for p in self._partitions]).astype(np.int64)
+
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(centers, sigmas, starts, idx)`` as :func:`fuzzy_basis` takes them."""
+        return self._centers, self._sigmas, self._starts, self._idx
 
     @property
     def partitions(self) -> tuple[GaussianPartition, ...]:
@@ -231,9 +320,16 @@ class _IndexedRuleBase:
         ControllerError
             If ``z`` has the wrong length or a non-finite entry.
         """
-        lf = self.log_firing(z)
-        w = np.exp(lf - lf.max())
-        return w / w.sum()
+        zz = np.ascontiguousarray(z, dtype=float).reshape(-1)
+        if zz.shape[0] != self.n_premises:
+            raise ControllerError(
+                f"premise vector z has {zz.shape[0]} entries, expected {self.n_premises}"
+            )
+        xi = np.empty(self.n_rules)
+        bad = fuzzy_basis(zz, self._centers, self._sigmas, self._starts, self._idx, xi)
+        if bad >= 0:
+            raise ControllerError(f"premise z[{bad}] is not finite ({zz[bad]})")
+        return xi
 
     def __repr__(self) -> str:
         names = ", ".join(p.name or f"z{j}" for j, p in enumerate(self._partitions))

@@ -11,6 +11,10 @@
 
 For arrays of any shape the Frobenius inner product is used:
 ``tr(Theta^T Theta) = sum(theta**2)`` and ``<theta, rate> = sum(theta * rate)``.
+
+The arithmetic is in compiled kernels on flat vectors (:func:`smooth_projection_flat`,
+:func:`clip_to_ball_flat`, :func:`projected_euler_flat`, :func:`project_min_eigenvalue_sym`;
+see :mod:`controllers.jit`); the functions above check their arguments and call them.
 """
 
 from __future__ import annotations
@@ -20,13 +24,98 @@ import math
 import numpy as np
 
 from .errors import ParameterError
+from .jit import kernel
+from .linalg import pairwise_sum
 
 __all__ = [
     "clip_to_ball",
+    "clip_to_ball_flat",
     "project_min_eigenvalue",
+    "project_min_eigenvalue_sym",
+    "projected_euler_flat",
     "projected_euler_step",
     "smooth_projection",
+    "smooth_projection_flat",
 ]
+
+
+@kernel
+def smooth_projection_flat(theta: np.ndarray, rate: np.ndarray, theta_bar: float, eps: float) -> np.ndarray:
+    """Kernel of :func:`smooth_projection` on flat vectors ``theta``, ``rate`` (n,); new array (n,)."""
+    n = theta.shape[0]
+    tmp = np.empty(n)
+    for i in range(n):
+        tmp[i] = theta[i] * theta[i]
+    nsq = pairwise_sum(tmp)
+    c = (nsq - theta_bar + eps) / eps
+    for i in range(n):
+        tmp[i] = theta[i] * rate[i]
+    inner = pairwise_sum(tmp)
+    out = np.empty(n)
+    if c >= 0.0 and inner > 0.0:
+        k = c * (inner / nsq)
+        for i in range(n):
+            out[i] = rate[i] - k * theta[i]
+    else:
+        for i in range(n):
+            out[i] = rate[i]
+    return out
+
+
+@kernel
+def clip_to_ball_flat(theta: np.ndarray, theta_bar: float) -> np.ndarray:
+    """Kernel of :func:`clip_to_ball` on a flat vector ``theta`` (n,); new array (n,)."""
+    n = theta.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = theta[i] * theta[i]
+    nsq = pairwise_sum(out)
+    if nsq <= theta_bar:
+        for i in range(n):
+            out[i] = theta[i]
+        return out
+    factor = math.sqrt(theta_bar / nsq)
+    tmp = np.empty(n)
+    while True:
+        for i in range(n):
+            out[i] = theta[i] * factor
+            tmp[i] = out[i] * out[i]
+        if pairwise_sum(tmp) <= theta_bar:
+            return out
+        factor = np.nextafter(factor, 0.0) * (1.0 - 2.0**-52)
+
+
+@kernel
+def projected_euler_flat(theta: np.ndarray, rate: np.ndarray, h: float, theta_bar: float,
+                         eps: float) -> np.ndarray:
+    """Kernel of :func:`projected_euler_step` on flat vectors (n,); new array (n,)."""
+    p = smooth_projection_flat(theta, rate, theta_bar, eps)
+    n = theta.shape[0]
+    step = np.empty(n)
+    for i in range(n):
+        step[i] = theta[i] + h * p[i]
+    return clip_to_ball_flat(step, theta_bar)
+
+
+@kernel
+def project_min_eigenvalue_sym(sym: np.ndarray, lam_min: float) -> np.ndarray:
+    """Kernel of :func:`project_min_eigenvalue` for a symmetric ``sym`` (m, m); new array (m, m)."""
+    w, v = np.linalg.eigh(sym)
+    if w.min() >= lam_min:
+        return sym.copy()
+    m = sym.shape[0]
+    out = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for k in range(m):
+                acc += v[i, k] * max(w[k], lam_min) * v[j, k]
+            out[i, j] = acc
+    res = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            res[i, j] = 0.5 * (out[i, j] + out[j, i])
+    return res
 
 
 def _check_ball(theta_bar: float, eps: float) -> None:
@@ -78,13 +167,10 @@ def smooth_projection(
     rt = np.asarray(rate, dtype=float)
     if th.shape != rt.shape:
         raise ParameterError(f"rate shape {rt.shape} differs from theta shape {th.shape}")
-    nsq = float(np.sum(th * th))
-    c = (nsq - theta_bar + eps) / eps
-    inner = float(np.sum(th * rt))
-    if c >= 0.0 and inner > 0.0:
-        # nsq >= theta_bar - eps > 0 here, so the division is safe.
-        return rt - c * (inner / nsq) * th
-    return rt.copy()
+    # in the active case nsq >= theta_bar - eps > 0, so the kernel's division is safe
+    flat = smooth_projection_flat(np.ascontiguousarray(th).reshape(-1), np.ascontiguousarray(rt).reshape(-1),
+                                  float(theta_bar), float(eps))
+    return flat.reshape(th.shape)
 
 
 def clip_to_ball(theta: np.ndarray, theta_bar: float) -> np.ndarray:
@@ -108,16 +194,8 @@ def clip_to_ball(theta: np.ndarray, theta_bar: float) -> np.ndarray:
     """
     if not (math.isfinite(theta_bar) and theta_bar > 0):
         raise ParameterError(f"theta_bar must be finite and > 0, got {theta_bar}")
-    th = np.array(theta, dtype=float)
-    nsq = float(np.sum(th * th))
-    if nsq <= theta_bar:
-        return th
-    factor = math.sqrt(theta_bar / nsq)
-    out = th * factor
-    while float(np.sum(out * out)) > theta_bar:
-        factor = math.nextafter(factor, 0.0) * (1.0 - 2.0**-52)
-        out = th * factor
-    return out
+    th = np.ascontiguousarray(theta, dtype=float)
+    return clip_to_ball_flat(th.reshape(-1), float(theta_bar)).reshape(th.shape)
 
 
 def project_min_eigenvalue(S: np.ndarray, lam_min: float) -> np.ndarray:
@@ -146,13 +224,8 @@ def project_min_eigenvalue(S: np.ndarray, lam_min: float) -> np.ndarray:
         raise ParameterError(f"S must be a square matrix, got shape {a.shape}")
     if not math.isfinite(lam_min):
         raise ParameterError(f"lam_min must be finite, got {lam_min}")
-    sym = 0.5 * (a + a.T)
-    w, v = np.linalg.eigh(sym)
-    if w.min() >= lam_min:
-        return sym
-    w = np.maximum(w, lam_min)
-    out = (v * w) @ v.T
-    return 0.5 * (out + out.T)
+    sym = np.ascontiguousarray(0.5 * (a + a.T))
+    return project_min_eigenvalue_sym(sym, float(lam_min))
 
 
 def projected_euler_step(
@@ -179,5 +252,10 @@ def projected_euler_step(
     """
     if not (math.isfinite(h) and h >= 0):
         raise ParameterError(f"step h must be finite and >= 0, got {h}")
-    th = np.asarray(theta, dtype=float)
-    return clip_to_ball(th + h * smooth_projection(th, rate, theta_bar, eps), theta_bar)
+    _check_ball(theta_bar, eps)
+    th = np.ascontiguousarray(theta, dtype=float)
+    rt = np.ascontiguousarray(rate, dtype=float)
+    if th.shape != rt.shape:
+        raise ParameterError(f"rate shape {rt.shape} differs from theta shape {th.shape}")
+    out = projected_euler_flat(th.reshape(-1), rt.reshape(-1), float(h), float(theta_bar), float(eps))
+    return out.reshape(th.shape)
