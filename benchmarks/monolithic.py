@@ -1,6 +1,6 @@
 """Monolithic reference of the pendulum scenarios: the same functions, no FMI.
 
-A plain loop over the plant's ``rhs`` (RK4 substeps), the reference sinusoids and
+A plain loop over the plant's integrator kernel (RK4 substeps, ``integrate``), the reference sinusoids and
 ``controllers.AdaptiveFuzzyController`` on the same zero-order-hold schedule as the
 orchestrator's Gauss-Seidel order (plant, generators, controller). It proves the
 co-simulation right (equal trajectories to round-off) and is the speed limit the
@@ -13,11 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from fuzzycosim.fmus.common.integrate import rk4_integrate
 from fuzzycosim.fmus.common.slave import FuzzySlave
 from fuzzycosim.fmus.fb_controller.model import FBControllerSlave
 from fuzzycosim.fmus.ffb_controller.model import FFBControllerSlave
-from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, integrate
 from fuzzycosim.fmus.inverted_pendulum.model import InvertedPendulumSlave
 from fuzzycosim.fmus.reference_generator.model import ReferenceGeneratorSlave
 from fuzzycosim.fmus.reference_generator.signals import sinusoid
@@ -87,9 +86,6 @@ def run_pendulum(
     n = n_steps if n_steps is not None else round(system.stop_time * NS) // h_ns
     h = h_ns / NS
 
-    def f(t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return rhs(t, x, u, p)
-
     def gen(s: ReferenceGeneratorSlave, t: float) -> tuple[np.ndarray, ...]:
         return sinusoid(t, s.offset, s.amplitude, s.omega, s.phase)
 
@@ -110,7 +106,7 @@ def run_pendulum(
     store(0, 0.0)
     for k in range(n):
         t = (k * h_ns) / NS
-        x = rk4_integrate(f, t, x, np.array([c.u[0], d[0][0]]), h, n_sub)
+        x = integrate(x, c.u[0], d[0][0], h, n_sub, p)
         t1 = t + h
         r = gen(ref_s, t1)
         d = gen(dist_s, t1)

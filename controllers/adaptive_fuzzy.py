@@ -43,6 +43,10 @@ its ball, the stack is shrunk towards ``(g_min I, ..., g_min I)`` (which lies in
 sets) until it is back on the ball, so both constraints hold after every step.
 
 Initial values: ``theta_f = 0``, ``Theta_g[l] = G0`` for all ``l``.
+
+The control law and the update laws are the compiled kernels :func:`adaptive_fuzzy_control`
+and :func:`adaptive_fuzzy_adapt` (see :mod:`controllers.jit`); the class checks inputs,
+holds the parameters and calls them.
 """
 
 from __future__ import annotations
@@ -56,16 +60,237 @@ from typing import Literal
 import numpy as np
 
 from .errors import ControllerError, ParameterError
-from .fuzzy import RuleBase
-from .projection import project_min_eigenvalue, projected_euler_step
+from .fuzzy import RuleBase, fuzzy_basis
+from .jit import kernel
+from .linalg import dot, pairwise_sum, solve, sym_min_eig
+from .projection import project_min_eigenvalue_sym, projected_euler_flat
 
 __all__ = [
     "AdaptiveFuzzyConfig",
     "AdaptiveFuzzyController",
     "ControlOutput",
+    "adaptive_fuzzy_adapt",
+    "adaptive_fuzzy_control",
 ]
 
 logger = logging.getLogger(__name__)
+
+#: order of the controller's inputs in the status code of :func:`adaptive_fuzzy_control`
+_INPUTS = ("xd", "xd_dot", "xd_ddot", "x", "x_dot")
+
+
+@kernel
+def adaptive_fuzzy_control(
+    ffb: bool, position: bool, Lam: np.ndarray, K: np.ndarray, psi: float, rho2: float,
+    centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray, idx: np.ndarray,
+    theta_f: np.ndarray, Theta_g: np.ndarray,
+    xd: np.ndarray, xd_dot: np.ndarray, xd_ddot: np.ndarray, x: np.ndarray, x_dot: np.ndarray,
+    sig: np.ndarray, xi: np.ndarray, scal: np.ndarray,
+) -> int:
+    """FFB/FB control law ``u = u_ff + K s + u_damp`` (seed 001 (16)-(18), reconstructed).
+
+    ``e = xd - x``, ``s = e' + Lam e``; ``xi = basis(z)`` with ``z = [xd; xd']`` (FFB) or
+    ``[x; x']`` (FB) (``xd`` or ``x`` alone with position premises);
+    ``f_hat = theta_f.reshape(m, r) xi``; ``G_hat = sym(sum_l xi_l Theta_g[l])``;
+    ``u_ff = G_hat^{-1} (xd'' - f_hat)`` (FFB) or ``G_hat^{-1} (xd'' + Lam e' - f_hat)``
+    (FB); ``u_damp = (psi (e.e + s.s) + rho2^2/2 xi.xi) s``.
+
+    Parameters
+    ----------
+    ffb, position : bool
+        Mode (FFB or FB) and premises (position only, or position and rate).
+    Lam, K : ndarray, shape (m, m)
+        Symmetric gains.
+    psi, rho2 : float
+        Damper gains.
+    centers, sigmas, starts, idx : ndarray
+        The rule base (see :func:`controllers.fuzzy.fuzzy_basis`), ``r`` rules.
+    theta_f : ndarray, shape (m r,)
+    Theta_g : ndarray, shape (r, m, m)
+    xd, xd_dot, xd_ddot, x, x_dot : ndarray, shape (m,)
+        Desired position, velocity, acceleration; measured state.
+    sig : ndarray, shape (6, m)
+        Output rows ``u, u_ff, u_hinf, u_damp, e, s``.
+    xi : ndarray, shape (r,)
+        Output: the basis functions.
+    scal : ndarray, shape (3,)
+        Output: ``tr(theta_f^T theta_f)``, ``tr(Theta_g^T Theta_g)``, ``lambda_min(G_hat)``.
+
+    Returns
+    -------
+    int
+        -1, or ``k m + i`` for the first non-finite entry ``i`` of input ``k`` (in the
+        order ``xd, xd_dot, xd_ddot, x, x_dot``); the outputs are then undefined.
+    """
+    m = x.shape[0]
+    r = idx.shape[0]
+    for i in range(m):
+        if not math.isfinite(xd[i]):
+            return i
+    for i in range(m):
+        if not math.isfinite(xd_dot[i]):
+            return m + i
+    for i in range(m):
+        if not math.isfinite(xd_ddot[i]):
+            return 2 * m + i
+    for i in range(m):
+        if not math.isfinite(x[i]):
+            return 3 * m + i
+    for i in range(m):
+        if not math.isfinite(x_dot[i]):
+            return 4 * m + i
+    e = np.empty(m)
+    e_dot = np.empty(m)
+    for i in range(m):
+        e[i] = xd[i] - x[i]
+        e_dot[i] = xd_dot[i] - x_dot[i]
+    s = np.empty(m)
+    for i in range(m):
+        s[i] = e_dot[i] + dot(Lam[i], e)
+    n_z = m if position else 2 * m
+    z = np.empty(n_z)
+    for i in range(m):
+        z[i] = xd[i] if ffb else x[i]
+        if not position:
+            z[m + i] = xd_dot[i] if ffb else x_dot[i]
+    fuzzy_basis(z, centers, sigmas, starts, idx, xi)
+    G = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for l in range(r):
+                acc += xi[l] * Theta_g[l, i, j]
+            G[i, j] = acc
+    G_hat = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            G_hat[i, j] = 0.5 * (G[i, j] + G[j, i])
+    rhs = np.empty(m)
+    for i in range(m):
+        f_hat = dot(theta_f[i * r:(i + 1) * r], xi)
+        if ffb:
+            rhs[i] = xd_ddot[i] - f_hat
+        else:
+            rhs[i] = xd_ddot[i] + dot(Lam[i], e_dot) - f_hat
+    u_ff = solve(G_hat, rhs)
+    eo_sq = dot(e, e) + dot(s, s)
+    damp_gain = psi * eo_sq + 0.5 * rho2**2 * dot(xi, xi)
+    for i in range(m):
+        u_hinf = dot(K[i], s)
+        u_damp = damp_gain * s[i]
+        sig[0, i] = u_ff[i] + u_hinf + u_damp
+        sig[1, i] = u_ff[i]
+        sig[2, i] = u_hinf
+        sig[3, i] = u_damp
+        sig[4, i] = e[i]
+        sig[5, i] = s[i]
+    scal[0] = dot(theta_f, theta_f)
+    flat = Theta_g.reshape(-1)
+    sq = np.empty(flat.shape[0])
+    for k in range(flat.shape[0]):
+        sq[k] = flat[k] * flat[k]
+    scal[1] = pairwise_sum(sq)
+    scal[2] = sym_min_eig(G_hat)
+    return -1
+
+
+@kernel
+def adaptive_fuzzy_adapt(
+    theta_f: np.ndarray, Theta_g: np.ndarray, s: np.ndarray, xi: np.ndarray, u_ff: np.ndarray,
+    h: float, gamma_f: float, gamma_g: float, theta_bar_f: float, eps_f: float,
+    theta_bar_g: float, eps_g: float, g_min: float,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """One step of the update laws (seed 001 (25)-(26), reconstructed), signals held over ``h``.
+
+    ``theta_f' = Proj(-gamma_f kron(s, xi))``, ``Theta_g[l]' = Proj(-gamma_g xi_l
+    sym(s u_ff^T))`` by explicit Euler with smooth projection and radial safeguard
+    (:func:`controllers.projection.projected_euler_flat`), then ``Theta_g[l]``
+    symmetrised, projected onto ``lambda_min >= g_min`` where needed, and the stack shrunk
+    towards ``g_min I`` until ``tr(Theta_g^T Theta_g) <= theta_bar_g``.
+
+    Parameters
+    ----------
+    theta_f : ndarray, shape (m r,)
+    Theta_g : ndarray, shape (r, m, m)
+        Current parameters (not modified).
+    s, u_ff : ndarray, shape (m,)
+    xi : ndarray, shape (r,)
+        Signals of the last control call.
+    h : float
+        Step length, s (> 0).
+    gamma_f, gamma_g, theta_bar_f, eps_f, theta_bar_g, eps_g, g_min : float
+        Gains and bounds of the update laws.
+
+    Returns
+    -------
+    theta_f : ndarray, shape (m r,)
+    Theta_g : ndarray, shape (r, m, m)
+        New parameters (new arrays).
+    shrink : float
+        The factor of the shrink towards ``g_min I`` (1.0: none was needed).
+    """
+    m = s.shape[0]
+    r = xi.shape[0]
+    rate_f = np.empty(m * r)
+    for i in range(m):
+        for l in range(r):
+            rate_f[i * r + l] = -gamma_f * (s[i] * xi[l])
+    new_f = projected_euler_flat(theta_f, rate_f, h, theta_bar_f, eps_f)
+    sym = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            sym[i, j] = 0.5 * (s[i] * u_ff[j] + s[j] * u_ff[i])
+    rate_g = np.empty((r, m, m))
+    for l in range(r):
+        w = -gamma_g * xi[l]
+        for i in range(m):
+            for j in range(m):
+                rate_g[l, i, j] = w * sym[i, j]
+    step = projected_euler_flat(Theta_g.reshape(-1), rate_g.reshape(-1), h, theta_bar_g, eps_g)
+    tg0 = step.reshape((r, m, m))
+    tg = np.empty((r, m, m))
+    for l in range(r):
+        for i in range(m):
+            for j in range(m):
+                tg[l, i, j] = 0.5 * (tg0[l, i, j] + tg0[l, j, i])
+        if sym_min_eig(tg[l]) < g_min:
+            tg[l] = project_min_eigenvalue_sym(tg[l].copy(), g_min)
+    flat = tg.reshape(-1)
+    n = flat.shape[0]
+    tmp = np.empty(n)
+    for k in range(n):
+        tmp[k] = flat[k] * flat[k]
+    if pairwise_sum(tmp) <= theta_bar_g:
+        return new_f, tg, 1.0
+    # shrink towards C = (g_min I, ..., g_min I): a is the root of ||C + a D||^2 = theta_bar
+    C = np.zeros((r, m, m))
+    for l in range(r):
+        for i in range(m):
+            C[l, i, i] = g_min
+    cf = C.reshape(-1)
+    D = np.empty(n)
+    for k in range(n):
+        D[k] = flat[k] - cf[k]
+    for k in range(n):
+        tmp[k] = D[k] * D[k]
+    a2 = pairwise_sum(tmp)
+    for k in range(n):
+        tmp[k] = cf[k] * D[k]
+    b = pairwise_sum(tmp)
+    for k in range(n):
+        tmp[k] = cf[k] * cf[k]
+    c0 = pairwise_sum(tmp) - theta_bar_g
+    a = (-b + math.sqrt(b * b - a2 * c0)) / a2
+    a = min(1.0, max(0.0, a))
+    out = np.empty(n)
+    while True:
+        for k in range(n):
+            out[k] = cf[k] + a * D[k]
+            tmp[k] = out[k] * out[k]
+        if not (pairwise_sum(tmp) > theta_bar_g and a > 0):
+            break
+        a = np.nextafter(a, 0.0) * (1.0 - 2.0**-52)
+    return new_f, out.reshape((r, m, m)), a
 
 
 def _is_spd(a: np.ndarray) -> bool:
@@ -247,9 +472,16 @@ class AdaptiveFuzzyController:
         self._rb = rule_base
         self._m = int(cfg.m)
         self._r = int(rule_base.n_rules)
-        self._Lam = 0.5 * (cfg.Lam + cfg.Lam.T)
-        self._K = 0.5 * (cfg.K + cfg.K.T)
+        self._Lam = np.ascontiguousarray(0.5 * (cfg.Lam + cfg.Lam.T))
+        self._K = np.ascontiguousarray(0.5 * (cfg.K + cfg.K.T))
         self._G0 = 0.5 * (cfg.G0 + cfg.G0.T)
+        self._ffb = cfg.mode == "ffb"
+        self._position = cfg.premises == "position"
+        self._psi = float(cfg.psi)
+        self._rho2 = float(cfg.rho2)
+        self._gains = (float(cfg.gamma_f), float(cfg.gamma_g), float(cfg.theta_bar_f), float(cfg.eps_f),
+                       float(cfg.theta_bar_g), float(cfg.eps_g), float(cfg.g_min))
+        self._rb_arrays = rule_base.kernel_arrays
         self.reset()
 
     # ------------------------------------------------------------------ properties
@@ -282,19 +514,19 @@ class AdaptiveFuzzyController:
     def reset(self) -> None:
         """Restore the initial parameters ``theta_f = 0``, ``Theta_g[l] = G0``."""
         self._theta_f = np.zeros(self._m * self._r)
-        self._Theta_g = np.repeat(self._G0[None, :, :], self._r, axis=0)
+        self._Theta_g = np.ascontiguousarray(np.repeat(self._G0[None, :, :], self._r, axis=0))
         self._last_s: np.ndarray | None = None
         self._last_xi: np.ndarray | None = None
         self._last_u_ff: np.ndarray | None = None
 
     def _vec(self, name: str, value: np.ndarray | float) -> np.ndarray:
-        a = np.asarray(value, dtype=float).reshape(-1)
+        """``value`` as a contiguous float vector of shape (m,) (finiteness: in the kernel)."""
+        if (type(value) is np.ndarray and value.shape == (self._m,) and value.dtype == np.float64
+                and value.flags.c_contiguous):
+            return value
+        a = np.ascontiguousarray(value, dtype=float).reshape(-1)
         if a.shape != (self._m,):
             raise ControllerError(f"input {name} must have shape ({self._m},), got {a.shape}")
-        bad = np.flatnonzero(~np.isfinite(a))
-        if bad.size:
-            i = int(bad[0])
-            raise ControllerError(f"input {name}[{i}] is not finite ({a[i]})")
         return a
 
     def g_hat(self, xi: np.ndarray) -> np.ndarray:
@@ -313,7 +545,7 @@ class AdaptiveFuzzyController:
         """Compute the control ``u = u_ff + K s + u_damp`` (seed 001 (16)-(18), reconstructed).
 
         Does not change the parameters; remembers ``s``, ``xi`` and ``u_ff`` for the next
-        :meth:`adapt`.
+        :meth:`adapt`. The law is :func:`adaptive_fuzzy_control`.
 
         Parameters
         ----------
@@ -331,38 +563,26 @@ class AdaptiveFuzzyController:
         ControllerError
             Wrong shape or non-finite entry in any input.
         """
-        xd_ = self._vec("xd", xd)
-        xdd = self._vec("xd_dot", xd_dot)
-        xddd = self._vec("xd_ddot", xd_ddot)
-        x_ = self._vec("x", x)
-        xdot = self._vec("x_dot", x_dot)
-        cfg = self._cfg
-        e = xd_ - x_
-        e_dot = xdd - xdot
-        s = e_dot + self._Lam @ e
-        if cfg.premises == "position":
-            z = xd_ if cfg.mode == "ffb" else x_
-        else:
-            z = np.concatenate([xd_, xdd]) if cfg.mode == "ffb" else np.concatenate([x_, xdot])
-        xi = self._rb.basis(z)
-        # Yd @ theta_f with Yd = block_regressor(xi, m), without forming Yd.
-        f_hat = self._theta_f.reshape(self._m, self._r) @ xi
-        G_hat = self.g_hat(xi)
-        rhs = xddd - f_hat if cfg.mode == "ffb" else xddd + self._Lam @ e_dot - f_hat
-        u_ff = np.linalg.solve(G_hat, rhs)
-        u_hinf = self._K @ s
-        eo_sq = float(e @ e + s @ s)
-        damp_gain = float(cfg.psi) * eo_sq + 0.5 * float(cfg.rho2) ** 2 * float(xi @ xi)
-        u_damp = damp_gain * s
-        u = u_ff + u_hinf + u_damp
-        self._last_s = s.copy()
-        self._last_xi = xi.copy()
-        self._last_u_ff = u_ff.copy()
+        values = (self._vec("xd", xd), self._vec("xd_dot", xd_dot), self._vec("xd_ddot", xd_ddot),
+                  self._vec("x", x), self._vec("x_dot", x_dot))
+        m = self._m
+        sig = np.empty((6, m))
+        xi = np.empty(self._r)
+        scal = np.empty(3)
+        centers, sigmas, starts, idx = self._rb_arrays
+        bad = adaptive_fuzzy_control(
+            self._ffb, self._position, self._Lam, self._K, self._psi, self._rho2,
+            centers, sigmas, starts, idx, self._theta_f, self._Theta_g, *values, sig, xi, scal,
+        )
+        if bad >= 0:
+            k, i = divmod(bad, m)
+            raise ControllerError(f"input {_INPUTS[k]}[{i}] is not finite ({values[k][i]})")
+        self._last_s = sig[5].copy()
+        self._last_xi = xi
+        self._last_u_ff = sig[1].copy()
         return ControlOutput(
-            u=u, u_ff=u_ff, u_hinf=u_hinf, u_damp=u_damp, e=e, s=s, xi=xi,
-            theta_norm_sq_f=float(self._theta_f @ self._theta_f),
-            theta_norm_sq_g=float(np.sum(self._Theta_g * self._Theta_g)),
-            g_hat_min_eig=float(np.linalg.eigvalsh(G_hat).min()),
+            u=sig[0], u_ff=sig[1], u_hinf=sig[2], u_damp=sig[3], e=sig[4], s=sig[5], xi=xi.copy(),
+            theta_norm_sq_f=float(scal[0]), theta_norm_sq_g=float(scal[1]), g_hat_min_eig=float(scal[2]),
         )
 
     def adapt(self, h: float) -> None:
@@ -370,7 +590,8 @@ class AdaptiveFuzzyController:
 
         Uses the signals of the last :meth:`control` call, held over the step
         (explicit Euler, smooth projection, radial safeguard, eigenvalue projection;
-        see the module docstring).
+        see the module docstring and :func:`adaptive_fuzzy_adapt`). The parameter arrays
+        are replaced, never modified in place.
 
         Parameters
         ----------
@@ -390,50 +611,22 @@ class AdaptiveFuzzyController:
             raise ParameterError(f"step h must be finite and >= 0, got {h}")
         if h == 0:
             return
-        cfg = self._cfg
-        s, xi, u_ff = self._last_s, self._last_xi, self._last_u_ff
-        # Yd^T s with Yd = block_regressor(xi, m) equals kron(s, xi).
-        rate_f = -float(cfg.gamma_f) * np.outer(s, xi).reshape(-1)
-        self._theta_f = projected_euler_step(
-            self._theta_f, rate_f, h, float(cfg.theta_bar_f), float(cfg.eps_f)
+        theta_f, theta_g, shrink = adaptive_fuzzy_adapt(
+            self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff, float(h),
+            *self._gains,
         )
-        su = np.outer(s, u_ff)
-        sym = 0.5 * (su + su.T)
-        rate_g = -float(cfg.gamma_g) * xi[:, None, None] * sym[None, :, :]
-        tg = projected_euler_step(
-            self._Theta_g, rate_g, h, float(cfg.theta_bar_g), float(cfg.eps_g)
-        )
-        g_min = float(cfg.g_min)
-        tg = 0.5 * (tg + np.transpose(tg, (0, 2, 1)))
-        low = np.flatnonzero(np.linalg.eigvalsh(tg)[:, 0] < g_min)
-        for l in low:
-            tg[l] = project_min_eigenvalue(tg[l], g_min)
-        self._Theta_g = self._shrink_into_ball(tg, float(cfg.theta_bar_g), g_min)
+        if shrink != 1.0:
+            logger.debug("Theta_g shrunk towards g_min I by factor %.6g", shrink)
+        self._theta_f = theta_f
+        self._Theta_g = theta_g
 
-    def _shrink_into_ball(self, tg: np.ndarray, theta_bar: float, g_min: float) -> np.ndarray:
-        """Shrink the stack towards ``g_min I`` until ``sum(tg**2) <= theta_bar``.
+    def snapshot(self) -> tuple:
+        """The current state by reference (cheap: the arrays are replaced, never mutated)."""
+        return self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff
 
-        ``C = (g_min I, ..., g_min I)`` satisfies both constraints
-        (``r m g_min^2 < theta_bar`` follows from the validated initial condition), and
-        ``C + a (tg - C)``, ``a`` in [0, 1], keeps every ``lambda_min >= g_min``
-        (convexity); ``a`` is the root of ``||C + a D||^2 = theta_bar``.
-        """
-        nsq = float(np.sum(tg * tg))
-        if nsq <= theta_bar:
-            return tg
-        C = np.repeat((g_min * np.eye(self._m))[None], self._r, axis=0)
-        D = tg - C
-        a2 = float(np.sum(D * D))
-        b = float(np.sum(C * D))
-        c0 = float(np.sum(C * C)) - theta_bar
-        a = (-b + math.sqrt(b * b - a2 * c0)) / a2
-        a = min(1.0, max(0.0, a))
-        out = C + a * D
-        while float(np.sum(out * out)) > theta_bar and a > 0:
-            a = math.nextafter(a, 0.0) * (1.0 - 2.0**-52)
-            out = C + a * D
-        logger.debug("Theta_g shrunk towards g_min I by factor %.6g", a)
-        return out
+    def restore(self, snap: tuple) -> None:
+        """Return to a :meth:`snapshot`."""
+        self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff = snap
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict[str, np.ndarray]:
@@ -485,8 +678,8 @@ class AdaptiveFuzzyController:
         for key in ("theta_f", "Theta_g"):
             if not np.all(np.isfinite(arrays[key])):
                 raise ParameterError(f"state[{key!r}] must be finite")
-        self._theta_f = arrays["theta_f"]
-        self._Theta_g = arrays["Theta_g"]
+        self._theta_f = np.ascontiguousarray(arrays["theta_f"])
+        self._Theta_g = np.ascontiguousarray(arrays["Theta_g"])
         if bool(arrays["has_last"]):
             self._last_s = arrays["last_s"]
             self._last_xi = arrays["last_xi"]

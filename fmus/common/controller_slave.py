@@ -4,7 +4,9 @@ A controller FMU holds a controller object ``self.ctrl`` with ``adapt(h)``,
 ``get_state()`` and ``set_state(state)``, and computes its outputs in
 ``compute_outputs()``. Each step integrates the adaptation over ``[t, t + h]`` with the
 signals sampled at ``t``, then computes the control for the next interval; a failure
-restores the controller's state and is reported as fmi2Discard.
+restores the controller's state and is reported as fmi2Discard. A controller with
+``snapshot()``/``restore(snap)`` (state held by reference, arrays replaced rather than
+modified) is saved that way, without copies.
 """
 
 from __future__ import annotations
@@ -23,13 +25,18 @@ class ControllerSlave(FuzzySlave):
     ctrl: Any = None
 
     def step(self, t: float, h: float) -> None:
-        assert self.ctrl is not None
-        saved = self.ctrl.get_state()
+        ctrl = self.ctrl
+        assert ctrl is not None
+        cheap = hasattr(ctrl, "snapshot")
+        saved = ctrl.snapshot() if cheap else ctrl.get_state()
         try:
-            self.ctrl.adapt(h)
+            ctrl.adapt(h)
             self.compute_outputs()
         except (ControllerError, FmuStepError) as exc:
-            self.ctrl.set_state(saved)
+            if cheap:
+                ctrl.restore(saved)
+            else:
+                ctrl.set_state(saved)
             raise FmuStepError(str(exc)) from exc
 
     def internal_state(self) -> dict[str, Any]:

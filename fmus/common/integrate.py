@@ -7,6 +7,10 @@ for two reasons: the co-simulated trajectory must equal the monolithic reference
 bit at the same step, which an adaptive error controller does not guarantee, and the
 per-call overhead of ``solve_ivp`` (about 100 microseconds) would dominate a 1 ms step
 of a two-state ODE.
+
+:func:`rk4_stage` and :func:`rk4_update` are the same scheme as compiled kernels (see
+:mod:`controllers.jit`) for the plants' compiled integrators: a plant's kernel evaluates
+its right-hand side and combines the stages with them, so the weights live here once.
 """
 
 from __future__ import annotations
@@ -15,7 +19,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["rk4_step", "rk4_integrate"]
+from fuzzycosim.controllers.jit import kernel
+
+__all__ = ["rk4_step", "rk4_integrate", "rk4_stage", "rk4_update"]
 
 Dynamics = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
@@ -75,3 +81,22 @@ def rk4_integrate(
     for j in range(n_sub):
         x = rk4_step(f, t + j * hs, x, u, hs)
     return x
+
+
+@kernel
+def rk4_stage(x: np.ndarray, k: np.ndarray, a: float, out: np.ndarray) -> None:
+    """Stage argument ``out = x + a k`` (``a = h/2`` or ``h``), shape (n,); ``out`` may be ``x``."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + a * k[i]
+
+
+@kernel
+def rk4_update(x: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray, k4: np.ndarray,
+               h: float, out: np.ndarray) -> None:
+    """RK4 combination ``out = x + (h/6)(k1 + 2 k2 + 2 k3 + k4)``, shape (n,); ``out`` may be ``x``.
+
+    The same arithmetic, operation by operation, as :func:`rk4_step`.
+    """
+    c = h / 6.0
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -10,15 +10,93 @@ disturbance, rad/s^2)::
 
 so that ``x2' = f(x) + g(x) u + d`` with ``g(x) > 0`` for |x1| < pi/2
 (seed-models §2.3).
+
+The equations are the compiled kernels :func:`pendulum_f_and_g` and
+:func:`pendulum_integrate` (RK4 substeps, inputs held; see :mod:`controllers.jit`);
+:func:`f_and_g`, :func:`rhs` and :func:`integrate` call them.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PendulumParams", "f_and_g", "rhs"]
+from fuzzycosim.controllers.jit import kernel
+from fuzzycosim.fmus.common.integrate import rk4_stage, rk4_update
+
+__all__ = ["PendulumParams", "f_and_g", "integrate", "pendulum_f_and_g", "pendulum_integrate", "rhs"]
+
+
+@kernel
+def pendulum_f_and_g(x1: float, x2: float, mc: float, m: float, l: float, g: float) -> tuple[float, float]:
+    """Drift and input gain, ``x2' = f + g u + d`` (seed 001 Example 1; module docstring).
+
+    Parameters
+    ----------
+    x1, x2 : float
+        Angle (rad) and angular velocity (rad/s).
+    mc, m, l, g : float
+        Cart mass, pole mass, half length, gravity.
+
+    Returns
+    -------
+    f, gg : float
+        ``f(x)`` (rad/s^2) and ``g(x)`` (rad/s^2 per N).
+    """
+    c, s = math.cos(x1), math.sin(x1)
+    mt = mc + m
+    den = l * (4.0 / 3.0 - m * c * c / mt)
+    f = (g * s - m * l * x2 * x2 * c * s / mt) / den
+    gg = (c / mt) / den
+    return f, gg
+
+
+@kernel
+def _pendulum_rhs(x: np.ndarray, force: float, disturbance: float, mc: float, m: float, l: float,
+                  g: float, out: np.ndarray) -> None:
+    f, gg = pendulum_f_and_g(x[0], x[1], mc, m, l, g)
+    out[0] = x[1]
+    out[1] = f + gg * force + disturbance
+
+
+@kernel
+def pendulum_integrate(x: np.ndarray, force: float, disturbance: float, h: float, n_sub: int,
+                       mc: float, m: float, l: float, g: float) -> np.ndarray:
+    """Integrate the pendulum over ``[t, t + h]``: ``n_sub`` equal RK4 substeps, inputs held.
+
+    Parameters
+    ----------
+    x : ndarray, shape (2,)
+        State at ``t`` (not modified).
+    force, disturbance : float
+        ``u`` (N) and ``d`` (rad/s^2), held over the step.
+    h : float
+        Step length, s.
+    n_sub : int
+        Substeps (>= 1).
+    mc, m, l, g : float
+        Parameters (see :class:`PendulumParams`).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        State at ``t + h``.
+    """
+    hs = h / n_sub
+    xc = x.copy()
+    k1, k2, k3, k4, xs = np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    for _ in range(n_sub):
+        _pendulum_rhs(xc, force, disturbance, mc, m, l, g, k1)
+        rk4_stage(xc, k1, 0.5 * hs, xs)
+        _pendulum_rhs(xs, force, disturbance, mc, m, l, g, k2)
+        rk4_stage(xc, k2, 0.5 * hs, xs)
+        _pendulum_rhs(xs, force, disturbance, mc, m, l, g, k3)
+        rk4_stage(xc, k3, hs, xs)
+        _pendulum_rhs(xs, force, disturbance, mc, m, l, g, k4)
+        rk4_update(xc, k1, k2, k3, k4, hs, xc)
+    return xc
 
 
 @dataclass(frozen=True)
@@ -58,12 +136,7 @@ def f_and_g(x: np.ndarray, p: PendulumParams) -> tuple[float, float]:
     f, g : float
         ``x2' = f + g u``.
     """
-    x1, x2 = float(x[0]), float(x[1])
-    c, s = np.cos(x1), np.sin(x1)
-    mt = p.mc + p.m
-    den = p.l * (4.0 / 3.0 - p.m * c * c / mt)
-    f = (p.g * s - p.m * p.l * x2 * x2 * c * s / mt) / den
-    gg = (c / mt) / den
+    f, gg = pendulum_f_and_g(float(x[0]), float(x[1]), p.mc, p.m, p.l, p.g)
     return float(f), float(gg)
 
 
@@ -86,5 +159,13 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, p: PendulumParams) -> np.ndarray
     ndarray, shape (2,)
         ``x'``.
     """
-    f, gg = f_and_g(x, p)
-    return np.array([x[1], f + gg * u[0] + u[1]])
+    out = np.empty(2)
+    _pendulum_rhs(np.ascontiguousarray(x, dtype=float), float(u[0]), float(u[1]), p.mc, p.m, p.l, p.g, out)
+    return out
+
+
+def integrate(x: np.ndarray, force: float, disturbance: float, h: float, n_sub: int,
+              p: PendulumParams) -> np.ndarray:
+    """:func:`pendulum_integrate` with the parameters ``p``: state (2,) at ``t + h``."""
+    return pendulum_integrate(np.ascontiguousarray(x, dtype=float), float(force), float(disturbance),
+                              float(h), int(n_sub), p.mc, p.m, p.l, p.g)

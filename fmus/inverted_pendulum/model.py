@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from fuzzycosim.fmus.common.integrate import rk4_integrate
 from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, at_least, integer_range, positive
-from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, pendulum_integrate
 
 __all__ = ["InvertedPendulumSlave"]
 
@@ -63,10 +63,10 @@ class InvertedPendulumSlave(FuzzySlave):
         self.angular_velocity = float(self.x[1])
 
     def step(self, t: float, h: float) -> None:
-        u = np.array([self.force, self.disturbance])
         p = self.params
-        x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, p), t, self.x, u, h, self.n_substeps)
-        if not np.all(np.isfinite(x)) or abs(x[0]) > self.max_angle:
+        x = pendulum_integrate(self.x, self.force, self.disturbance, h, self.n_substeps, p.mc, p.m, p.l, p.g)
+        x1, x2 = float(x[0]), float(x[1])
+        if not (math.isfinite(x1) and math.isfinite(x2)) or abs(x1) > self.max_angle:
             raise FmuStepError(
                 f"pendulum left its region: angle = {x[0]:.6g} rad (|angle| must stay < "
                 f"max_angle = {self.max_angle:g}); step rejected"
@@ -78,5 +78,5 @@ class InvertedPendulumSlave(FuzzySlave):
         return {"x": self.x}
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
-        self.x = np.array(state["x"], dtype=float)
+        self.x = np.ascontiguousarray(state["x"], dtype=float)
         self.params = PendulumParams(mc=self.mc, m=self.m, l=self.l, g=self.g)
