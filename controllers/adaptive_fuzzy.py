@@ -75,17 +75,28 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: order of the controller's inputs in the status code of :func:`adaptive_fuzzy_control`
+#: order of the controller's inputs in ``w`` and in the status of :func:`adaptive_fuzzy_control`
 _INPUTS = ("xd", "xd_dot", "xd_ddot", "x", "x_dot")
+#: number of scalars at the head of the packed parameter vector ``P`` (see :func:`pack_parameters`)
+_NP = 11
+
+
+def pack_parameters(cfg: AdaptiveFuzzyConfig, Lam: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """The packed parameter vector ``P`` the kernels take, shape (11 + 2 m^2,).
+
+    ``P = [psi, rho2, gamma_f, gamma_g, theta_bar_f, eps_f, theta_bar_g, eps_g, g_min,
+    ffb (1/0), position premises (1/0), Lam.flat, K.flat]``.
+    """
+    head = [cfg.psi, cfg.rho2, cfg.gamma_f, cfg.gamma_g, cfg.theta_bar_f, cfg.eps_f, cfg.theta_bar_g,
+            cfg.eps_g, cfg.g_min, 1.0 if cfg.mode == "ffb" else 0.0, 1.0 if cfg.premises == "position" else 0.0]
+    return np.concatenate([np.array(head, dtype=float), np.ravel(Lam), np.ravel(K)])
 
 
 @kernel
 def adaptive_fuzzy_control(
-    ffb: bool, position: bool, Lam: np.ndarray, K: np.ndarray, psi: float, rho2: float,
-    centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray, idx: np.ndarray,
-    theta_f: np.ndarray, Theta_g: np.ndarray,
-    xd: np.ndarray, xd_dot: np.ndarray, xd_ddot: np.ndarray, x: np.ndarray, x_dot: np.ndarray,
-    sig: np.ndarray, xi: np.ndarray, scal: np.ndarray,
+    P: np.ndarray, centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray, idx: np.ndarray,
+    theta_f: np.ndarray, Theta_g: np.ndarray, w: np.ndarray, sig: np.ndarray, xi: np.ndarray,
+    scal: np.ndarray,
 ) -> int:
     """FFB/FB control law ``u = u_ff + K s + u_damp`` (seed 001 (16)-(18), reconstructed).
 
@@ -97,18 +108,14 @@ def adaptive_fuzzy_control(
 
     Parameters
     ----------
-    ffb, position : bool
-        Mode (FFB or FB) and premises (position only, or position and rate).
-    Lam, K : ndarray, shape (m, m)
-        Symmetric gains.
-    psi, rho2 : float
-        Damper gains.
+    P : ndarray, shape (11 + 2 m^2,)
+        Packed parameters (:func:`pack_parameters`).
     centers, sigmas, starts, idx : ndarray
         The rule base (see :func:`controllers.fuzzy.fuzzy_basis`), ``r`` rules.
     theta_f : ndarray, shape (m r,)
     Theta_g : ndarray, shape (r, m, m)
-    xd, xd_dot, xd_ddot, x, x_dot : ndarray, shape (m,)
-        Desired position, velocity, acceleration; measured state.
+    w : ndarray, shape (5, m)
+        Inputs ``xd, xd', xd'', x, x'``.
     sig : ndarray, shape (6, m)
         Output rows ``u, u_ff, u_hinf, u_damp, e, s``.
     xi : ndarray, shape (r,)
@@ -119,26 +126,21 @@ def adaptive_fuzzy_control(
     Returns
     -------
     int
-        -1, or ``k m + i`` for the first non-finite entry ``i`` of input ``k`` (in the
-        order ``xd, xd_dot, xd_ddot, x, x_dot``); the outputs are then undefined.
+        -1, or ``k m + i`` for the first non-finite input ``w[k, i]``; the outputs are
+        then undefined.
     """
-    m = x.shape[0]
+    m = w.shape[1]
     r = idx.shape[0]
-    for i in range(m):
-        if not math.isfinite(xd[i]):
-            return i
-    for i in range(m):
-        if not math.isfinite(xd_dot[i]):
-            return m + i
-    for i in range(m):
-        if not math.isfinite(xd_ddot[i]):
-            return 2 * m + i
-    for i in range(m):
-        if not math.isfinite(x[i]):
-            return 3 * m + i
-    for i in range(m):
-        if not math.isfinite(x_dot[i]):
-            return 4 * m + i
+    for k in range(5):
+        for i in range(m):
+            if not math.isfinite(w[k, i]):
+                return k * m + i
+    psi, rho2 = P[0], P[1]
+    ffb = P[9] != 0.0
+    position = P[10] != 0.0
+    Lam = P[_NP:_NP + m * m].reshape((m, m))
+    K = P[_NP + m * m:_NP + 2 * m * m].reshape((m, m))
+    xd, xd_dot, xd_ddot, x, x_dot = w[0], w[1], w[2], w[3], w[4]
     e = np.empty(m)
     e_dot = np.empty(m)
     for i in range(m):
@@ -196,10 +198,9 @@ def adaptive_fuzzy_control(
 
 @kernel
 def adaptive_fuzzy_adapt(
-    theta_f: np.ndarray, Theta_g: np.ndarray, s: np.ndarray, xi: np.ndarray, u_ff: np.ndarray,
-    h: float, gamma_f: float, gamma_g: float, theta_bar_f: float, eps_f: float,
-    theta_bar_g: float, eps_g: float, g_min: float,
-) -> tuple[np.ndarray, np.ndarray, float]:
+    P: np.ndarray, theta_f: np.ndarray, Theta_g: np.ndarray, s: np.ndarray, xi: np.ndarray,
+    u_ff: np.ndarray, h: float, new_f: np.ndarray, new_g: np.ndarray,
+) -> float:
     """One step of the update laws (seed 001 (25)-(26), reconstructed), signals held over ``h``.
 
     ``theta_f' = Proj(-gamma_f kron(s, xi))``, ``Theta_g[l]' = Proj(-gamma_g xi_l
@@ -210,6 +211,8 @@ def adaptive_fuzzy_adapt(
 
     Parameters
     ----------
+    P : ndarray, shape (11 + 2 m^2,)
+        Packed parameters (:func:`pack_parameters`).
     theta_f : ndarray, shape (m r,)
     Theta_g : ndarray, shape (r, m, m)
         Current parameters (not modified).
@@ -218,37 +221,36 @@ def adaptive_fuzzy_adapt(
         Signals of the last control call.
     h : float
         Step length, s (> 0).
-    gamma_f, gamma_g, theta_bar_f, eps_f, theta_bar_g, eps_g, g_min : float
-        Gains and bounds of the update laws.
+    new_f : ndarray, shape (m r,)
+    new_g : ndarray, shape (r, m, m)
+        Output: the new parameters (distinct from ``theta_f``, ``Theta_g``).
 
     Returns
     -------
-    theta_f : ndarray, shape (m r,)
-    Theta_g : ndarray, shape (r, m, m)
-        New parameters (new arrays).
-    shrink : float
+    float
         The factor of the shrink towards ``g_min I`` (1.0: none was needed).
     """
+    gamma_f, gamma_g, theta_bar_f, eps_f, theta_bar_g, eps_g, g_min = P[2], P[3], P[4], P[5], P[6], P[7], P[8]
     m = s.shape[0]
     r = xi.shape[0]
     rate_f = np.empty(m * r)
     for i in range(m):
         for l in range(r):
             rate_f[i * r + l] = -gamma_f * (s[i] * xi[l])
-    new_f = projected_euler_flat(theta_f, rate_f, h, theta_bar_f, eps_f)
+    new_f[:] = projected_euler_flat(theta_f, rate_f, h, theta_bar_f, eps_f)
     sym = np.empty((m, m))
     for i in range(m):
         for j in range(m):
             sym[i, j] = 0.5 * (s[i] * u_ff[j] + s[j] * u_ff[i])
     rate_g = np.empty((r, m, m))
     for l in range(r):
-        w = -gamma_g * xi[l]
+        wl = -gamma_g * xi[l]
         for i in range(m):
             for j in range(m):
-                rate_g[l, i, j] = w * sym[i, j]
+                rate_g[l, i, j] = wl * sym[i, j]
     step = projected_euler_flat(Theta_g.reshape(-1), rate_g.reshape(-1), h, theta_bar_g, eps_g)
     tg0 = step.reshape((r, m, m))
-    tg = np.empty((r, m, m))
+    tg = new_g
     for l in range(r):
         for i in range(m):
             for j in range(m):
@@ -261,7 +263,7 @@ def adaptive_fuzzy_adapt(
     for k in range(n):
         tmp[k] = flat[k] * flat[k]
     if pairwise_sum(tmp) <= theta_bar_g:
-        return new_f, tg, 1.0
+        return 1.0
     # shrink towards C = (g_min I, ..., g_min I): a is the root of ||C + a D||^2 = theta_bar
     C = np.zeros((r, m, m))
     for l in range(r):
@@ -282,15 +284,54 @@ def adaptive_fuzzy_adapt(
     c0 = pairwise_sum(tmp) - theta_bar_g
     a = (-b + math.sqrt(b * b - a2 * c0)) / a2
     a = min(1.0, max(0.0, a))
-    out = np.empty(n)
     while True:
         for k in range(n):
-            out[k] = cf[k] + a * D[k]
-            tmp[k] = out[k] * out[k]
+            flat[k] = cf[k] + a * D[k]
+            tmp[k] = flat[k] * flat[k]
         if not (pairwise_sum(tmp) > theta_bar_g and a > 0):
             break
         a = np.nextafter(a, 0.0) * (1.0 - 2.0**-52)
-    return new_f, out.reshape((r, m, m)), a
+    return a
+
+
+@kernel
+def adaptive_fuzzy_step(
+    P: np.ndarray, centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray, idx: np.ndarray,
+    theta_f: np.ndarray, Theta_g: np.ndarray, last: np.ndarray, h: float,
+    new_f: np.ndarray, new_g: np.ndarray, new_last: np.ndarray,
+    w: np.ndarray, sig: np.ndarray, scal: np.ndarray,
+) -> int:
+    """One controller step: :func:`adaptive_fuzzy_adapt` over ``h``, then :func:`adaptive_fuzzy_control`.
+
+    Parameters
+    ----------
+    P, centers, sigmas, starts, idx
+        As for :func:`adaptive_fuzzy_control`.
+    theta_f : ndarray, shape (m r,)
+    Theta_g : ndarray, shape (r, m, m)
+    last : ndarray, shape (2 m + r,)
+        ``[s, u_ff, xi]`` of the last control (not modified).
+    h : float
+        Step length, s (> 0).
+    new_f, new_g, new_last : ndarray
+        Output: parameters after the step and ``[s, u_ff, xi]`` of the new control.
+    w, sig, scal
+        Inputs and outputs of the new control (see :func:`adaptive_fuzzy_control`).
+
+    Returns
+    -------
+    int
+        As :func:`adaptive_fuzzy_control`.
+    """
+    m = w.shape[1]
+    r = idx.shape[0]
+    adaptive_fuzzy_adapt(P, theta_f, Theta_g, last[0:m], last[2 * m:], last[m:2 * m], h, new_f, new_g)
+    bad = adaptive_fuzzy_control(P, centers, sigmas, starts, idx, new_f, new_g, w, sig,
+                                 new_last[2 * m:2 * m + r], scal)
+    for i in range(m):
+        new_last[i] = sig[5, i]
+        new_last[m + i] = sig[1, i]
+    return bad
 
 
 def _is_spd(a: np.ndarray) -> bool:
@@ -472,15 +513,10 @@ class AdaptiveFuzzyController:
         self._rb = rule_base
         self._m = int(cfg.m)
         self._r = int(rule_base.n_rules)
-        self._Lam = np.ascontiguousarray(0.5 * (cfg.Lam + cfg.Lam.T))
-        self._K = np.ascontiguousarray(0.5 * (cfg.K + cfg.K.T))
+        self._Lam = 0.5 * (cfg.Lam + cfg.Lam.T)
+        self._K = 0.5 * (cfg.K + cfg.K.T)
         self._G0 = 0.5 * (cfg.G0 + cfg.G0.T)
-        self._ffb = cfg.mode == "ffb"
-        self._position = cfg.premises == "position"
-        self._psi = float(cfg.psi)
-        self._rho2 = float(cfg.rho2)
-        self._gains = (float(cfg.gamma_f), float(cfg.gamma_g), float(cfg.theta_bar_f), float(cfg.eps_f),
-                       float(cfg.theta_bar_g), float(cfg.eps_g), float(cfg.g_min))
+        self._P = pack_parameters(cfg, self._Lam, self._K)
         self._rb_arrays = rule_base.kernel_arrays
         self.reset()
 
@@ -515,16 +551,11 @@ class AdaptiveFuzzyController:
         """Restore the initial parameters ``theta_f = 0``, ``Theta_g[l] = G0``."""
         self._theta_f = np.zeros(self._m * self._r)
         self._Theta_g = np.ascontiguousarray(np.repeat(self._G0[None, :, :], self._r, axis=0))
-        self._last_s: np.ndarray | None = None
-        self._last_xi: np.ndarray | None = None
-        self._last_u_ff: np.ndarray | None = None
+        #: ``[s, u_ff, xi]`` of the last control, shape (2 m + r,), or None before the first
+        self._last: np.ndarray | None = None
 
     def _vec(self, name: str, value: np.ndarray | float) -> np.ndarray:
-        """``value`` as a contiguous float vector of shape (m,) (finiteness: in the kernel)."""
-        if (type(value) is np.ndarray and value.shape == (self._m,) and value.dtype == np.float64
-                and value.flags.c_contiguous):
-            return value
-        a = np.ascontiguousarray(value, dtype=float).reshape(-1)
+        a = np.asarray(value, dtype=float).reshape(-1)
         if a.shape != (self._m,):
             raise ControllerError(f"input {name} must have shape ({self._m},), got {a.shape}")
         return a
@@ -533,6 +564,68 @@ class AdaptiveFuzzyController:
         """``G_hat = sum_l xi_l Theta_g[l]``, shape (m, m), for basis ``xi`` (r,)."""
         g = np.tensordot(np.asarray(xi, dtype=float), self._Theta_g, axes=(0, 0))
         return 0.5 * (g + g.T)
+
+    def _raise_bad_input(self, bad: int, w: np.ndarray) -> None:
+        k, i = divmod(bad, self._m)
+        raise ControllerError(f"input {_INPUTS[k]}[{i}] is not finite ({w[k, i]})")
+
+    def control_into(self, w: np.ndarray, sig: np.ndarray, scal: np.ndarray) -> None:
+        """:meth:`control` with the inputs stacked and the outputs written into arrays.
+
+        Parameters
+        ----------
+        w : ndarray, shape (5, m), C-contiguous float
+            ``xd, xd', xd'', x, x'``.
+        sig : ndarray, shape (6, m)
+            Output rows ``u, u_ff, u_hinf, u_damp, e, s``.
+        scal : ndarray, shape (3,)
+            Output: ``tr(theta_f^T theta_f)``, ``tr(Theta_g^T Theta_g)``, ``lambda_min(G_hat)``.
+
+        Raises
+        ------
+        ControllerError
+            A non-finite input (nothing is changed then).
+        """
+        m, r = self._m, self._r
+        last = np.empty(2 * m + r)
+        centers, sigmas, starts, idx = self._rb_arrays
+        bad = adaptive_fuzzy_control(self._P, centers, sigmas, starts, idx, self._theta_f, self._Theta_g,
+                                     w, sig, last[2 * m:], scal)
+        if bad >= 0:
+            self._raise_bad_input(bad, w)
+        last[:m] = sig[5]
+        last[m:2 * m] = sig[1]
+        self._last = last
+
+    def step_into(self, h: float, w: np.ndarray, sig: np.ndarray, scal: np.ndarray) -> None:
+        """:meth:`adapt` over ``h`` then :meth:`control_into`, in one kernel call.
+
+        Equal, bit for bit, to ``adapt(h)`` followed by ``control(...)``; on a non-finite
+        input nothing is changed (the parameters stay those before the step).
+
+        Parameters
+        ----------
+        h : float
+            Step length, s (> 0, finite).
+        w, sig, scal : ndarray
+            As for :meth:`control_into`.
+
+        Raises
+        ------
+        ControllerError
+            No control computed yet, or a non-finite input.
+        """
+        if self._last is None:
+            raise ControllerError("adapt() called before control(): no signals to adapt on")
+        new_f = np.empty_like(self._theta_f)
+        new_g = np.empty_like(self._Theta_g)
+        new_last = np.empty_like(self._last)
+        centers, sigmas, starts, idx = self._rb_arrays
+        bad = adaptive_fuzzy_step(self._P, centers, sigmas, starts, idx, self._theta_f, self._Theta_g,
+                                  self._last, h, new_f, new_g, new_last, w, sig, scal)
+        if bad >= 0:
+            self._raise_bad_input(bad, w)
+        self._theta_f, self._Theta_g, self._last = new_f, new_g, new_last
 
     def control(
         self,
@@ -563,25 +656,16 @@ class AdaptiveFuzzyController:
         ControllerError
             Wrong shape or non-finite entry in any input.
         """
-        values = (self._vec("xd", xd), self._vec("xd_dot", xd_dot), self._vec("xd_ddot", xd_ddot),
-                  self._vec("x", x), self._vec("x_dot", x_dot))
-        m = self._m
-        sig = np.empty((6, m))
-        xi = np.empty(self._r)
+        w = np.empty((5, self._m))
+        for k, (name, v) in enumerate(zip(_INPUTS, (xd, xd_dot, xd_ddot, x, x_dot), strict=True)):
+            w[k] = self._vec(name, v)
+        sig = np.empty((6, self._m))
         scal = np.empty(3)
-        centers, sigmas, starts, idx = self._rb_arrays
-        bad = adaptive_fuzzy_control(
-            self._ffb, self._position, self._Lam, self._K, self._psi, self._rho2,
-            centers, sigmas, starts, idx, self._theta_f, self._Theta_g, *values, sig, xi, scal,
-        )
-        if bad >= 0:
-            k, i = divmod(bad, m)
-            raise ControllerError(f"input {_INPUTS[k]}[{i}] is not finite ({values[k][i]})")
-        self._last_s = sig[5].copy()
-        self._last_xi = xi
-        self._last_u_ff = sig[1].copy()
+        self.control_into(w, sig, scal)
+        assert self._last is not None
         return ControlOutput(
-            u=sig[0], u_ff=sig[1], u_hinf=sig[2], u_damp=sig[3], e=sig[4], s=sig[5], xi=xi.copy(),
+            u=sig[0], u_ff=sig[1], u_hinf=sig[2], u_damp=sig[3], e=sig[4], s=sig[5],
+            xi=self._last[2 * self._m:].copy(),
             theta_norm_sq_f=float(scal[0]), theta_norm_sq_g=float(scal[1]), g_hat_min_eig=float(scal[2]),
         )
 
@@ -605,28 +689,29 @@ class AdaptiveFuzzyController:
         ParameterError
             If ``h`` is negative or not finite.
         """
-        if self._last_s is None or self._last_xi is None or self._last_u_ff is None:
+        if self._last is None:
             raise ControllerError("adapt() called before control(): no signals to adapt on")
         if not (math.isfinite(h) and h >= 0):
             raise ParameterError(f"step h must be finite and >= 0, got {h}")
         if h == 0:
             return
-        theta_f, theta_g, shrink = adaptive_fuzzy_adapt(
-            self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff, float(h),
-            *self._gains,
-        )
+        m = self._m
+        new_f = np.empty_like(self._theta_f)
+        new_g = np.empty_like(self._Theta_g)
+        last = self._last
+        shrink = adaptive_fuzzy_adapt(self._P, self._theta_f, self._Theta_g, last[:m], last[2 * m:],
+                                      last[m:2 * m], float(h), new_f, new_g)
         if shrink != 1.0:
             logger.debug("Theta_g shrunk towards g_min I by factor %.6g", shrink)
-        self._theta_f = theta_f
-        self._Theta_g = theta_g
+        self._theta_f, self._Theta_g = new_f, new_g
 
-    def snapshot(self) -> tuple:
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The current state by reference (cheap: the arrays are replaced, never mutated)."""
-        return self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff
+        return self._theta_f, self._Theta_g, self._last
 
-    def restore(self, snap: tuple) -> None:
+    def restore(self, snap: tuple[np.ndarray, np.ndarray, np.ndarray | None]) -> None:
         """Return to a :meth:`snapshot`."""
-        self._theta_f, self._Theta_g, self._last_s, self._last_xi, self._last_u_ff = snap
+        self._theta_f, self._Theta_g, self._last = snap
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict[str, np.ndarray]:
@@ -638,15 +723,17 @@ class AdaptiveFuzzyController:
             ``theta_f`` (m r,), ``Theta_g`` (r, m, m), ``last_s`` (m,), ``last_xi`` (r,),
             ``last_u_ff`` (m,) (NaN-filled if no control yet) and ``has_last`` (0-d bool).
         """
-        has = self._last_s is not None
-        nan_m = np.full(self._m, np.nan)
+        last = self._last
+        m = self._m
+        if last is None:
+            last = np.full(2 * m + self._r, np.nan)
         return {
             "theta_f": self._theta_f.copy(),
             "Theta_g": self._Theta_g.copy(),
-            "last_s": self._last_s.copy() if has else nan_m.copy(),
-            "last_xi": self._last_xi.copy() if has else np.full(self._r, np.nan),
-            "last_u_ff": self._last_u_ff.copy() if has else nan_m.copy(),
-            "has_last": np.array(has),
+            "last_s": last[:m].copy(),
+            "last_xi": last[2 * m:].copy(),
+            "last_u_ff": last[m:2 * m].copy(),
+            "has_last": np.array(self._last is not None),
         }
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -681,8 +768,6 @@ class AdaptiveFuzzyController:
         self._theta_f = np.ascontiguousarray(arrays["theta_f"])
         self._Theta_g = np.ascontiguousarray(arrays["Theta_g"])
         if bool(arrays["has_last"]):
-            self._last_s = arrays["last_s"]
-            self._last_xi = arrays["last_xi"]
-            self._last_u_ff = arrays["last_u_ff"]
+            self._last = np.concatenate([arrays["last_s"], arrays["last_u_ff"], arrays["last_xi"]])
         else:
-            self._last_s = self._last_xi = self._last_u_ff = None
+            self._last = None

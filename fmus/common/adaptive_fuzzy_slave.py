@@ -6,10 +6,16 @@ variables to it. Sampling: each ``do_step(t, h)`` first integrates the update la
 projection), then samples the inputs and computes the control for the next interval.
 With the plant stepped before the controller (Gauss-Seidel), this is the usual
 sampled-data loop ``u_k = k(y_k)`` with no extra delay.
+
+The inputs ``xd, xd_dot, xd_ddot, x, x_dot`` are the rows of one (5, M) array and the
+vector outputs ``u, u_ff, u_hinf, u_damp, e, s`` the rows of one (6, M) array (the
+attributes are views; they are only ever written in place), so that a step is one call
+of the compiled kernel (:meth:`AdaptiveFuzzyController.step_into`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -138,6 +144,15 @@ class AdaptiveFuzzySlave(ControllerSlave):
         self.output("theta_g_norm", 0.0, "1", "sqrt tr(theta_g^T theta_g)", depends_on=deps)
         self.output("g_hat_min_eig", 0.0, "1", "lambda_min(G_hat) at the current premises",
                     depends_on=deps)
+        self._w = np.zeros((len(inputs), m))
+        for k, (name, _, _) in enumerate(inputs):
+            self._w[k] = getattr(self, name)
+            setattr(self, name, self._w[k])
+        self._sig = np.zeros((len(outputs), m))
+        for k, (name, _, _) in enumerate(outputs):
+            setattr(self, name, self._sig[k])
+        self._sig_new = np.zeros((len(outputs), m))
+        self._scal = np.zeros(3)
         self.ctrl: AdaptiveFuzzyController | None = None
 
     # ------------------------------------------------------------------ helpers
@@ -176,21 +191,38 @@ class AdaptiveFuzzySlave(ControllerSlave):
         except (ParameterError, ControllerError) as exc:
             raise FmuParameterError(str(exc)) from exc
 
+    def _publish(self) -> None:
+        """Copy the new signals to the outputs, or fail (outputs unchanged) if ``u`` is not finite."""
+        new = self._sig_new
+        u = new[0]
+        if not all(math.isfinite(v) for v in u):
+            raise FmuStepError(f"control is not finite: u = {u}")
+        self._sig[:] = new
+        scal = self._scal
+        self.theta_f_norm = math.sqrt(scal[0])
+        self.theta_g_norm = math.sqrt(scal[1])
+        self.g_hat_min_eig = float(scal[2])
+
     def compute_outputs(self) -> None:
         if self.ctrl is None:
             self.setup()
+        ctrl = self.ctrl
+        assert ctrl is not None
+        saved = ctrl.snapshot()
         try:
-            out = self.ctrl.control(self.xd, self.xd_dot, self.xd_ddot, self.x, self.x_dot)
-        except ControllerError as exc:
+            ctrl.control_into(self._w, self._sig_new, self._scal)
+            self._publish()
+        except (ControllerError, FmuStepError) as exc:
+            ctrl.restore(saved)
             raise FmuStepError(str(exc)) from exc
-        if not np.all(np.isfinite(out.u)):
-            raise FmuStepError(f"control is not finite: u = {out.u}")
-        self.u[:] = out.u
-        self.u_ff[:] = out.u_ff
-        self.u_hinf[:] = out.u_hinf
-        self.u_damp[:] = out.u_damp
-        self.e[:] = out.e
-        self.s[:] = out.s
-        self.theta_f_norm = float(np.sqrt(out.theta_norm_sq_f))
-        self.theta_g_norm = float(np.sqrt(out.theta_norm_sq_g))
-        self.g_hat_min_eig = float(out.g_hat_min_eig)
+
+    def step(self, t: float, h: float) -> None:
+        ctrl = self.ctrl
+        assert ctrl is not None
+        saved = ctrl.snapshot()
+        try:
+            ctrl.step_into(h, self._w, self._sig_new, self._scal)
+            self._publish()
+        except (ControllerError, FmuStepError) as exc:
+            ctrl.restore(saved)
+            raise FmuStepError(str(exc)) from exc

@@ -1,12 +1,17 @@
-"""Sinusoidal command signals and their first two derivatives."""
+"""Sinusoidal command signals and their first two derivatives (a compiled kernel)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from fuzzycosim.controllers.jit import kernel
 
 __all__ = ["sinusoid"]
 
 
+@kernel
 def sinusoid(
     t: float,
     offset: np.ndarray,
@@ -28,6 +33,12 @@ def sinusoid(
     y, dy, ddy : ndarray, shape (n,)
         Command, first and second time derivative.
     """
-    arg = omega * t + phase
-    s, c = np.sin(arg), np.cos(arg)
-    return offset + amplitude * s, amplitude * omega * c, -amplitude * omega * omega * s
+    n = offset.shape[0]
+    y, dy, ddy = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        arg = omega[i] * t + phase[i]
+        s, c = math.sin(arg), math.cos(arg)
+        y[i] = offset[i] + amplitude[i] * s
+        dy[i] = amplitude[i] * omega[i] * c
+        ddy[i] = -amplitude[i] * omega[i] * omega[i] * s
+    return y, dy, ddy
