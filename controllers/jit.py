@@ -12,8 +12,8 @@ Cache
 Compiled code is cached per user in ``$FUZZYCOSIM_NUMBA_CACHE``, else
 ``$XDG_CACHE_HOME/fuzzycosim/numba``, else ``~/.cache/fuzzycosim/numba`` (the first one
 that is writable; with none, kernels are compiled in memory in every process). Entries
-are keyed by the *content* of the kernel's source file and of the files of the kernels it
-calls, not by their path: an FMU extracted to a new temporary folder in every run (its
+are keyed by the module name and the *content* of the kernel's source file and of the
+files of the kernels it calls, not by their path: an FMU extracted to a new temporary folder in every run (its
 vendored copy of this code has the same content each time) finds the code compiled in an
 earlier run, and a changed equation is never served stale code from an unchanged caller.
 
@@ -101,7 +101,9 @@ def _kernel_dependencies(py_func: Callable[..., Any], seen: set[int]) -> list[st
 
 
 def _content_stamp(py_func: Callable[..., Any]) -> str:
-    h = hashlib.sha256()
+    # the module name is part of the key: compiled code refers to its module by name (a
+    # vendored copy of a file, under another package name, gets entries of its own)
+    h = hashlib.sha256(f"{py_func.__module__}\0".encode())
     for f in _kernel_dependencies(py_func, {id(py_func)}):
         try:
             h.update(Path(f).read_bytes())
