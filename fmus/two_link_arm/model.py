@@ -6,9 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from fuzzycosim.fmus.common.integrate import rk4_integrate
 from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
-from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, energy, friction, integrate_switching, rhs
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, arm_integrate, arm_outputs
 
 __all__ = ["TwoLinkArmSlave"]
 
@@ -88,6 +87,7 @@ class TwoLinkArmSlave(FuzzySlave):
 
     def setup(self) -> None:
         self.params = self._params()
+        self._A = self.params.packed()
         self.x = np.concatenate([np.array(self.q0, dtype=float), np.array(self.q_dot0, dtype=float)])
         self.rng = np.random.default_rng(int(self.seed))
         self.noise = np.zeros(4)
@@ -99,21 +99,12 @@ class TwoLinkArmSlave(FuzzySlave):
             self.noise = np.concatenate([self.noise_std * n[:2], self.noise_rate_std * n[2:]])
 
     def compute_outputs(self) -> None:
-        x, a = self.x, self.params
-        self.q_true[:] = x[:2]
-        self.q_dot_true[:] = x[2:]
-        self.q[:] = x[:2] + self.noise[:2]
-        self.q_dot[:] = x[2:] + self.noise[2:]
-        self.energy = energy(x, a)
-        self.friction_torque[:] = friction(x[2:], a)
+        self.energy = arm_outputs(self.x, self.noise, self._A, self.q, self.q_dot, self.q_true,
+                                  self.q_dot_true, self.friction_torque)
 
     def step(self, t: float, h: float) -> None:
         u = np.concatenate([self.tau, self.disturbance])
-        a = self.params
-        if int(self.friction_events) == 1:
-            x = integrate_switching(self.x, u, h, int(self.n_substeps), a)
-        else:
-            x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, a), t, self.x, u, h, self.n_substeps)
+        x = arm_integrate(self.x, u, h, int(self.n_substeps), self._A, int(self.friction_events) == 1)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[2:])) > self.max_speed:
             raise FmuStepError(
                 f"arm diverged: joint speeds {x[2:]} rad/s exceed max_speed = {self.max_speed:g}; "
@@ -128,6 +119,7 @@ class TwoLinkArmSlave(FuzzySlave):
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
         self.params = self._params()
+        self._A = self.params.packed()
         self.x = np.array(state["x"], dtype=float)
         self.noise = np.array(state["noise"], dtype=float)
         self.rng = np.random.default_rng()
