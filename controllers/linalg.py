@@ -20,7 +20,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["dot", "pairwise_sum", "solve", "sym_min_eig"]
+__all__ = ["dot", "pairwise_sum", "solve", "solve2", "sym_min_eig"]
 
 
 @kernel
@@ -130,6 +130,23 @@ def dot(a: np.ndarray, b: np.ndarray) -> float:
 
 
 @kernel
+def solve2(a00: float, a01: float, a10: float, a11: float, b0: float, b1: float) -> tuple[float, float]:
+    """Solve the 2x2 system ``[[a00, a01], [a10, a11]] x = [b0, b1]`` (partial pivoting).
+
+    The arithmetic of :func:`solve` for ``m = 2``, on scalars.
+    """
+    if abs(a10) > abs(a00):
+        a00, a01, a10, a11 = a10, a11, a00, a01
+        b0, b1 = b1, b0
+    f = a10 / a00
+    a11 = a11 - f * a01
+    b1 = b1 - f * b0
+    x1 = b1 / a11
+    x0 = (b0 - a01 * x1) / a00
+    return x0, x1
+
+
+@kernel
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve ``A x = b`` by Gaussian elimination with partial pivoting.
 
@@ -148,6 +165,10 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     if m == 1:
         out = np.empty(1)
         out[0] = b[0] / A[0, 0]
+        return out
+    if m == 2:
+        out = np.empty(2)
+        out[0], out[1] = solve2(A[0, 0], A[0, 1], A[1, 0], A[1, 1], b[0], b[1])
         return out
     M = A.copy()
     x = b.copy()

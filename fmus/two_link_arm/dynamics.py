@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fuzzycosim.controllers.jit import kernel
-from fuzzycosim.controllers.linalg import solve
+from fuzzycosim.controllers.linalg import solve, solve2
 from fuzzycosim.fmus.common.integrate import rk4_stage, rk4_update
 
 __all__ = ["ArmParams", "mass_matrix", "coriolis", "gravity", "friction", "rhs", "energy",
@@ -159,61 +159,50 @@ def _friction_sign(qd: float, sgn: float, i: int, A: np.ndarray) -> float:
 
 
 @kernel
-def _base_force(x: np.ndarray, u: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """``tau + d - C(q, q') q' - g(q)``: every generalized force except friction, (2,)."""
-    C = _coriolis(x[1], x[2], x[3], A)
+def _base_force(x: np.ndarray, u: np.ndarray, A: np.ndarray) -> tuple[float, float]:
+    """``tau + d - C(q, q') q' - g(q)``: every generalized force except friction."""
+    h = A[2] * math.sin(x[1])
+    qd1, qd2 = x[2], x[3]
     g0, g1 = _gravity(x[0], x[1], A)
-    b = np.empty(2)
-    b[0] = u[0] + u[2] - (C[0, 0] * x[2] + C[0, 1] * x[3]) - g0
-    b[1] = u[1] + u[3] - (C[1, 0] * x[2] + C[1, 1] * x[3]) - g1
-    return b
+    b0 = u[0] + u[2] - ((h * -qd2) * qd1 + (h * -(qd1 + qd2)) * qd2) - g0
+    b1 = u[1] + u[3] - ((h * qd1) * qd1 + (h * 0.0) * qd2) - g1
+    return b0, b1
 
 
 @kernel
-def _accel(x: np.ndarray, u: np.ndarray, A: np.ndarray, s: np.ndarray, stuck: np.ndarray,
-           qdd: np.ndarray, Freq: np.ndarray) -> None:
-    """Accelerations ``qdd`` in the mode ``(s, stuck)`` and the friction ``Freq`` of the stuck
-    joints (0 for moving ones): ``M q'' = b - F`` with ``q_i'' = 0`` and ``F_i`` unknown where
-    stuck."""
-    M = _mass(x[0], x[1], A)
-    b = _base_force(x, u, A)
-    F = np.empty(2)
-    for i in range(2):
-        F[i] = 0.0 if stuck[i] else _friction_sign(x[2 + i], s[i], i, A)
-    Freq[0] = 0.0
-    Freq[1] = 0.0
+def _accel(x: np.ndarray, u: np.ndarray, A: np.ndarray, s: np.ndarray,
+           stuck: np.ndarray) -> tuple[float, float, float, float]:
+    """Accelerations ``(q1'', q2'')`` in the mode ``(s, stuck)`` and the friction ``(F1, F2)`` of
+    the stuck joints (0 for moving ones): ``M q'' = b - F`` with ``q_i'' = 0`` and ``F_i``
+    unknown where stuck."""
+    p1, p2, p3 = A[0], A[1], A[2]
+    c2 = math.cos(x[1])
+    m12 = p2 + p3 * c2
+    m11 = p1 + p2 + 2.0 * p3 * c2
+    b0, b1 = _base_force(x, u, A)
+    F0 = 0.0 if stuck[0] else _friction_sign(x[2], s[0], 0, A)
+    F1 = 0.0 if stuck[1] else _friction_sign(x[3], s[1], 1, A)
     if not stuck[0] and not stuck[1]:
-        rhs_ = np.empty(2)
-        rhs_[0] = b[0] - F[0]
-        rhs_[1] = b[1] - F[1]
-        sol = solve(M, rhs_)
-        qdd[0] = sol[0]
-        qdd[1] = sol[1]
-        return
+        a0, a1 = solve2(m11, m12, m12, p2, b0 - F0, b1 - F1)
+        return a0, a1, 0.0, 0.0
     if stuck[0] and stuck[1]:
-        qdd[0] = 0.0
-        qdd[1] = 0.0
-        Freq[0] = b[0]
-        Freq[1] = b[1]
-        return
-    i = 0 if stuck[0] else 1  # the stuck joint
-    j = 1 - i
-    qdd[i] = 0.0
-    qdd[j] = (b[j] - F[j]) / M[j, j]
-    Freq[i] = b[i] - M[i, j] * qdd[j]
+        return 0.0, 0.0, b0, b1
+    if stuck[0]:  # joint 1 held, joint 2 moves
+        a1 = (b1 - F1) / p2
+        return 0.0, a1, b0 - m12 * a1, 0.0
+    a0 = (b0 - F0) / m11
+    return a0, 0.0, 0.0, b1 - m12 * a0
 
 
 @kernel
 def _mode_f(x: np.ndarray, u: np.ndarray, A: np.ndarray, s: np.ndarray, stuck: np.ndarray,
             out: np.ndarray) -> None:
     """Right-hand side (4,) in the mode ``(s, stuck)``: ``[q' (0 where stuck), q'']``."""
-    qdd = np.empty(2)
-    Freq = np.empty(2)
-    _accel(x, u, A, s, stuck, qdd, Freq)
+    a0, a1, _, _ = _accel(x, u, A, s, stuck)
     out[0] = 0.0 if stuck[0] else x[2]
     out[1] = 0.0 if stuck[1] else x[3]
-    out[2] = qdd[0]
-    out[3] = qdd[1]
+    out[2] = a0
+    out[3] = a1
 
 
 @kernel
@@ -238,14 +227,10 @@ def _event_hit(x: np.ndarray, u: np.ndarray, A: np.ndarray, s: np.ndarray, stuck
     """True where an event function is negative: ``s_i q_i'`` (moving) or ``Fs_i - |F_i|`` (stuck)."""
     if not stuck[0] and not stuck[1]:
         return s[0] * x[2] < 0 or s[1] * x[3] < 0
-    qdd = np.empty(2)
-    Freq = np.empty(2)
-    _accel(x, u, A, s, stuck, qdd, Freq)
-    for i in range(2):
-        g = A[10 + i] - abs(Freq[i]) if stuck[i] else s[i] * x[2 + i]
-        if g < 0:
-            return True
-    return False
+    _, _, F0, F1 = _accel(x, u, A, s, stuck)
+    g0 = A[10] - abs(F0) if stuck[0] else s[0] * x[2]
+    g1 = A[11] - abs(F1) if stuck[1] else s[1] * x[3]
+    return g0 < 0 or g1 < 0
 
 
 @kernel
@@ -287,7 +272,7 @@ def _mode(x: np.ndarray, u: np.ndarray, A: np.ndarray, s: np.ndarray, stuck: np.
                     stuck[i] = c == 0.0
                     s[i] = c
                     k += 1
-            _accel(x, u, A, s, stuck, qdd, Freq)
+            qdd[0], qdd[1], Freq[0], Freq[1] = _accel(x, u, A, s, stuck)
             ok = True
             for i in range(2):
                 if zero[i]:
@@ -382,12 +367,12 @@ def arm_integrate(x: np.ndarray, u: np.ndarray, h: float, n_sub: int, A: np.ndar
 def _arm_rhs(x: np.ndarray, u: np.ndarray, A: np.ndarray, out: np.ndarray) -> None:
     """``x'`` (4,) with the friction's sign taken from ``sign(q')`` (the smooth-free form)."""
     M = _mass(x[0], x[1], A)
-    b = _base_force(x, u, A)
+    b0, b1 = _base_force(x, u, A)
     r = np.empty(2)
     for i in range(2):
         qd = x[2 + i]
         sg = 1.0 if qd > 0 else (-1.0 if qd < 0 else 0.0 * qd)
-        r[i] = b[i] - _friction_sign(qd, sg, i, A)
+        r[i] = (b0 if i == 0 else b1) - _friction_sign(qd, sg, i, A)
     sol = solve(M, r)
     out[0] = x[2]
     out[1] = x[3]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -95,8 +96,9 @@ class TwoLinkArmSlave(FuzzySlave):
 
     def _draw_noise(self) -> None:
         if self.noise_std > 0 or self.noise_rate_std > 0:
-            n = self.rng.standard_normal(4)
-            self.noise = np.concatenate([self.noise_std * n[:2], self.noise_rate_std * n[2:]])
+            # elementwise [std, std, rate_std, rate_std] * n: the values of the two scaled halves
+            scale = np.array([self.noise_std, self.noise_std, self.noise_rate_std, self.noise_rate_std])
+            self.noise = self.rng.standard_normal(4) * scale
 
     def compute_outputs(self) -> None:
         self.energy = arm_outputs(self.x, self.noise, self._A, self.q, self.q_dot, self.q_true,
@@ -105,7 +107,8 @@ class TwoLinkArmSlave(FuzzySlave):
     def step(self, t: float, h: float) -> None:
         u = np.concatenate([self.tau, self.disturbance])
         x = arm_integrate(self.x, u, h, int(self.n_substeps), self._A, int(self.friction_events) == 1)
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x[2:])) > self.max_speed:
+        _, _, w1, w2 = x.tolist()
+        if not all(math.isfinite(v) for v in x.tolist()) or max(abs(w1), abs(w2)) > self.max_speed:
             raise FmuStepError(
                 f"arm diverged: joint speeds {x[2:]} rad/s exceed max_speed = {self.max_speed:g}; "
                 "step rejected"
