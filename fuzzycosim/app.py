@@ -33,7 +33,7 @@ from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evalu
 
 __all__ = ["AppError", "RunInterrupted", "RunResult", "Workspace", "design_overrides", "ensure_built",
            "ensure_design", "export_loop", "pack_systems", "run", "run_study", "run_system", "safe_name",
-           "versions"]
+           "versions", "warm_kernels"]
 
 logger = logging.getLogger("fuzzycosim")
 
@@ -160,6 +160,49 @@ def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim"
         return build_all(fmu_dir, force=force, runtime=runtime)
     except BuildError as exc:
         raise AppError(f"build failed: {exc}") from None
+
+
+def warm_kernels(fmu_dir: Path, names: list[str] | None = None, steps: int = 3) -> dict[str, float]:
+    """Compile (or load from the cache) the model kernels of every bundled system's FMUs.
+
+    Each system is initialized and stepped ``steps`` times with its FMUs from ``fmu_dir``
+    (default parameters, no design), which compiles the kernels of the FMUs' own vendored
+    code with the argument types of a real run and stores them in the per-user cache
+    (:mod:`controllers.jit`): the first ``run`` afterwards pays no compilation.
+
+    Parameters
+    ----------
+    fmu_dir : Path
+        Folder of the built FMUs.
+    names : list of str, optional
+        Systems to warm (default: every bundled system).
+    steps : int
+        Steps of the slowest component per system.
+
+    Returns
+    -------
+    dict
+        Wall time per system, s (NaN for a system that failed to start; warming is best
+        effort and never fails the build).
+    """
+    out: dict[str, float] = {}
+    for name in names or available_systems():
+        t0 = time.perf_counter()
+        try:
+            system = load_system(name)
+            period = int(np.lcm.reduce([c.decimation for c in system.components.values()]))
+            stop = steps * period * system.step_size
+            ex = Execution(system, fmu_dir, stop_time=stop)
+            try:
+                ex.initialize()
+                ex.step_until(stop)
+            finally:
+                ex.close()
+            out[name] = time.perf_counter() - t0
+        except (OrchestratorError, OSError, ValueError) as exc:
+            logger.info("warming %s: %s", name, exc)
+            out[name] = float("nan")
+    return out
 
 
 def design_overrides(record: dict[str, Any]) -> dict[str, float]:

@@ -14,6 +14,7 @@ import math
 import os
 import re
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ from fuzzycosim.app import (
     pack_systems,
     run_system,
     safe_name,
+    warm_kernels,
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
 from fuzzycosim.orchestrator.loader import available_systems, load_system
@@ -72,6 +74,13 @@ def _cmd_build(args: argparse.Namespace) -> int:
         raise CliError(f"{bad} FMU(s) failed fmpy validation")
     for p in pack_systems(out):
         print(f"{p.stem:24s} packed      {p}  (SSP 1.0, schema-checked)")
+    if args.warm:
+        from fuzzycosim.controllers import jit
+
+        t0 = time.perf_counter()
+        times = warm_kernels(out / "fmus")
+        ok = sum(t == t for t in times.values())
+        print(f"kernels warmed for {ok} of {len(times)} systems in {time.perf_counter() - t0:.1f} s; {jit.status()}")
     return 0
 
 
@@ -270,6 +279,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default=None,
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--warm", action="store_true",
+                   help="then compile the FMUs' model kernels into the per-user cache (a few steps of "
+                        "every bundled system), so that no run pays the first compilation")
     b.add_argument("--runtime", choices=("fuzzycosim", "pythonfmu"), default="fuzzycosim",
                    help="FMU binaries: the project's C runtime, compiled with the system C compiler "
                         "(default), or pythonfmu 0.7's prebuilt wrapper (fallback; needs libpython "

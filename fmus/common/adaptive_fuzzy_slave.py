@@ -71,6 +71,8 @@ class AdaptiveFuzzySlave(ControllerSlave):
         Units of the controlled variable and of the control.
     """
 
+    uses_kernels = True
+
     M: ClassVar[int] = 1
     MODE: ClassVar[str] = "ffb"
     PARTITIONS: ClassVar[tuple[tuple[tuple[float, ...], float], ...]] = ()

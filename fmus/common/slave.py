@@ -40,6 +40,8 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from fuzzycosim.controllers import jit
+
 __all__ = [
     "FuzzySlave",
     "VariableMeta",
@@ -188,8 +190,13 @@ class FuzzySlave(Fmi2Slave):
         One-line description written to the model description.
     default_stop, default_step : float
         ``DefaultExperiment`` stop time and step size, s.
+    uses_kernels : bool
+        The model runs compiled kernels (:mod:`controllers.jit`): without numba in the
+        host's Python the instance says once in its log that it runs the pure-Python
+        equations (slower).
     """
 
+    uses_kernels: ClassVar[bool] = False
     fmu_name: ClassVar[str] = "FuzzySlave"
     fmu_description: ClassVar[str] = ""
     fmu_version: ClassVar[str] = "0.1.0"
@@ -213,6 +220,8 @@ class FuzzySlave(Fmi2Slave):
         #: (``fmi2GetBooleanStatus(fmi2Terminated)`` reports it)
         self.stop_requested = False
         self.declare()
+        if self.uses_kernels and not jit.ENABLED:
+            self.log(f"{self.fmu_name} '{self.instance_name}': {jit.status()}", Fmi2Status.warning)
 
     # ------------------------------------------------------------------ declarations
     def _register(self, meta: VariableMeta, setter: Callable[[Any], None] | None) -> None:

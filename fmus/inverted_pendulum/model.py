@@ -16,6 +16,8 @@ __all__ = ["InvertedPendulumSlave"]
 class InvertedPendulumSlave(FuzzySlave):
     """Cart-pole plant; RK4 with ``n_substeps`` equal substeps per step, inputs held."""
 
+    uses_kernels = True
+
     fmu_name = "InvertedPendulum"
     fmu_description = (
         "Inverted pendulum on a cart (seed 001 Example 1, Wang's benchmark); "

@@ -15,6 +15,8 @@ N_CHANNELS = 3
 class ReferenceGeneratorSlave(FuzzySlave):
     """Three sinusoidal channels; outputs are exact at the communication points."""
 
+    uses_kernels = True
+
     fmu_name = "ReferenceGenerator"
     fmu_description = (
         "Desired commands y = offset + amplitude sin(omega t + phase) and their first "

@@ -18,6 +18,8 @@ class TwoLinkArmSlave(FuzzySlave):
     switches (``friction_events = 1``, see ``dynamics.integrate_switching``), inputs held;
     seeded noise."""
 
+    uses_kernels = True
+
     fmu_name = "TwoLinkArm"
     fmu_description = (
         "Two-link planar robot arm with viscous, Coulomb and Stribeck joint friction and "
