@@ -107,13 +107,13 @@ def fuzzy_basis(
     for l in range(r):
         xi[l] = 0.0
     for j in range(h):
-        zj = z[j]
+        zj = float(z[j])  # a float, so that the interpreted kernel overflows to inf silently too
         if not math.isfinite(zj):
             return j
         a, b = starts[j], starts[j + 1]
         finite = True
         for k in range(a, b):
-            d = (zj - centers[k]) / sigmas[k]
+            d = (zj - float(centers[k])) / float(sigmas[k])
             v = -0.5 * d * d
             lm[k] = v
             if not math.isfinite(v):

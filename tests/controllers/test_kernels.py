@@ -1,0 +1,163 @@
+"""The compiled kernels against their own Python source (``.py_func``): equal to 1e-12.
+
+Each kernel is one function: numba compiles it, and without numba the same function runs
+as Python. Here every kernel of the controllers and plants is called both ways on random
+arguments (the outer function interpreted, the kernels it calls compiled); the whole FMU
+stack without numba is compared in ``tests/fmus/test_kernel_fallback.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fuzzycosim.controllers import jit
+from fuzzycosim.controllers.adaptive_fuzzy import (
+    adaptive_fuzzy_adapt,
+    adaptive_fuzzy_control,
+    adaptive_fuzzy_step,
+    pack_parameters,
+)
+from fuzzycosim.controllers.fuzzy import DiagonalRuleBase, GaussianPartition, ProductRuleBase, fuzzy_basis
+from fuzzycosim.controllers.linalg import pairwise_sum, solve, sym_min_eig
+from fuzzycosim.controllers.projection import (
+    clip_to_ball_flat,
+    project_min_eigenvalue_sym,
+    projected_euler_flat,
+    smooth_projection_flat,
+)
+from fuzzycosim.fmus.inverted_pendulum.dynamics import pendulum_f_and_g, pendulum_integrate
+from fuzzycosim.fmus.reference_generator.signals import sinusoid
+from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, arm_integrate, arm_outputs
+
+TOL = 1e-12
+
+pytestmark = pytest.mark.skipif(not jit.ENABLED, reason=f"kernels not compiled: {jit.REASON}")
+
+
+def _close(a: object, b: object) -> None:
+    if isinstance(a, tuple):
+        assert isinstance(b, tuple) and len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _close(x, y)
+        return
+    np.testing.assert_allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=TOL, atol=TOL)
+
+
+def _both(k: object, *args: object) -> None:
+    """Call the kernel compiled and interpreted on copies of ``args``; compare results and outputs."""
+    a1 = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+    a2 = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+    r1 = k(*a1)  # type: ignore[operator]
+    r2 = k.py_func(*a2)  # type: ignore[attr-defined]
+    if r1 is not None:
+        _close(r1, r2)
+    for x, y in zip(a1, a2, strict=True):
+        if isinstance(x, np.ndarray):
+            _close(x, y)
+
+
+def test_every_kernel_is_compiled_with_its_python_source_kept() -> None:
+    ks = jit.kernels()
+    assert len(ks) >= 20
+    for k in ks:
+        assert callable(k.py_func), k
+
+
+@pytest.mark.parametrize("n", [1, 5, 8, 15, 81, 129, 324, 1000])
+def test_pairwise_sum_equals_numpy_sum(n: int) -> None:
+    a = np.random.default_rng(n).standard_normal(n) * 1e3
+    assert pairwise_sum(a) == np.sum(a) == pairwise_sum.py_func(a)
+
+
+def test_small_linear_algebra() -> None:
+    rng = np.random.default_rng(1)
+    for m in (1, 2, 3):
+        for _ in range(20):
+            B = rng.standard_normal((m, m))
+            A = B @ B.T + m * np.eye(m)
+            b = rng.standard_normal(m)
+            _both(solve, A, b)
+            np.testing.assert_allclose(solve(A, b), np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
+            _both(sym_min_eig, A)
+            assert abs(sym_min_eig(A) - np.linalg.eigvalsh(A)[0]) < 1e-12 * max(1.0, abs(A).max())
+
+
+def test_fuzzy_basis_kernel() -> None:
+    rng = np.random.default_rng(2)
+    rbs = [ProductRuleBase([GaussianPartition((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3),
+                            GaussianPartition((-1.0, 0.0, 1.0), 0.6)]),
+           DiagonalRuleBase([GaussianPartition((-1.0, 0.0, 1.0), 0.5)] * 2)]
+    for rb in rbs:
+        c, s, st, idx = rb.kernel_arrays
+        for scale in (0.3, 3.0, 1e3, 1e200):
+            z = rng.standard_normal(rb.n_premises) * scale
+            _both(fuzzy_basis, z, c, s, st, idx, np.empty(rb.n_rules))
+        assert fuzzy_basis(np.array([0.0, np.nan]), c, s, st, idx, np.empty(rb.n_rules)) == 1
+
+
+def test_projection_kernels() -> None:
+    rng = np.random.default_rng(3)
+    for n in (1, 15, 200):
+        th = rng.standard_normal(n) * 3
+        rt = rng.standard_normal(n) * 100
+        for tb, eps in ((1e4, 1e3), (float(th @ th) * 0.9, 1.0), (float(th @ th) * 1.05, float(th @ th) * 0.5)):
+            _both(smooth_projection_flat, th, rt, tb, eps)
+            _both(clip_to_ball_flat, th, tb)
+            _both(projected_euler_flat, th, rt, 1e-2, tb, eps)
+    S = np.array([[2.0, 1.5], [1.5, 0.5]])
+    _both(project_min_eigenvalue_sym, S, 0.7)
+
+
+@pytest.mark.parametrize("m,r,mode,premises", [(1, 15, "ffb", "default"), (1, 15, "fb", "default"),
+                                               (2, 3, "ffb", "position"), (2, 81, "fb", "default")])
+def test_adaptive_fuzzy_kernels(m: int, r: int, mode: str, premises: str) -> None:
+    from fuzzycosim.controllers.adaptive_fuzzy import AdaptiveFuzzyConfig
+
+    rng = np.random.default_rng(4 + m + r)
+    h_prem = m if premises == "position" else 2 * m
+    if r == 81:
+        rb = ProductRuleBase([GaussianPartition((-1.0, 0.0, 1.0), 0.5)] * h_prem)
+    elif r == 3:
+        rb = DiagonalRuleBase([GaussianPartition((-1.0, 0.0, 1.0), 0.5)] * h_prem)
+    else:
+        rb = ProductRuleBase([GaussianPartition((-0.1, -0.05, 0.0, 0.05, 0.1), 0.03),
+                              GaussianPartition((-0.1, 0.0, 0.1), 0.05)])
+    cfg = AdaptiveFuzzyConfig(mode=mode, m=m, Lam=2 * np.eye(m), K=20 * np.eye(m), psi=1.0, rho2=0.5,
+                              gamma_f=50.0, gamma_g=1.0, theta_bar_f=1e4, eps_f=1e3, theta_bar_g=1e3 * r,
+                              eps_g=1e2, g_min=0.5, G0=1.5 * np.eye(m), premises=premises)
+    P = pack_parameters(cfg, cfg.Lam, cfg.K)
+    c, s, st, idx = rb.kernel_arrays
+    theta_f = rng.standard_normal(m * r)
+    A = rng.standard_normal((r, m, m)) * 0.3
+    Theta_g = np.ascontiguousarray(A + np.transpose(A, (0, 2, 1)) + 1.5 * np.eye(m))
+    w = rng.standard_normal((5, m)) * 0.1
+    _both(adaptive_fuzzy_control, P, c, s, st, idx, theta_f, Theta_g, w, np.empty((6, m)), np.empty(r),
+          np.empty(3))
+    sig, xi = rng.standard_normal(m), rng.random(r)
+    xi /= xi.sum()
+    u_ff = rng.standard_normal(m) * 10
+    _both(adaptive_fuzzy_adapt, P, theta_f, Theta_g, sig, xi, u_ff, 1e-3, np.empty(m * r), np.empty((r, m, m)))
+    last = np.concatenate([sig, u_ff, xi])
+    _both(adaptive_fuzzy_step, P, c, s, st, idx, theta_f, Theta_g, last, 1e-3, np.empty(m * r),
+          np.empty((r, m, m)), np.empty(2 * m + r), w, np.empty((6, m)), np.empty(3))
+
+
+def test_plant_and_signal_kernels() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        x = rng.standard_normal(2) * 0.3
+        _both(pendulum_f_and_g, float(x[0]), float(x[1]), 1.0, 0.1, 0.5, 9.8)
+        _both(pendulum_integrate, x, float(rng.standard_normal()), 0.1, 1e-3, 4, 1.0, 0.1, 0.5, 9.8)
+    A = ArmParams().packed()
+    for k in range(10):
+        x = rng.standard_normal(4) * 0.5
+        if k % 3 == 0:
+            x[2] = 0.0  # a joint at rest: the stick/slip mode decision
+        u = rng.standard_normal(4) * 3
+        for events in (True, False):
+            _both(arm_integrate, x, u, 1e-3, 4, A, events)
+        _both(arm_outputs, x, rng.standard_normal(4) * 1e-3, A, np.empty(2), np.empty(2), np.empty(2),
+              np.empty(2), np.empty(2))
+    par = rng.random((4, 3))
+    _both(sinusoid, 0.37, *par)
