@@ -31,6 +31,9 @@ which keeps ``tr(Theta^T Theta) <= theta_bar`` (``theta_bar > eps > 0``). With
 ``V = 1/2 s^T G s + 1/2 e^T P e + tr(Theta~^T Theta~) / (2 gamma)`` the parameter term
 cancels ``s^T Yd Theta~ chi_bar``; the gain ``K`` comes from the LMI of
 :mod:`controllers.lmi` (structure of seed 000 LMI (15)).
+
+The control laws and the update law are the compiled kernels :func:`ts_ffa_control`,
+:func:`ts_ffa_adapt` and :func:`ts_ffa_step` (see :mod:`controllers.jit`).
 """
 
 from __future__ import annotations
@@ -42,10 +45,163 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ControllerError, ParameterError
-from .fuzzy import RuleBase
-from .projection import projected_euler_step
+from .fuzzy import RuleBase, fuzzy_basis
+from .jit import kernel
+from .linalg import dot, pairwise_sum
+from .projection import projected_euler_flat
 
-__all__ = ["TSFFAConfig", "TSFFAController", "TSFFAOutput", "chi_bar"]
+__all__ = ["TSFFAConfig", "TSFFAController", "TSFFAOutput", "chi_bar", "ts_ffa_adapt", "ts_ffa_control",
+           "ts_ffa_step"]
+
+_INPUTS = ("xd", "xd_dot", "xd_ddot", "x", "x_dot")
+#: scalars at the head of the packed parameters: theorem, psi, rho2, eta, phi, gamma, theta_bar, eps
+_NP = 8
+
+
+@kernel
+def ts_ffa_control(P: np.ndarray, centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray,
+                   idx: np.ndarray, theta: np.ndarray, w: np.ndarray, sig: np.ndarray, xi: np.ndarray,
+                   cb: np.ndarray, scal: np.ndarray) -> int:
+    """Control of Theorem 1 (9), 2 (18) or 3 (20) of seed 000.
+
+    ``e = xd - x``, ``s = (xd' - x') + Lam e``, ``xi = basis(xd)``, ``chi_bar = [1; xd; xd';
+    xd'']``, ``u_ff = Yd Theta chi_bar``, ``u_hinf = K s``, ``u_damp = psi (e.e + s.s) s``;
+    Theorem 2: ``+ (rho2^2/2) (chi_bar.chi_bar)(xi.xi) s``; Theorem 3: ``+ eta sat(s/phi)``
+    (``sign(s)`` for ``phi = 0``).
+
+    Parameters
+    ----------
+    P : ndarray, shape (8 + 2 m^2,)
+        ``[theorem, psi, rho2, eta, phi, gamma, theta_bar, eps, Lam.flat, K.flat]``.
+    centers, sigmas, starts, idx : ndarray
+        The rule base over ``xd`` (:func:`controllers.fuzzy.fuzzy_basis`), ``r`` rules.
+    theta : ndarray, shape (m r, 3 m + 1)
+    w : ndarray, shape (5, m)
+        Inputs ``xd, xd', xd'', x, x'``.
+    sig : ndarray, shape (7, m)
+        Output rows ``u, u_ff, u_hinf, u_damp, u_robust, e, s``.
+    xi : ndarray, shape (r,)
+    cb : ndarray, shape (3 m + 1,)
+        Output: basis functions and ``chi_bar``.
+    scal : ndarray, shape (1,)
+        Output: ``tr(Theta^T Theta)``.
+
+    Returns
+    -------
+    int
+        -1, or ``k m + i`` for the first non-finite input ``w[k, i]``.
+    """
+    m = w.shape[1]
+    r = idx.shape[0]
+    for k in range(5):
+        for i in range(m):
+            if not math.isfinite(w[k, i]):
+                return k * m + i
+    theorem, psi, rho2, eta, phi = P[0], P[1], P[2], P[3], P[4]
+    Lam = P[_NP:_NP + m * m].reshape((m, m))
+    K = P[_NP + m * m:_NP + 2 * m * m].reshape((m, m))
+    e = np.empty(m)
+    s = np.empty(m)
+    for i in range(m):
+        e[i] = w[0, i] - w[3, i]
+    for i in range(m):
+        s[i] = (w[1, i] - w[4, i]) + dot(Lam[i], e)
+    fuzzy_basis(w[0].copy(), centers, sigmas, starts, idx, xi)
+    cb[0] = 1.0
+    for i in range(m):
+        cb[1 + i] = w[0, i]
+        cb[1 + m + i] = w[1, i]
+        cb[1 + 2 * m + i] = w[2, i]
+    n = m * r
+    v = np.empty(n)
+    for k in range(n):
+        v[k] = dot(theta[k], cb)
+    damp = psi * (dot(e, e) + dot(s, s))
+    rob2 = 0.5 * rho2**2 * dot(cb, cb) * dot(xi, xi)
+    for i in range(m):
+        u_ff = dot(v[i * r:(i + 1) * r], xi)
+        u_hinf = dot(K[i], s)
+        u_damp = damp * s[i]
+        if theorem == 2:
+            u_rob = rob2 * s[i]
+        elif theorem == 3:
+            if phi > 0:
+                u_rob = eta * min(1.0, max(-1.0, s[i] / phi))
+            else:
+                u_rob = eta * (1.0 if s[i] > 0 else (-1.0 if s[i] < 0 else 0.0 * s[i]))
+        else:
+            u_rob = 0.0
+        sig[0, i] = u_ff + u_hinf + u_damp + u_rob
+        sig[1, i] = u_ff
+        sig[2, i] = u_hinf
+        sig[3, i] = u_damp
+        sig[4, i] = u_rob
+        sig[5, i] = e[i]
+        sig[6, i] = s[i]
+    flat = theta.reshape(-1)
+    sq = np.empty(flat.shape[0])
+    for k in range(flat.shape[0]):
+        sq[k] = flat[k] * flat[k]
+    scal[0] = pairwise_sum(sq)
+    return -1
+
+
+@kernel
+def ts_ffa_adapt(P: np.ndarray, theta: np.ndarray, s: np.ndarray, xi: np.ndarray, cb: np.ndarray,
+                 h: float) -> np.ndarray:
+    """Update law (10) of seed 000 over ``h``: ``Theta' = Proj(gamma kron(s, xi) chi_bar^T)``.
+
+    Explicit Euler with smooth projection and radial safeguard
+    (:func:`controllers.projection.projected_euler_flat`).
+
+    Parameters
+    ----------
+    P : ndarray
+        Packed parameters (see :func:`ts_ffa_control`).
+    theta : ndarray, shape (m r, 3 m + 1)
+        Not modified.
+    s : ndarray, shape (m,)
+    xi : ndarray, shape (r,)
+    cb : ndarray, shape (3 m + 1,)
+        Signals of the last control.
+    h : float
+        Step length, s.
+
+    Returns
+    -------
+    ndarray, shape (m r, 3 m + 1)
+        The new ``Theta``.
+    """
+    gamma, theta_bar, eps = P[5], P[6], P[7]
+    m = s.shape[0]
+    r = xi.shape[0]
+    g1 = cb.shape[0]
+    rate = np.empty((m * r, g1))
+    for i in range(m):
+        for l in range(r):
+            a = s[i] * xi[l]
+            for k in range(g1):
+                rate[i * r + l, k] = gamma * (a * cb[k])
+    out = projected_euler_flat(theta.reshape(-1), rate.reshape(-1), h, theta_bar, eps)
+    return out.reshape((m * r, g1))
+
+
+@kernel
+def ts_ffa_step(P: np.ndarray, centers: np.ndarray, sigmas: np.ndarray, starts: np.ndarray, idx: np.ndarray,
+                theta: np.ndarray, last: np.ndarray, h: float, new_last: np.ndarray, w: np.ndarray,
+                sig: np.ndarray, scal: np.ndarray) -> tuple[np.ndarray, int]:
+    """:func:`ts_ffa_adapt` over ``h`` with ``last = [s, xi, chi_bar]``, then :func:`ts_ffa_control`.
+
+    Returns the new ``Theta`` and the status of the control; ``new_last`` receives the new
+    ``[s, xi, chi_bar]``.
+    """
+    m = w.shape[1]
+    r = idx.shape[0]
+    new = ts_ffa_adapt(P, theta, last[:m], last[m:m + r], last[m + r:], h)
+    bad = ts_ffa_control(P, centers, sigmas, starts, idx, new, w, sig, new_last[m:m + r], new_last[m + r:], scal)
+    for i in range(m):
+        new_last[i] = sig[6, i]
+    return new, bad
 
 
 def chi_bar(xd: np.ndarray, xd_dot: np.ndarray, xd_ddot: np.ndarray) -> np.ndarray:
@@ -150,6 +306,10 @@ class TSFFAController:
         self._m = cfg.m
         self._r = rule_base.n_rules
         self._g1 = 3 * cfg.m + 1
+        self._P = np.concatenate([
+            np.array([cfg.theorem, cfg.psi, cfg.rho2, cfg.eta, cfg.phi, cfg.gamma, cfg.theta_bar, cfg.eps],
+                     dtype=float), np.ravel(cfg.Lam), np.ravel(cfg.K)])
+        self._rb_arrays = rule_base.kernel_arrays
         self.reset()
 
     @property
@@ -165,56 +325,83 @@ class TSFFAController:
     def reset(self) -> None:
         """``Theta(0) = 0`` (inside the projection ball: ``c(Theta(0)) < 0``)."""
         self._theta = np.zeros((self._m * self._r, self._g1))
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: ``[s, xi, chi_bar]`` of the last control, shape (m + r + 3m + 1,), or None
+        self._last_v: np.ndarray | None = None
+
+    @property
+    def _last(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        v = self._last_v
+        if v is None:
+            return None
+        m, r = self._m, self._r
+        return v[:m], v[m:m + r], v[m + r:]
 
     def _vec(self, name: str, value: np.ndarray) -> np.ndarray:
         a = np.asarray(value, dtype=float).reshape(-1)
         if a.shape != (self._m,):
             raise ControllerError(f"input {name} must have shape ({self._m},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            i = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise ControllerError(f"input {name}[{i}] is not finite ({a[i]})")
         return a
+
+    def _raise_bad_input(self, bad: int, w: np.ndarray) -> None:
+        k, i = divmod(bad, self._m)
+        raise ControllerError(f"input {_INPUTS[k]}[{i}] is not finite ({w[k, i]})")
+
+    def control_into(self, w: np.ndarray, sig: np.ndarray, scal: np.ndarray) -> None:
+        """:meth:`control` on stacked inputs ``w`` (5, m); rows ``u, u_ff, u_hinf, u_damp,
+        u_robust, e, s`` into ``sig`` (7, m), ``tr(Theta^T Theta)`` into ``scal`` (1,)."""
+        m, r = self._m, self._r
+        last = np.empty(m + r + self._g1)
+        c, sg, st, idx = self._rb_arrays
+        bad = ts_ffa_control(self._P, c, sg, st, idx, self._theta, w, sig, last[m:m + r], last[m + r:], scal)
+        if bad >= 0:
+            self._raise_bad_input(bad, w)
+        last[:m] = sig[6]
+        self._last_v = last
+
+    def step_into(self, h: float, w: np.ndarray, sig: np.ndarray, scal: np.ndarray) -> None:
+        """:meth:`adapt` over ``h`` then :meth:`control_into`, in one kernel call (nothing is
+        changed on a non-finite input)."""
+        if self._last_v is None:
+            raise ControllerError("adapt() called before control(): no signals to adapt on")
+        new_last = np.empty_like(self._last_v)
+        c, sg, st, idx = self._rb_arrays
+        theta, bad = ts_ffa_step(self._P, c, sg, st, idx, self._theta, self._last_v, h, new_last, w, sig, scal)
+        if bad >= 0:
+            self._raise_bad_input(bad, w)
+        self._theta, self._last_v = theta, new_last
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The current state by reference (the arrays are replaced, never mutated)."""
+        return self._theta, self._last_v
+
+    def restore(self, snap: tuple[np.ndarray, np.ndarray | None]) -> None:
+        """Return to a :meth:`snapshot`."""
+        self._theta, self._last_v = snap
 
     def control(
         self, xd: np.ndarray, xd_dot: np.ndarray, xd_ddot: np.ndarray, x: np.ndarray, x_dot: np.ndarray
     ) -> TSFFAOutput:
         """Control of Theorem 1 (9), 2 (18) or 3 (20); remembers ``s, xi, chi_bar``."""
-        xd_, xdd, xddd = self._vec("xd", xd), self._vec("xd_dot", xd_dot), self._vec("xd_ddot", xd_ddot)
-        x_, xdot = self._vec("x", x), self._vec("x_dot", x_dot)
-        cfg = self._cfg
-        e = xd_ - x_
-        s = (xdd - xdot) + cfg.Lam @ e
-        xi = self._rb.basis(xd_)
-        cb = chi_bar(xd_, xdd, xddd)
-        # Yd Theta chi_bar without forming Yd: row block i of Theta is rules of output i
-        u_ff = (self._theta @ cb).reshape(self._m, self._r) @ xi
-        u_hinf = cfg.K @ s
-        u_damp = cfg.psi * float(e @ e + s @ s) * s
-        if cfg.theorem == 2:
-            u_rob = 0.5 * cfg.rho2 ** 2 * float(cb @ cb) * float(xi @ xi) * s
-        elif cfg.theorem == 3:
-            u_rob = cfg.eta * (np.clip(s / cfg.phi, -1.0, 1.0) if cfg.phi > 0 else np.sign(s))
-        else:
-            u_rob = np.zeros(self._m)
-        u = u_ff + u_hinf + u_damp + u_rob
-        self._last = (s.copy(), xi.copy(), cb.copy())
-        return TSFFAOutput(u=u, u_ff=u_ff, u_hinf=u_hinf, u_damp=u_damp, u_robust=u_rob, e=e, s=s,
-                           xi=xi, theta_norm_sq=float(np.sum(self._theta ** 2)))
+        w = np.empty((5, self._m))
+        for k, (name, v) in enumerate(zip(_INPUTS, (xd, xd_dot, xd_ddot, x, x_dot), strict=True)):
+            w[k] = self._vec(name, v)
+        sig = np.empty((7, self._m))
+        scal = np.empty(1)
+        self.control_into(w, sig, scal)
+        _, xi, _ = self._last  # type: ignore[misc]
+        return TSFFAOutput(u=sig[0], u_ff=sig[1], u_hinf=sig[2], u_damp=sig[3], u_robust=sig[4], e=sig[5],
+                           s=sig[6], xi=xi.copy(), theta_norm_sq=float(scal[0]))
 
     def adapt(self, h: float) -> None:
         """Integrate update law (10) of seed 000 over ``h`` (explicit Euler, smooth projection)."""
-        if self._last is None:
+        if self._last_v is None:
             raise ControllerError("adapt() called before control(): no signals to adapt on")
         if not (math.isfinite(h) and h >= 0):
             raise ParameterError(f"step h must be finite and >= 0, got {h}")
         if h == 0:
             return
-        s, xi, cb = self._last
-        cfg = self._cfg
-        # Yd^T s chi_bar^T = kron(s, xi) chi_bar^T
-        rate = cfg.gamma * np.outer(np.outer(s, xi).reshape(-1), cb)
-        self._theta = projected_euler_step(self._theta, rate, h, cfg.theta_bar, cfg.eps)
+        s, xi, cb = self._last  # type: ignore[misc]
+        self._theta = ts_ffa_adapt(self._P, self._theta, s, xi, cb, float(h))
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Deep copy of everything the next step depends on."""
@@ -228,9 +415,10 @@ class TSFFAController:
         theta = np.asarray(state["theta"], dtype=float)
         if theta.shape != self._theta.shape:
             raise ParameterError(f"state theta has shape {theta.shape}, expected {self._theta.shape}")
-        self._theta = theta.copy()
+        self._theta = np.ascontiguousarray(theta, dtype=float).copy()
         if bool(np.asarray(state["has_last"])):
-            self._last = (np.array(state["last_s"], dtype=float), np.array(state["last_xi"], dtype=float),
-                          np.array(state["last_cb"], dtype=float))
+            self._last_v = np.concatenate([np.asarray(state["last_s"], dtype=float),
+                                           np.asarray(state["last_xi"], dtype=float),
+                                           np.asarray(state["last_cb"], dtype=float)])
         else:
-            self._last = None
+            self._last_v = None

@@ -2,10 +2,14 @@
 
 Sized for the two-link arm (M = 2): 3 rules over (qd1, qd2), basis
 chi_bar = [1; qd; qd'; qd''] (7 entries), Theta of 6 x 7; control law of Theorem 1,
-2 or 3 selected by the parameter ``theorem``.
+2 or 3 selected by the parameter ``theorem``. Inputs and vector outputs are rows of one
+array each (views, written in place), so a step is one kernel call
+(:meth:`TSFFAController.step_into`).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -23,12 +27,15 @@ from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, intege
 __all__ = ["TSFFAControllerSlave"]
 
 SETS = ((-1.0, 0.0, 1.0), 0.5)
+_OUTPUTS = ("u", "u_ff", "u_hinf", "u_damp", "u_robust", "e", "s")
 
 
 
 
 class TSFFAControllerSlave(ControllerSlave):
     """TS FFA controller (seed 000 §3) for M = 2 outputs."""
+
+    uses_kernels = True
 
     fmu_name = "TSFFAController"
     fmu_description = (
@@ -64,6 +71,10 @@ class TSFFAControllerSlave(ControllerSlave):
                ("x_dot", "rad/s", "measured rate")]
         for name, unit, desc in ins:
             self.input(name, np.zeros(m), unit, desc)
+        self._w = np.zeros((len(ins), m))
+        for k, (name, _, _) in enumerate(ins):
+            self._w[k] = getattr(self, name)
+            setattr(self, name, self._w[k])
         deps = tuple(n for name, _, _ in ins for n in self.input_names(name))
         for name, unit, desc in [("u", "N.m", "control u"),
                                  ("u_ff", "N.m", "TS FFA feed-forward Yd Theta chi_bar"),
@@ -74,6 +85,12 @@ class TSFFAControllerSlave(ControllerSlave):
                                  ("s", "rad/s", "auxiliary error e' + Lambda e")]:
             self.output(name, np.zeros(m), unit, desc, depends_on=deps)
         self.output("theta_norm", 0.0, "1", "sqrt tr(Theta^T Theta)", depends_on=deps)
+        self._sig = np.zeros((len(_OUTPUTS), m))
+        for k, name in enumerate(_OUTPUTS):
+            self._sig[k] = getattr(self, name)
+            setattr(self, name, self._sig[k])
+        self._sig_new = np.zeros_like(self._sig)
+        self._scal = np.zeros(1)
         self.ctrl: TSFFAController | None = None
 
     def _make(self) -> TSFFAController:
@@ -106,10 +123,25 @@ class TSFFAControllerSlave(ControllerSlave):
     def compute_outputs(self) -> None:
         if self.ctrl is None:
             self.setup()
+        ctrl = self.ctrl
+        assert ctrl is not None
+        saved = ctrl.snapshot()
         try:
-            out = self.ctrl.control(self.xd, self.xd_dot, self.xd_ddot, self.x, self.x_dot)
+            ctrl.control_into(self._w, self._sig_new, self._scal)
+        except ControllerError as exc:
+            ctrl.restore(saved)
+            raise FmuStepError(str(exc)) from exc
+        self._publish()
+
+    def _publish(self) -> None:
+        self._sig[:] = self._sig_new
+        self.theta_norm = math.sqrt(self._scal[0])
+
+    def step(self, t: float, h: float) -> None:
+        ctrl = self.ctrl
+        assert ctrl is not None
+        try:
+            ctrl.step_into(h, self._w, self._sig_new, self._scal)
         except ControllerError as exc:
             raise FmuStepError(str(exc)) from exc
-        for name in ("u", "u_ff", "u_hinf", "u_damp", "u_robust", "e", "s"):
-            getattr(self, name)[:] = getattr(out, name)
-        self.theta_norm = float(np.sqrt(out.theta_norm_sq))
+        self._publish()
