@@ -161,3 +161,23 @@ def test_plant_and_signal_kernels() -> None:
               np.empty(2), np.empty(2))
     par = rng.random((4, 3))
     _both(sinusoid, 0.37, *par)
+
+
+@pytest.mark.parametrize("theorem,phi", [(1, 0.0), (2, 0.0), (3, 0.0), (3, 0.05)])
+def test_ts_ffa_kernels(theorem: int, phi: float) -> None:
+    from fuzzycosim.controllers.ts_ffa import ts_ffa_adapt, ts_ffa_control, ts_ffa_step
+
+    rng = np.random.default_rng(6 + theorem)
+    m, r = 2, 3
+    rb = DiagonalRuleBase([GaussianPartition((-1.0, 0.0, 1.0), 0.5)] * m)
+    c, s, st, idx = rb.kernel_arrays
+    P = np.concatenate([[theorem, 1.0, 0.5, 2.0, phi, 20.0, 1e4, 1e3], (5 * np.eye(m)).ravel(),
+                        (20 * np.eye(m)).ravel()])
+    theta = rng.standard_normal((m * r, 3 * m + 1))
+    w = rng.standard_normal((5, m)) * 0.5
+    _both(ts_ffa_control, P, c, s, st, idx, theta, w, np.empty((7, m)), np.empty(r), np.empty(3 * m + 1),
+          np.empty(1))
+    last = np.concatenate([rng.standard_normal(m), np.full(r, 1 / r), rng.standard_normal(3 * m + 1)])
+    _both(ts_ffa_adapt, P, theta, last[:m], last[m:m + r], last[m + r:], 1e-3)
+    _both(ts_ffa_step, P, c, s, st, idx, theta, last, 1e-3, np.empty_like(last), w, np.empty((7, m)),
+          np.empty(1))
