@@ -13,7 +13,11 @@
 
 Times are of the stepping (initialization excluded everywhere: libcosim's
 ``simulate_until`` is timed after ``from_ssp_file``, ours and the monolithic run after
-instantiation). Medians of ``--repeat`` repetitions; the targets are printed next to the
+instantiation). Before the timed repetitions of a scenario, ours and the monolithic run
+each take a few untimed steps, so that the models' compiled kernels are loaded from the
+per-user cache (or compiled) outside the timing; the first line says whether the kernels
+are compiled (:mod:`controllers.jit`). Real-time factors are given side by side: ours,
+the monolithic limit and libcosim. Medians of ``--repeat`` repetitions; the targets are printed next to the
 ratios. Not a test: absolute times depend on the machine and its load, ratios much less.
 """
 
@@ -235,7 +239,8 @@ def _machine() -> str:
 
 def markdown(report: dict) -> str:
     """The benchmark's results as Markdown tables (ratios first, as the README quotes them)."""
-    out = [f"Machine: {report['machine']}; medians of {report['repeat']} repetitions.", ""]
+    out = [f"Machine: {report['machine']}; medians of {report['repeat']} repetitions; "
+           f"{report.get('kernels', '')}.", ""]
     noop = report.get("noop")
     if noop:
         out += ["| two no-op FMUs | us per FMU step | / raw FMI |", "|---|---|---|"]
@@ -248,11 +253,11 @@ def markdown(report: dict) -> str:
                 f"(ratio {noop['runtime_us'] / noop['pythonfmu_wrapper_us']:.2f}, target <= 0.5).", ""]
     rows = report.get("scenarios") or []
     if rows:
-        out += ["| scenario | ours / monolithic | ours / libcosim | real-time factor | us per FMU step |",
-                "|---|---|---|---|---|"]
+        out += ["| scenario | real-time factor: ours | monolithic | libcosim | ours / monolithic | "
+                "ours / libcosim | us per FMU step |", "|---|---|---|---|---|---|---|"]
         for r in rows:
-            out.append(f"| `{r['system']}` | {r['ours/mono']:.2f} | {r['ours/libcosim']:.2f} | {r['rtf']:.2f} | "
-                       f"{r['us_per_fmu_step']:.1f} |")
+            out.append(f"| `{r['system']}` | {r['rtf']:.2f} | {r['rtf_mono']:.2f} | {r['rtf_libcosim']:.2f} | "
+                       f"{r['ours/mono']:.2f} | {r['ours/libcosim']:.2f} | {r['us_per_fmu_step']:.1f} |")
         out.append("")
     mem = report.get("memory") or []
     if mem:
@@ -299,8 +304,10 @@ def main(argv: list[str] | None = None) -> int:
     from fuzzycosim.orchestrator.loader import load_system
 
     ensure_built(build / "fmus")
-    report: dict[str, object] = {"machine": _machine(), "repeat": a.repeat}
-    print(f"machine: {report['machine']}; medians of {a.repeat} repetitions")
+    from fuzzycosim.controllers import jit
+
+    report: dict[str, object] = {"machine": _machine(), "repeat": a.repeat, "kernels": jit.status()}
+    print(f"machine: {report['machine']}; medians of {a.repeat} repetitions\n{jit.status()}")
     if not a.no_noop:
         noop = bench_noop(build, a.repeat)
         report["noop"] = noop
@@ -322,7 +329,8 @@ def main(argv: list[str] | None = None) -> int:
     ssps = {s.stem: s for s in pack_systems(build, names)}
     print("\n2. scenarios (mono = same model classes, no FMI)")
     print(f"   {'system':20s} {'sim s':>5s} {'ours s':>7s} {'steps/s':>8s} {'RTF':>6s} {'us/FMU step':>11s} "
-          f"{'mono s':>7s} {'libcosim s':>10s} {'ours/mono':>9s} {'ours/libcosim':>13s}")
+          f"{'mono s':>7s} {'libcosim s':>10s} {'ours/mono':>9s} {'ours/libcosim':>13s} "
+          f"{'RTF mono':>8s} {'RTF libcosim':>12s}")
     rows = []
     failures: list[str] = []
     for name in names:
@@ -331,6 +339,9 @@ def main(argv: list[str] | None = None) -> int:
         ov = _design_overrides(system, build)
         ours, mono, lc = [], [], []
         try:
+            warm = 10 * max(c.decimation for c in system.components.values()) * system.step_size
+            _ours(system, build / "fmus", ov, warm)  # untimed: kernels loaded or compiled
+            _direct(system, build / "fmus", ov, warm)
             for _ in range(a.repeat):
                 w, n, fs = _ours(system, build / "fmus", ov, stop)
                 ours.append(w)
@@ -347,10 +358,10 @@ def main(argv: list[str] | None = None) -> int:
         rl = statistics.median(x / y for x, y in zip(ours, lc, strict=True))
         row = {"system": name, "stop": stop, "ours_s": o, "steps_per_s": n / o, "rtf": stop / o,
                "us_per_fmu_step": 1e6 * o / fs, "mono_s": m, "libcosim_s": lo, "ours/mono": rm,
-               "ours/libcosim": rl}
+               "ours/libcosim": rl, "rtf_mono": stop / m, "rtf_libcosim": stop / lo}
         rows.append(row)
         print(f"   {name:20s} {stop:5g} {o:7.2f} {n / o:8.0f} {stop / o:6.2f} {1e6 * o / fs:11.1f} "
-              f"{m:7.2f} {lo:10.2f} {rm:9.2f} {rl:13.2f}")
+              f"{m:7.2f} {lo:10.2f} {rm:9.2f} {rl:13.2f} {stop / m:8.2f} {stop / lo:12.2f}")
         sys.stdout.flush()
     report["scenarios"] = rows
     if rows:
