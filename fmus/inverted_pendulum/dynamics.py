@@ -63,7 +63,7 @@ def _pendulum_rhs(x: np.ndarray, force: float, disturbance: float, mc: float, m:
 
 @kernel
 def pendulum_integrate(x: np.ndarray, force: float, disturbance: float, h: float, n_sub: int,
-                       mc: float, m: float, l: float, g: float) -> np.ndarray:
+                       mc: float, m: float, l: float, g: float, out: np.ndarray) -> None:
     """Integrate the pendulum over ``[t, t + h]``: ``n_sub`` equal RK4 substeps, inputs held.
 
     Parameters
@@ -79,13 +79,13 @@ def pendulum_integrate(x: np.ndarray, force: float, disturbance: float, h: float
     mc, m, l, g : float
         Parameters (see :class:`PendulumParams`).
 
-    Returns
-    -------
-    ndarray, shape (2,)
-        State at ``t + h``.
+    out : ndarray, shape (2,)
+        Output: the state at ``t + h`` (may not be ``x``).
     """
     hs = h / n_sub
-    xc = x.copy()
+    xc = out
+    xc[0] = x[0]
+    xc[1] = x[1]
     k1, k2, k3, k4, xs = np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2)
     for _ in range(n_sub):
         _pendulum_rhs(xc, force, disturbance, mc, m, l, g, k1)
@@ -96,7 +96,6 @@ def pendulum_integrate(x: np.ndarray, force: float, disturbance: float, h: float
         rk4_stage(xc, k3, hs, xs)
         _pendulum_rhs(xs, force, disturbance, mc, m, l, g, k4)
         rk4_update(xc, k1, k2, k3, k4, hs, xc)
-    return xc
 
 
 @dataclass(frozen=True)
@@ -167,5 +166,7 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, p: PendulumParams) -> np.ndarray
 def integrate(x: np.ndarray, force: float, disturbance: float, h: float, n_sub: int,
               p: PendulumParams) -> np.ndarray:
     """:func:`pendulum_integrate` with the parameters ``p``: state (2,) at ``t + h``."""
-    return pendulum_integrate(np.ascontiguousarray(x, dtype=float), float(force), float(disturbance),
-                              float(h), int(n_sub), p.mc, p.m, p.l, p.g)
+    out = np.empty(2)
+    pendulum_integrate(np.ascontiguousarray(x, dtype=float), float(force), float(disturbance),
+                       float(h), int(n_sub), p.mc, p.m, p.l, p.g, out)
+    return out

@@ -59,6 +59,7 @@ class InvertedPendulumSlave(FuzzySlave):
     def setup(self) -> None:
         self.params = PendulumParams(mc=self.mc, m=self.m, l=self.l, g=self.g)
         self.x = np.array([self.angle0, self.angular_velocity0])
+        self._x_next = np.empty(2)
 
     def compute_outputs(self) -> None:
         self.angle = float(self.x[0])
@@ -66,13 +67,15 @@ class InvertedPendulumSlave(FuzzySlave):
 
     def step(self, t: float, h: float) -> None:
         p = self.params
-        x = pendulum_integrate(self.x, self.force, self.disturbance, h, self.n_substeps, p.mc, p.m, p.l, p.g)
+        x = self._x_next
+        pendulum_integrate(self.x, self.force, self.disturbance, h, self.n_substeps, p.mc, p.m, p.l, p.g, x)
         x1, x2 = float(x[0]), float(x[1])
         if not (math.isfinite(x1) and math.isfinite(x2)) or abs(x1) > self.max_angle:
             raise FmuStepError(
                 f"pendulum left its region: angle = {x[0]:.6g} rad (|angle| must stay < "
                 f"max_angle = {self.max_angle:g}); step rejected"
             )
+        self._x_next = self.x  # the two state buffers swap: the old one is written next step
         self.x = x
         self.compute_outputs()
 
@@ -80,5 +83,6 @@ class InvertedPendulumSlave(FuzzySlave):
         return {"x": self.x}
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
-        self.x = np.ascontiguousarray(state["x"], dtype=float)
+        self.x = np.array(state["x"], dtype=float)
+        self._x_next = np.empty(2)
         self.params = PendulumParams(mc=self.mc, m=self.m, l=self.l, g=self.g)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fuzzycosim.fmus.common.slave import FuzzySlave, nonnegative
-from fuzzycosim.fmus.reference_generator.signals import sinusoid
+from fuzzycosim.fmus.reference_generator.signals import sinusoid_into
 
 __all__ = ["ReferenceGeneratorSlave", "N_CHANNELS"]
 
@@ -41,8 +41,7 @@ class ReferenceGeneratorSlave(FuzzySlave):
         self.time = self.start_time
 
     def compute_outputs(self) -> None:
-        self.y, self.dy, self.ddy = sinusoid(self.time, self.offset, self.amplitude,
-                                             self.omega, self.phase)
+        sinusoid_into(self.time, self.offset, self.amplitude, self.omega, self.phase, self.y, self.dy, self.ddy)
 
     def step(self, t: float, h: float) -> None:
         self.time = t + h

@@ -27,7 +27,7 @@ from fuzzycosim.controllers.projection import (
     smooth_projection_flat,
 )
 from fuzzycosim.fmus.inverted_pendulum.dynamics import pendulum_f_and_g, pendulum_integrate
-from fuzzycosim.fmus.reference_generator.signals import sinusoid
+from fuzzycosim.fmus.reference_generator.signals import sinusoid_into
 from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, arm_integrate, arm_outputs
 
 TOL = 1e-12
@@ -148,7 +148,7 @@ def test_plant_and_signal_kernels() -> None:
     for _ in range(10):
         x = rng.standard_normal(2) * 0.3
         _both(pendulum_f_and_g, float(x[0]), float(x[1]), 1.0, 0.1, 0.5, 9.8)
-        _both(pendulum_integrate, x, float(rng.standard_normal()), 0.1, 1e-3, 4, 1.0, 0.1, 0.5, 9.8)
+        _both(pendulum_integrate, x, float(rng.standard_normal()), 0.1, 1e-3, 4, 1.0, 0.1, 0.5, 9.8, np.empty(2))
     A = ArmParams().packed()
     for k in range(10):
         x = rng.standard_normal(4) * 0.5
@@ -160,7 +160,7 @@ def test_plant_and_signal_kernels() -> None:
         _both(arm_outputs, x, rng.standard_normal(4) * 1e-3, A, np.empty(2), np.empty(2), np.empty(2),
               np.empty(2), np.empty(2))
     par = rng.random((4, 3))
-    _both(sinusoid, 0.37, *par)
+    _both(sinusoid_into, 0.37, *par, np.empty(3), np.empty(3), np.empty(3))
 
 
 @pytest.mark.parametrize("theorem,phi", [(1, 0.0), (2, 0.0), (3, 0.0), (3, 0.05)])
