@@ -8,6 +8,7 @@ call into numpy or LAPACK costs far more than the arithmetic. These kernels (see
   summing an array gives the same rounding as ``np.sum`` on the same array;
 * :func:`dot`: ``a . b`` accumulated left to right;
 * :func:`solve`: ``A x = b`` by Gaussian elimination with partial pivoting;
+* :func:`max_abs`: the largest magnitude in a matrix, NaN if any entry is NaN;
 * :func:`sym_min_eig`: the smallest eigenvalue of a symmetric matrix (closed form for
   1x1 and 2x2, LAPACK beyond).
 """
@@ -20,7 +21,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["dot", "pairwise_sum", "solve", "solve2", "sym_min_eig"]
+__all__ = ["dot", "max_abs", "pairwise_sum", "solve", "solve2", "sym_min_eig"]
 
 
 @kernel
@@ -219,3 +220,17 @@ def sym_min_eig(S: np.ndarray) -> float:
         a, b, d = S[0, 0], S[0, 1], S[1, 1]
         return 0.5 * (a + d) - math.hypot(0.5 * (a - d), b)
     return np.linalg.eigvalsh(S)[0]
+
+
+@kernel
+def max_abs(a: np.ndarray) -> float:
+    """``max |a_ij|`` of a matrix, shape (n, m); NaN if any entry is NaN (0 when empty)."""
+    top = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            v = abs(a[i, j])
+            if not v <= top:
+                if v != v:
+                    return v
+                top = v
+    return top

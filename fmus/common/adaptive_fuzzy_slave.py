@@ -150,6 +150,7 @@ class AdaptiveFuzzySlave(ControllerSlave):
         for k, (name, _, _) in enumerate(inputs):
             self._w[k] = getattr(self, name)
             setattr(self, name, self._w[k])
+        self._input_block = self._w
         self._sig = np.zeros((len(outputs), m))
         for k, (name, _, _) in enumerate(outputs):
             setattr(self, name, self._sig[k])

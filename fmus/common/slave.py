@@ -41,6 +41,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fuzzycosim.controllers import jit
+from fuzzycosim.controllers.linalg import max_abs
 
 __all__ = [
     "FuzzySlave",
@@ -487,7 +488,18 @@ class FuzzySlave(Fmi2Slave):
         self._initialized = True
         self._dirty = False
 
+    #: a C-contiguous 2-D float array holding every input (set by slaves that stack them):
+    #: while all its entries are finite and within the smallest bound, one kernel call checks them
+    _input_block: np.ndarray | None = None
+
     def _bad_inputs(self) -> str | None:
+        block = self._input_block
+        if block is not None:
+            bound = self.__dict__.get("_input_bound")
+            if bound is None:
+                bound = self._input_bound = min((m.bound for m in self._inputs), default=math.inf)
+            if max_abs(block) <= bound:
+                return None
         for m in self._inputs:
             v = m.getter()
             if not math.isfinite(v):

@@ -75,6 +75,7 @@ class TSFFAControllerSlave(ControllerSlave):
         for k, (name, _, _) in enumerate(ins):
             self._w[k] = getattr(self, name)
             setattr(self, name, self._w[k])
+        self._input_block = self._w
         deps = tuple(n for name, _, _ in ins for n in self.input_names(name))
         for name, unit, desc in [("u", "N.m", "control u"),
                                  ("u_ff", "N.m", "TS FFA feed-forward Yd Theta chi_bar"),

@@ -19,7 +19,7 @@ from fuzzycosim.controllers.adaptive_fuzzy import (
     pack_parameters,
 )
 from fuzzycosim.controllers.fuzzy import DiagonalRuleBase, GaussianPartition, ProductRuleBase, fuzzy_basis
-from fuzzycosim.controllers.linalg import pairwise_sum, solve, sym_min_eig
+from fuzzycosim.controllers.linalg import max_abs, pairwise_sum, solve, sym_min_eig
 from fuzzycosim.controllers.projection import (
     clip_to_ball_flat,
     project_min_eigenvalue_sym,
@@ -80,7 +80,15 @@ def test_small_linear_algebra() -> None:
             _both(solve, A, b)
             np.testing.assert_allclose(solve(A, b), np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
             _both(sym_min_eig, A)
+            _both(max_abs, B)
+            assert max_abs(B) == np.max(np.abs(B))
             assert abs(sym_min_eig(A) - np.linalg.eigvalsh(A)[0]) < 1e-12 * max(1.0, abs(A).max())
+
+
+def test_max_abs_propagates_nan() -> None:
+    a = np.array([[1.0, -np.inf], [np.nan, 2.0]])
+    assert np.isnan(max_abs(a)) and np.isnan(max_abs.py_func(a))
+    assert max_abs(a[:1]) == np.inf
 
 
 def test_fuzzy_basis_kernel() -> None:
