@@ -64,3 +64,22 @@ def test_pure_python_fmus_equal_compiled_ones(fmu_dir: Path, name: str, stop: fl
             assert len(said) == 1 and "FUZZYCOSIM_NO_JIT" in said[0], (inst, lines)
     for lines in compiled["logs"].values():
         assert not any("pure Python" in line for line in lines)
+
+
+def test_no_writable_cache_folder_compiles_in_memory(tmp_path: Path) -> None:
+    """With no writable cache candidate the kernels still compile, in memory only."""
+    code = ("import numpy as np\n"
+            "from fuzzycosim.controllers import jit\n"
+            "from fuzzycosim.controllers.linalg import pairwise_sum\n"
+            "assert jit.CACHE_DIR is None, jit.CACHE_DIR\n"
+            "assert pairwise_sum(np.arange(20.0)) == 190.0\n"
+            "print(jit.status())\n")
+    blocked = tmp_path / "file"
+    blocked.write_text("")  # a file, so no folder can be made below it
+    env = {k: v for k, v in os.environ.items() if k != "FUZZYCOSIM_NO_JIT"}
+    env.update(FUZZYCOSIM_NUMBA_CACHE=str(blocked / "a"), XDG_CACHE_HOME=str(blocked / "b"), HOME=str(blocked / "c"))
+    proc = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    expected = "in memory only" if jit.ENABLED else "pure Python"
+    assert expected in proc.stdout, proc.stdout
