@@ -40,6 +40,9 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from fuzzycosim.controllers import jit
+from fuzzycosim.controllers.linalg import max_abs
+
 __all__ = [
     "FuzzySlave",
     "VariableMeta",
@@ -188,8 +191,13 @@ class FuzzySlave(Fmi2Slave):
         One-line description written to the model description.
     default_stop, default_step : float
         ``DefaultExperiment`` stop time and step size, s.
+    uses_kernels : bool
+        The model runs compiled kernels (:mod:`controllers.jit`): without numba in the
+        host's Python the instance says once in its log that it runs the pure-Python
+        equations (slower).
     """
 
+    uses_kernels: ClassVar[bool] = False
     fmu_name: ClassVar[str] = "FuzzySlave"
     fmu_description: ClassVar[str] = ""
     fmu_version: ClassVar[str] = "0.1.0"
@@ -213,6 +221,8 @@ class FuzzySlave(Fmi2Slave):
         #: (``fmi2GetBooleanStatus(fmi2Terminated)`` reports it)
         self.stop_requested = False
         self.declare()
+        if self.uses_kernels and not jit.ENABLED:
+            self.log(f"{self.fmu_name} '{self.instance_name}': {jit.status()}", Fmi2Status.warning)
 
     # ------------------------------------------------------------------ declarations
     def _register(self, meta: VariableMeta, setter: Callable[[Any], None] | None) -> None:
@@ -478,7 +488,18 @@ class FuzzySlave(Fmi2Slave):
         self._initialized = True
         self._dirty = False
 
+    #: a C-contiguous 2-D float array holding every input (set by slaves that stack them):
+    #: while all its entries are finite and within the smallest bound, one kernel call checks them
+    _input_block: np.ndarray | None = None
+
     def _bad_inputs(self) -> str | None:
+        block = self._input_block
+        if block is not None:
+            bound = self.__dict__.get("_input_bound")
+            if bound is None:
+                bound = self._input_bound = min((m.bound for m in self._inputs), default=math.inf)
+            if max_abs(block) <= bound:
+                return None
         for m in self._inputs:
             v = m.getter()
             if not math.isfinite(v):

@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from fuzzycosim.fmus.common.integrate import rk4_integrate
 from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, at_least, integer_range, positive
-from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
+from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, pendulum_integrate
 
 __all__ = ["InvertedPendulumSlave"]
 
 
 class InvertedPendulumSlave(FuzzySlave):
     """Cart-pole plant; RK4 with ``n_substeps`` equal substeps per step, inputs held."""
+
+    uses_kernels = True
 
     fmu_name = "InvertedPendulum"
     fmu_description = (
@@ -57,20 +59,23 @@ class InvertedPendulumSlave(FuzzySlave):
     def setup(self) -> None:
         self.params = PendulumParams(mc=self.mc, m=self.m, l=self.l, g=self.g)
         self.x = np.array([self.angle0, self.angular_velocity0])
+        self._x_next = np.empty(2)
 
     def compute_outputs(self) -> None:
         self.angle = float(self.x[0])
         self.angular_velocity = float(self.x[1])
 
     def step(self, t: float, h: float) -> None:
-        u = np.array([self.force, self.disturbance])
         p = self.params
-        x = rk4_integrate(lambda tt, xx, uu: rhs(tt, xx, uu, p), t, self.x, u, h, self.n_substeps)
-        if not np.all(np.isfinite(x)) or abs(x[0]) > self.max_angle:
+        x = self._x_next
+        pendulum_integrate(self.x, self.force, self.disturbance, h, self.n_substeps, p.mc, p.m, p.l, p.g, x)
+        x1, x2 = float(x[0]), float(x[1])
+        if not (math.isfinite(x1) and math.isfinite(x2)) or abs(x1) > self.max_angle:
             raise FmuStepError(
                 f"pendulum left its region: angle = {x[0]:.6g} rad (|angle| must stay < "
                 f"max_angle = {self.max_angle:g}); step rejected"
             )
+        self._x_next = self.x  # the two state buffers swap: the old one is written next step
         self.x = x
         self.compute_outputs()
 
@@ -79,4 +84,5 @@ class InvertedPendulumSlave(FuzzySlave):
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
         self.x = np.array(state["x"], dtype=float)
+        self._x_next = np.empty(2)
         self.params = PendulumParams(mc=self.mc, m=self.m, l=self.l, g=self.g)
