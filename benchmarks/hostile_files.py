@@ -379,6 +379,8 @@ def _check_killed(ws: Path) -> str | None:
     rec = _record(ws)
     if rec.get("status") != "running" or rec.get("system") != "pendulum-ffb":
         return f"after SIGKILL run.json says {rec.get('status')!r} of {rec.get('system')!r}"
+    if (ws / "runs/pendulum-ffb/old.png").exists():
+        return "the previous run's figure is still beside the new record"
     return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
 
 
@@ -433,9 +435,11 @@ CASES: list[Case] = [
     Case("YAML of 5 MB", "resources", _yaml_case(_huge_yaml), text="more than a system file may hold"),
     Case("XML billion laughs in the SSD", "resources", _ssd_text(_xml_bomb),
          text="a document type with declarations|entity amplification"),
+    # the recorder that preallocated took 1.2 GB here before the first step; 400 MB leaves room
+    # for a machine's first run, which compiles the model kernels (LLVM: about 230 MB)
     Case("--stop 1e4 (1e7 steps): memory flat, no preallocation", "resources",
          lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e4"), rc=143, text="terminated at t = ",
-         signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), max_rss_mb=200,
+         signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), max_rss_mb=400,
          check=_check_interrupted("SIGTERM")),
     Case("--stop 1e9 (1e12 steps)", "resources", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "1e9"),
          text="exceed the limit of 100000000", max_rss_mb=300),
@@ -568,13 +572,18 @@ def _wait(p: subprocess.Popen, timeout: float) -> tuple[int, float]:
         time.sleep(0.01)
 
 
-def _wait_for_running(ws: Path, marker: str, timeout: float = 60.0) -> bool:
+def _wait_for_running(ws: Path, marker: str, timeout: float = 120.0) -> bool:
+    """Wait until ``marker`` (a ``run.json``) says ``running`` and its ``results.csv`` has rows
+    (initialization, which may compile the model kernels on a machine's first run, is over)."""
     t_end = time.monotonic() + timeout
+    rows = ws / Path(marker).parent / "results.csv"
     while time.monotonic() < t_end:
         try:
-            if json.loads((ws / marker).read_text()).get("status") == "running":
-                time.sleep(0.5)  # a few steps recorded
-                return True
+            if json.loads((ws / marker).read_text()).get("status") == "running" and rows.exists():
+                with open(rows, "rb") as fh:
+                    if fh.read().count(b"\n") >= 3:  # header, t = 0 and the first step
+                        time.sleep(0.3)  # a few more steps recorded
+                        return True
         except (OSError, ValueError):
             pass
         time.sleep(0.05)
