@@ -402,8 +402,11 @@ class Execution:
             raise SystemStructureError(f"scenario: unknown component {inst!r} (known: {sorted(self._comps)})")
         c = self._comps[inst]
         v = c.inst.image.variable(var, f"scenario event on {ref}")
-        if v.causality != "input" or v.type != "Real":
-            raise SystemStructureError(f"scenario event on {ref}: only Real inputs can be manipulated")
+        if v.causality != "input" or v.type not in ("Real", "Integer", "Enumeration", "Boolean"):
+            raise SystemStructureError(f"scenario event on {ref}: only Real, Integer, Enumeration and Boolean "
+                                       "inputs can be manipulated")
+        if v.type != "Real":
+            return c, -1
         names = c.inputs.names if c.inputs is not None else []
         if var not in names:
             # an unconnected input: give it a constant source so that it can be manipulated
@@ -427,12 +430,54 @@ class Execution:
                            else np.zeros(len(names), dtype=bool))
 
     def check_manipulable(self, ref: str) -> None:
-        """Raise SystemStructureError unless ``ref`` is a Real input of a component."""
+        """Raise SystemStructureError unless ``ref`` is an input of a component that events can change."""
         self._input_slot(ref)
 
+    def _discrete_input(self, c: _Comp, var: str) -> tuple[DiscretePort, int]:
+        """The port and position of an Integer, Enumeration or Boolean input; an unconnected
+        one gets a port of its own, held at its start value."""
+        for port, _ in c.discrete_in:
+            if var in port.names:
+                port.manipulation()
+                return port, port.names.index(var)
+        v = c.inst.image.variables[var]
+        port = c.inst.make_discrete_port([var], _PORT_KIND[v.type], f"component {c.name}")
+        start = str(v.start).lower() if v.start is not None else "0"
+        port.fixed[0] = True
+        port.fixed_value[0] = 1.0 if start == "true" else 0.0 if start == "false" else float(start)
+        port.manipulation()
+        c.discrete_in.append((port, np.zeros(1, dtype=int)))
+        return port, 0
+
+    def _manipulate_discrete(self, c: _Comp, ref: str, action: str, value: float) -> None:
+        var = ref.partition(".")[2]
+        kind = c.inst.image.variables[var].type
+        port, j = self._discrete_input(c, var)
+        if action in ("override", "bias") and not float(value).is_integer():
+            raise SystemStructureError(f"scenario event on {ref}: {kind} input needs a whole number, got {value!r}")
+        if action == "override":
+            if kind == "Boolean" and value not in (0, 1):
+                raise SystemStructureError(f"scenario event on {ref}: Boolean input takes 0 or 1, got {value!r}")
+            port.override[j] = value
+            port.mask[j] = True
+        elif action == "bias":
+            if kind == "Boolean":
+                raise SystemStructureError(f"scenario event on {ref}: a Boolean input cannot be biased")
+            port.bias[j] = value
+        elif action == "reset":
+            port.bias[j] = 0.0
+            port.mask[j] = False
+        else:
+            raise SystemStructureError(f"unknown manipulation {action!r}")
+        logger.info("t = %.9g s: %s %s %g", self.time, action, ref, value)
+
     def manipulate(self, ref: str, action: str, value: float = 0.0) -> None:
-        """Apply ``override``/``bias``/``reset`` to an input from the next step on."""
+        """Apply ``override``/``bias``/``reset`` to an input from the next step on (Real,
+        Integer, Enumeration or Boolean; a Boolean takes 0/1 and no bias)."""
         c, j = self._input_slot(ref)
+        if j < 0:
+            self._manipulate_discrete(c, ref, action, value)
+            return
         n = c.inputs.n
         if c.bias.size != n:
             c.bias = np.zeros(n)

@@ -483,6 +483,19 @@ class DiscretePort:
         self.values = np.zeros(self.n)
         self.get_fn = inst._raw(f"fmi2Get{kind}")
         self.set_fn = inst._raw(f"fmi2Set{kind}")
+        # manipulation (scenario events), made on first use: the value written is
+        # ``override`` where ``mask`` is set, else the connected value (for an input without
+        # a connection, marked ``fixed``: ``fixed_value``) plus ``bias``
+        self.mask: np.ndarray | None = None
+        self.override = np.zeros(self.n)
+        self.bias = np.zeros(self.n)
+        self.fixed = np.zeros(self.n, dtype=bool)
+        self.fixed_value = np.zeros(self.n)
+
+    def manipulation(self) -> None:
+        """Make the manipulation arrays (all inactive but the fixed inputs)."""
+        if self.mask is None:
+            self.mask = np.zeros(self.n, dtype=bool)
 
     def read(self) -> np.ndarray:
         """Get the values into :attr:`values` (Boolean as 0.0/1.0)."""
@@ -499,6 +512,9 @@ class DiscretePort:
         if self.n:
             if values is not None:
                 self.values[:] = values
+            if self.mask is not None:
+                base = np.where(self.fixed, self.fixed_value, self.values)
+                self.values[:] = np.where(self.mask, self.override, base + self.bias)
             ints = np.rint(self.values) if self.kind == "Integer" else (self.values != 0.0)
             for i, x in enumerate(ints):
                 self.buf[i] = int(x)

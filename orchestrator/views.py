@@ -105,7 +105,7 @@ class InputModifier(_Clock):
     """
 
     def check_manipulable(self, ref: str) -> None:
-        """Raise :class:`SystemStructureError` unless ``ref`` is a Real input."""
+        """Raise :class:`SystemStructureError` unless ``ref`` is a Real, Integer, Enumeration or Boolean input."""
         self._ex.check_manipulable(ref)
 
     def manipulate(self, ref: str, action: str, value: float = 0.0) -> None:

@@ -161,3 +161,30 @@ def test_start_time_other_than_zero_is_named(tmp_path: Path, fmu_dir: Path) -> N
                  .replace('startTime="0"', 'startTime="5"'))
     with pytest.raises(SystemStructureError, match="DefaultExperiment startTime=5 is not supported"):
         read_ssd(p)
+
+
+def test_scenario_events_on_integer_and_boolean_inputs(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    """Events on the counter's unconnected inputs: its Integer increment biased by 2 from
+    t = 0.3 s, its Boolean enable overridden to 0 from t = 0.6 s and reset at t = 0.8 s."""
+    from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
+
+    (tmp_path / "sc.yaml").write_text(
+        "defaults: {model: counter}\n"
+        "events:\n"
+        "  - {time: 0.3, variable: increment, action: bias, value: 2}\n"
+        "  - {time: 0.6, variable: enable, action: override, value: 0}\n"
+        "  - {time: 0.8, variable: enable, action: reset}\n")
+    ex = Execution(load_system(_system(tmp_path, typed)), fmu_dir)
+    rec = Recorder(["counter.count"])
+    ex.add_observer(rec)
+    ex.add_manipulator(ScenarioRunner(load_scenario(tmp_path / "sc.yaml")))
+    ex.run()
+    # steps from t = 0, 0.1, 0.2 add 1; from 0.3, 0.4, 0.5 add 3; 0.6, 0.7 nothing; 0.8, 0.9 add 3
+    np.testing.assert_array_equal(rec.series("counter.count"), [0, 1, 2, 3, 6, 9, 12, 12, 12, 15, 18])
+    for bad, message in (("{time: 0.1, variable: enable, action: bias, value: 1}", "cannot be biased"),
+                         ("{time: 0.1, variable: increment, action: override, value: 1.5}", "needs a whole number")):
+        (tmp_path / "bad.yaml").write_text(f"defaults: {{model: counter}}\nevents:\n  - {bad}\n")
+        ex = Execution(load_system(_system(tmp_path, typed)), fmu_dir)
+        ex.add_manipulator(ScenarioRunner(load_scenario(tmp_path / "bad.yaml")))
+        with pytest.raises(SystemStructureError, match=message):
+            ex.run()
