@@ -237,27 +237,28 @@ def _many_entries(ws: Path, ctx: Context) -> list[str]:
     return _run(ctx, str(p))
 
 
-def _corrupt_crc(ws: Path, ctx: Context) -> list[str]:
-    p = ws / "crc.ssp"
-    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
-        zf.writestr("SystemStructure.ssd", _ssd(ctx))
-    data = bytearray(p.read_bytes())
+def _patched_archive(name: str, patch: Callable[[bytearray], None]) -> Callable[[Path, Context], list[str]]:
+    """An archive holding the SSD stored uncompressed, with ``patch`` applied to its bytes."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        p = ws / name
+        with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
+            zf.writestr("SystemStructure.ssd", _ssd(ctx))
+        data = bytearray(p.read_bytes())
+        patch(data)
+        p.write_bytes(bytes(data))
+        return _run(ctx, str(p))
+    return make
+
+
+def _flip_content_byte(data: bytearray) -> None:
     i = data.find(b"<ssd:System ")
     data[i + 1] ^= 0x20  # one byte of the stored entry changed: its CRC no longer matches
-    p.write_bytes(bytes(data))
-    return _run(ctx, str(p))
 
 
-def _unknown_method(ws: Path, ctx: Context) -> list[str]:
-    p = ws / "method.ssp"
-    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
-        zf.writestr("SystemStructure.ssd", _ssd(ctx))
-    data = bytearray(p.read_bytes())
+def _unknown_method(data: bytearray) -> None:
     for sig, off in ((b"PK\x03\x04", 8), (b"PK\x01\x02", 10)):  # compression method: 99 (AES), unsupported
         i = data.find(sig)
         data[i + off:i + off + 2] = (99).to_bytes(2, "little")
-    p.write_bytes(bytes(data))
-    return _run(ctx, str(p))
 
 
 def _truncated(ws: Path, ctx: Context) -> list[str]:
@@ -499,8 +500,10 @@ CASES: list[Case] = [
          text="time nan is not a finite number"),
     Case("scenario JSON nested 100,000 deep", "one-line",
          _scenario('{"events": ' + "[" * 100_000 + "]" * 100_000 + "}", ".json"), text="nested too deeply"),
-    Case("archive entry with a bad CRC", "one-line", _corrupt_crc, text="corrupt archive"),
-    Case("archive entry with an unknown compression method", "one-line", _unknown_method, text="corrupt archive"),
+    Case("archive entry with a bad CRC", "one-line", _patched_archive("crc.ssp", _flip_content_byte),
+         text="corrupt archive"),
+    Case("archive entry with an unknown compression method", "one-line",
+         _patched_archive("method.ssp", _unknown_method), text="corrupt archive"),
     Case("truncated .ssp", "one-line", _truncated, text="not a zip archive"),
     Case("entity reference in SSD element content", "one-line", _ssd_text(_entity_content),
          text="a document type with declarations"),

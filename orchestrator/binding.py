@@ -98,12 +98,12 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     users: dict[int, list[str]] = {}
     for name, img in images.items():
         users.setdefault(id(img), []).append(name)
-        if getattr(img.md.coSimulation, "needsExecutionTool", False) and len(users[id(img)]) == 1:
-            # reported, not refused: whether the tool is there cannot be checked from outside (this
-            # project's FMUs declare it because they need a Python 3 installation)
-            logger.info("%s: %s declares needsExecutionTool", name, img.md.modelName)
     for names in users.values():
         cs = images[names[0]].md.coSimulation
+        if getattr(cs, "needsExecutionTool", False):
+            # reported, not refused: whether the tool is there cannot be checked from outside (this
+            # project's FMUs declare it because they need a Python 3 installation)
+            logger.info("%s: %s declares needsExecutionTool", names[0], images[names[0]].md.modelName)
         if len(names) > 1 and getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
             raise SystemStructureError(
                 f"system {system.name}: components {', '.join(names)} share {images[names[0]].md.modelName}, which "

@@ -144,6 +144,21 @@ class RunResult:
         return self.stop_time / self.wall_time if self.wall_time > 0 else float("inf")
 
 
+def _apply_manipulation(action: str, j: int, value: float, override: np.ndarray, bias: np.ndarray,
+                        mask: np.ndarray) -> None:
+    """Input ``j`` of a port: ``override`` (replace its value), ``bias`` (add to it) or ``reset``."""
+    if action == "override":
+        override[j] = value
+        mask[j] = True
+    elif action == "bias":
+        bias[j] = value
+    elif action == "reset":
+        bias[j] = 0.0
+        mask[j] = False
+    else:
+        raise SystemStructureError(f"unknown manipulation {action!r}")
+
+
 class Execution:
     """A running system.
 
@@ -455,21 +470,11 @@ class Execution:
         port, j = self._discrete_input(c, var)
         if action in ("override", "bias") and not float(value).is_integer():
             raise SystemStructureError(f"scenario event on {ref}: {kind} input needs a whole number, got {value!r}")
-        if action == "override":
-            if kind == "Boolean" and value not in (0, 1):
-                raise SystemStructureError(f"scenario event on {ref}: Boolean input takes 0 or 1, got {value!r}")
-            port.override[j] = value
-            port.mask[j] = True
-        elif action == "bias":
-            if kind == "Boolean":
-                raise SystemStructureError(f"scenario event on {ref}: a Boolean input cannot be biased")
-            port.bias[j] = value
-        elif action == "reset":
-            port.bias[j] = 0.0
-            port.mask[j] = False
-        else:
-            raise SystemStructureError(f"unknown manipulation {action!r}")
-        logger.info("t = %.9g s: %s %s %g", self.time, action, ref, value)
+        if action == "override" and kind == "Boolean" and value not in (0, 1):
+            raise SystemStructureError(f"scenario event on {ref}: Boolean input takes 0 or 1, got {value!r}")
+        if action == "bias" and kind == "Boolean":
+            raise SystemStructureError(f"scenario event on {ref}: a Boolean input cannot be biased")
+        _apply_manipulation(action, j, value, port.override, port.bias, port.mask)
 
     def manipulate(self, ref: str, action: str, value: float = 0.0) -> None:
         """Apply ``override``/``bias``/``reset`` to an input from the next step on (Real,
@@ -477,23 +482,14 @@ class Execution:
         c, j = self._input_slot(ref)
         if j < 0:
             self._manipulate_discrete(c, ref, action, value)
-            return
-        n = c.inputs.n
-        if c.bias.size != n:
-            c.bias = np.zeros(n)
-            c.override = np.zeros(n)
-            c.override_mask = np.zeros(n, dtype=bool)
-        if action == "override":
-            c.override[j] = value
-            c.override_mask[j] = True
-        elif action == "bias":
-            c.bias[j] = value
-        elif action == "reset":
-            c.bias[j] = 0.0
-            c.override_mask[j] = False
         else:
-            raise SystemStructureError(f"unknown manipulation {action!r}")
-        c.manipulated = bool(np.any(c.override_mask) or np.any(c.bias))
+            n = c.inputs.n
+            if c.bias.size != n:
+                c.bias = np.zeros(n)
+                c.override = np.zeros(n)
+                c.override_mask = np.zeros(n, dtype=bool)
+            _apply_manipulation(action, j, value, c.override, c.bias, c.override_mask)
+            c.manipulated = bool(np.any(c.override_mask) or np.any(c.bias))
         logger.info("t = %.9g s: %s %s %g", self.time, action, ref, value)
 
     def _read_outputs(self, c: _Comp) -> None:

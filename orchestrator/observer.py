@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import scratch
 from .errors import SystemStructureError
 
 if TYPE_CHECKING:
@@ -167,12 +168,10 @@ class Recorder:
         self._fill = 0
 
     def _spill_blocks(self) -> None:
-        """Move the full blocks to the spill file (made on first use)."""
-        from . import scratch
-
+        """Move the kept blocks to the spill file (made on first use)."""
         if self._spill_fh is None:
             self._spill = scratch.make_dir("fcs_rec_") / "rows.f64"
-            self._spill_fh = open(self._spill, "wb")  # noqa: SIM115 - closed in _materialize
+            self._spill_fh = open(self._spill, "wb")  # noqa: SIM115 - open while the rows are mapped
         for b in self._blocks:
             b.tofile(self._spill_fh)
             self._spilled_rows += len(b)
@@ -218,18 +217,12 @@ class Recorder:
             if len(self._blocks) == 1:
                 return self._blocks[0][: self._fill]
             return np.concatenate([*self._blocks[:-1], self._blocks[-1][: self._fill]])
-        # spilled: everything into the file, mapped read-only
-        tail = self._blocks[-1][: self._fill] if self._blocks else None
-        full = self._blocks[:-1] if self._blocks else []
-        for b in full:
-            b.tofile(self._spill_fh)
-            self._spilled_rows += len(b)
-        if tail is not None and len(tail):
-            tail.tofile(self._spill_fh)
-            self._spilled_rows += len(tail)
-        self._spill_fh.flush()
-        self._blocks = []
+        # spilled: everything into the file (the last block as far as filled), mapped read-only
+        if self._blocks:
+            self._blocks[-1] = self._blocks[-1][: self._fill]
+            self._spill_blocks()
         self._fill = 0
+        self._spill_fh.flush()
         return np.memmap(self._spill, dtype=np.float64, mode="r", shape=(self._spilled_rows, self._width))
 
     def series(self, name: str) -> np.ndarray:

@@ -42,26 +42,26 @@ def _one_line(exc: Exception) -> None:
     assert str(exc) and "\n" not in str(exc).strip(), repr(exc)
 
 
-def _system(tmp_path: Path, text: str) -> None:
-    p = tmp_path / "fuzz.yaml"
-    p.write_text(text, encoding="utf-8", errors="surrogatepass")
-    try:
-        result = load_yaml_system(p)
-    except SystemStructureError as exc:
-        _one_line(exc)
-    else:
-        assert isinstance(result, SystemStructure)
-
-
-def _scenario(tmp_path: Path, text: str, suffix: str = ".yaml") -> None:
+def _check(tmp_path: Path, text: str, suffix: str, load, kind: type) -> object:  # noqa: ANN001
+    """Write ``text``, load it: the loader's one-line error or a ``kind``."""
     p = tmp_path / f"fuzz{suffix}"
     p.write_text(text, encoding="utf-8", errors="surrogatepass")
     try:
-        result = load_scenario(p)
+        result = load(p)
     except SystemStructureError as exc:
         _one_line(exc)
-    else:
-        assert isinstance(result, Scenario)
+        return None
+    assert isinstance(result, kind)
+    return result
+
+
+def _system(tmp_path: Path, text: str) -> None:
+    _check(tmp_path, text, ".yaml", load_yaml_system, SystemStructure)
+
+
+def _scenario(tmp_path: Path, text: str, suffix: str = ".yaml") -> None:
+    result = _check(tmp_path, text, suffix, load_scenario, Scenario)
+    if result is not None:
         assert all(0 <= e.time < float("inf") for e in result.events)
 
 
