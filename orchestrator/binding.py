@@ -84,7 +84,7 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
         A missing or unreadable FMU; an FMU that can be instantiated only once per process
         but is used by several components; a connection
         whose ends do not exist, do not go from an output to an input, or differ in type
-        (or are Strings).
+        (a String connects only to a String).
     """
     if isinstance(system, BoundSystem):
         return system
@@ -120,8 +120,6 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
         if sv.type != tv.type and not widening:
             raise SystemStructureError(f"{where}: {sv.type} output to {tv.type} input (connected variables must "
                                        "have the same type, or go from Integer or Enumeration to Real)")
-        if sv.type == "String":
-            raise SystemStructureError(f"{where}: String connections are not supported")
         if c.explicit and tv.type != "Real":
             raise SystemStructureError(f"{where}: a linear transformation applies to connections into Real inputs only")
     return BoundSystem(system, Path(fmu_dir), images)

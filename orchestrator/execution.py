@@ -24,6 +24,7 @@ Jacobi: every component reads the outputs as they were at ``t``.
 from __future__ import annotations
 
 import logging
+import math
 import time as _time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -35,7 +36,7 @@ import numpy as np
 from .algorithm import Schedule, schedule_order
 from .binding import BoundSystem, bind
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
-from .fmu import DiscretePort, FmuImage, FmuInstance, RealPort
+from .fmu import DiscretePort, FmuImage, FmuInstance, RealPort, StringTable
 from .structure import SystemStructure
 from .views import ExecutionView, InputModifier
 
@@ -44,8 +45,10 @@ __all__ = ["Execution", "Manipulator", "Observer", "RunResult", "SystemState", "
 logger = logging.getLogger(__name__)
 
 #: output types the value vector holds (as float64) and the discrete port kind of each
-_SLOT_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
+_SLOT_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
 _PORT_KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+#: the port kinds of the values that are not Real (each read or written in one FMI call)
+_DISCRETE_KINDS = ("Integer", "Boolean", "String")
 
 #: largest per-step schedule table kept (steps of the period x components)
 _MAX_SCHEDULE_ENTRIES = 1_000_000
@@ -202,26 +205,33 @@ class Execution:
                 f"algorithm {self.algorithm!r} is not 'gauss-seidel' or 'jacobi'"
             )
         self.step_size = float(system.step_size if step_size is None else step_size)
+        self.start_time = float(system.start_time)
         self.stop_time = float(system.stop_time if stop_time is None else stop_time)
         if not (self.step_size > 0):
             raise ConfigurationError(f"step size must be > 0, got {self.step_size!r}")
-        if not (self.stop_time > 0):
-            raise ConfigurationError(f"stop time must be > 0, got {self.stop_time!r}")
+        if not math.isfinite(self.start_time):
+            raise ConfigurationError(f"start time must be finite, got {self.start_time!r}")
+        if not (self.stop_time > self.start_time):
+            what = "> 0" if self.start_time == 0 else f"> the start time {self.start_time:g} s"
+            raise ConfigurationError(f"stop time must be {what}, got {self.stop_time!r}")
         self.h_ns = to_ns(self.step_size, "step size")
+        self.start_ns = to_ns(self.start_time, "start time")
         self.stop_ns = to_ns(self.stop_time, "stop time")
         if self.h_ns <= 0:
             raise ConfigurationError(f"step size {self.step_size!r} s is below 1 ns")
+        span = self.stop_ns - self.start_ns
         for comp in system.components.values():
             period = comp.decimation * self.h_ns
-            if self.stop_ns % period:
+            if span % period:
                 raise ConfigurationError(
-                    f"stop time {self.stop_time:g} s is not a multiple of the step of "
-                    f"{comp.name} ({comp.decimation} x {self.step_size:g} s)"
+                    f"stop time {self.stop_time:g} s is not a whole number of steps of "
+                    f"{comp.name} ({comp.decimation} x {self.step_size:g} s) after the start time "
+                    f"{self.start_time:g} s"
                 )
-        self.n_steps = self.stop_ns // self.h_ns
+        self.n_steps = span // self.h_ns
         self.fmu_dir = Path(fmu_dir)
         self.overrides = dict(parameter_overrides or {})
-        self.t_ns = 0
+        self.t_ns = self.start_ns
         self.step_index = 0
         self.observers: list[Observer] = []
         self.manipulators: list[Manipulator] = []
@@ -238,6 +248,8 @@ class Execution:
         self.schedule: Schedule | None = None
         self.slot_names: list[str] = []
         self._values = np.zeros(0)
+        #: the String values of the run (a String output's slot holds its index here)
+        self.strings = StringTable()
         self._started = False
         self._closed = False
 
@@ -302,11 +314,11 @@ class Execution:
         for name, c in self._comps.items():
             variables = c.inst.image.variables
             outs = [o for o in outs_of[name] if variables[o].type == "Real"]
-            # Integer, Enumeration and Boolean outputs: read after every step of the component
-            for kind in ("Integer", "Boolean"):
+            # Integer, Enumeration, Boolean and String outputs: read after every step of the component
+            for kind in _DISCRETE_KINDS:
                 names = [o for o in outs_of[name] if _PORT_KIND[variables[o].type] == kind]
                 if names:
-                    c.discrete_out.append((c.inst.make_discrete_port(names, kind, f"component {name}"),
+                    c.discrete_out.append((c.inst.make_discrete_port(names, kind, f"component {name}", self.strings),
                                            np.array([self._slot_index[f"{name}.{o}"] for o in names], dtype=int)))
             hot = [o for o in outs if f"{name}.{o}" in sources]
             cold = [o for o in outs if f"{name}.{o}" not in sources]
@@ -316,11 +328,11 @@ class Execution:
             c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
             c.has_cold = bool(cold)
             links = [x for x in links_of[name] if variables[x.target_variable].type == "Real"]
-            for kind in ("Integer", "Boolean"):
+            for kind in _DISCRETE_KINDS:
                 typed = [x for x in links_of[name] if _PORT_KIND.get(variables[x.target_variable].type) == kind]
                 if typed:
                     c.discrete_in.append((c.inst.make_discrete_port([x.target_variable for x in typed], kind,
-                                                                    f"component {name}"),
+                                                                    f"component {name}", self.strings),
                                           np.array([self._slot_index[x.source] for x in typed], dtype=int)))
             c.inputs = c.inst.make_real_port([x.target_variable for x in links], f"component {name}")
             c.src_idx = np.array([self._slot_index[x.source] for x in links], dtype=int)
@@ -331,7 +343,7 @@ class Execution:
         for c in self._comps.values():
             c.inst.instantiate()
         for c in self._comps.values():
-            c.inst.setup_experiment(0.0, self.stop_time)
+            c.inst.setup_experiment(self.start_time, self.stop_time)
         for c in self._comps.values():
             c.inst.enter_initialization_mode()
         for name, comp in sys_.components.items():
@@ -388,7 +400,7 @@ class Execution:
         for obs in self.observers:
             obs.start(self.view)
         for obs in self.observers:
-            obs.observe(0, 0, self.view)
+            obs.observe(self.t_ns, 0, self.view)
 
     # ------------------------------------------------------------------ stepping
     @staticmethod
@@ -514,7 +526,9 @@ class Execution:
 
     @property
     def values(self) -> np.ndarray:
-        """Current value of every Real output, in :attr:`slot_names` order (n_slots,)."""
+        """Current value of every output, in :attr:`slot_names` order (n_slots,): Real,
+        Integer, Enumeration and Boolean (0/1) as they are, a String as its index in
+        :attr:`strings`."""
         self.sync()
         return self._values
 
@@ -602,13 +616,13 @@ class Execution:
         else:
             self._step_gauss_seidel(due, t)
         self.step_index += 1
-        self.t_ns = self.step_index * self.h_ns
+        self.t_ns = self.start_ns + self.step_index * self.h_ns
         for obs in self.observers:
             obs.observe(self.t_ns, self.step_index, self.view)
 
     def step_until(self, t_end: float, progress: Callable[[int], None] | None = None) -> None:
         """Step until the simulation time reaches ``t_end`` (rounded to whole base steps)."""
-        target = min(self.n_steps, to_ns(t_end, "end time") // self.h_ns)
+        target = min(self.n_steps, (to_ns(t_end, "end time") - self.start_ns) // self.h_ns)
         while self.step_index < target and self.terminated_by is None:
             self.step()
             if progress is not None:
@@ -672,9 +686,13 @@ class Execution:
         fmu_states.clear()
 
     # ------------------------------------------------------------------ access
-    def get(self, ref: str) -> float:
-        """Current value of an output ``instance.variable``."""
-        return float(self.values[self.slot(ref)])
+    def get(self, ref: str) -> float | str:
+        """Current value of an output ``instance.variable`` (a String output's text; the
+        other types as a float: Integer and Enumeration whole, Boolean 0.0 or 1.0)."""
+        i = self.slot(ref)
+        if self.slot_types[i] == "String":
+            return self.strings[self.values[i]]
+        return float(self.values[i])
 
     def set_input(self, ref: str, value: float) -> None:
         """Set an (unconnected) input or tunable parameter of a component now."""
@@ -734,6 +752,7 @@ class Execution:
         return {
             "algorithm": self.algorithm,
             "step_size": self.step_size,
+            "start_time": self.start_time,
             "stop_time": self.stop_time,
             "order": self.order,
             "decimation": {n: c.decimation for n, c in self._comps.items()},

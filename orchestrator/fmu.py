@@ -36,7 +36,7 @@ from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
 from .structure import safe_name
 
-__all__ = ["DiscretePort", "FmuInstance", "FmuImage", "RealPort", "load_image"]
+__all__ = ["DiscretePort", "FmuInstance", "FmuImage", "RealPort", "StringTable", "load_image"]
 
 logger = logging.getLogger(__name__)
 
@@ -336,10 +336,12 @@ class FmuInstance:
             self._fmu.freeLibrary()
 
     # ------------------------------------------------------------------ values
-    def make_discrete_port(self, names: list[str], kind: str, where: str) -> DiscretePort:
-        """Preallocated buffers for Integer/Enumeration (``kind="Integer"``) or Boolean ``names``."""
+    def make_discrete_port(self, names: list[str], kind: str, where: str,
+                           strings: StringTable | None = None) -> DiscretePort:
+        """Preallocated buffers for Integer/Enumeration (``kind="Integer"``), Boolean or
+        String ``names`` (String values are indices into ``strings``)."""
         vrs = [self.image.variable(n, where).valueReference for n in names]
-        return DiscretePort(self, names, vrs, kind)
+        return DiscretePort(self, names, vrs, kind, strings)
 
     def make_real_port(self, names: list[str], where: str) -> RealPort:
         """Preallocated value-reference and value arrays for ``names``."""
@@ -466,20 +468,61 @@ class RealPort:
             inst._raw_call("fmi2SetReal", self.set_fn, inst.handle, self.vr, self.n, self.buf)
 
 
-class DiscretePort:
-    """A fixed set of Integer (and Enumeration) or Boolean variables of one instance, read
-    or written in one FMI call; :attr:`values` holds them as float64 (exact for 32-bit
-    integers), as the master's value vector does."""
+class StringTable:
+    """The distinct String values of a run, each stored once; the master's value vector
+    holds a String output as its index here (exact as a float64).
 
-    def __init__(self, inst: FmuInstance, names: list[str], vrs: list[int], kind: str) -> None:
-        if kind not in ("Integer", "Boolean"):
+    Parameters
+    ----------
+    limit : int
+        At most this many distinct values (an FMU writing a new text at every step would
+        otherwise grow the table without bound).
+    """
+
+    def __init__(self, limit: int = 100_000) -> None:
+        self.limit = limit
+        self._texts: list[str] = [""]
+        self._index: dict[str, int] = {"": 0}
+
+    def index(self, text: str) -> int:
+        """The index of ``text`` (added if new)."""
+        i = self._index.get(text)
+        if i is None:
+            if len(self._texts) >= self.limit:
+                raise SystemStructureError(
+                    f"more than {self.limit} distinct String values in one run; record fewer String outputs"
+                )
+            i = self._index[text] = len(self._texts)
+            self._texts.append(text)
+        return i
+
+    def __getitem__(self, i: float) -> str:
+        return self._texts[int(i)]
+
+    def __len__(self) -> int:
+        return len(self._texts)
+
+
+class DiscretePort:
+    """A fixed set of Integer (and Enumeration), Boolean or String variables of one
+    instance, read or written in one FMI call; :attr:`values` holds them as float64 (exact
+    for 32-bit integers; a String as its index in a :class:`StringTable`), as the master's
+    value vector does."""
+
+    def __init__(self, inst: FmuInstance, names: list[str], vrs: list[int], kind: str,
+                 strings: StringTable | None = None) -> None:
+        if kind not in ("Integer", "Boolean", "String"):
             raise ValueError(kind)
+        if kind == "String" and strings is None:
+            raise ValueError("a String port needs a StringTable")
         self.inst = inst
         self.names = names
         self.kind = kind
+        self.strings = strings
         self.n = len(vrs)
         self.vr = (ctypes.c_uint * self.n)(*vrs)
-        self.buf = (ctypes.c_int * self.n)()  # fmi2Integer and fmi2Boolean are both int
+        # fmi2Integer and fmi2Boolean are both int; fmi2String is const char*
+        self.buf = (ctypes.c_char_p * self.n)() if kind == "String" else (ctypes.c_int * self.n)()
         self.values = np.zeros(self.n)
         self.get_fn = inst._raw(f"fmi2Get{kind}")
         self.set_fn = inst._raw(f"fmi2Set{kind}")
@@ -498,25 +541,38 @@ class DiscretePort:
             self.mask = np.zeros(self.n, dtype=bool)
 
     def read(self) -> np.ndarray:
-        """Get the values into :attr:`values` (Boolean as 0.0/1.0)."""
+        """Get the values into :attr:`values` (Boolean as 0.0/1.0, String as its index)."""
         if self.n:
             inst = self.inst
             inst._raw_call(f"fmi2Get{self.kind}", self.get_fn, inst.handle, self.vr, self.n, self.buf)
+            if self.kind == "String":
+                table = self.strings
+                assert table is not None
+                for i, raw in enumerate(self.buf):
+                    self.values[i] = table.index((raw or b"").decode("utf-8", "replace"))
+                return self.values
             self.values[:] = self.buf
             if self.kind == "Boolean":
                 self.values[:] = self.values != 0.0
         return self.values
 
     def write(self, values: np.ndarray | None = None) -> None:
-        """Set the values from ``values`` or :attr:`values` (rounded to integers; Boolean: != 0)."""
+        """Set the values from ``values`` or :attr:`values` (rounded to integers; Boolean: != 0;
+        String: the texts of the indices)."""
         if self.n:
             if values is not None:
                 self.values[:] = values
             if self.mask is not None:
                 base = np.where(self.fixed, self.fixed_value, self.values)
                 self.values[:] = np.where(self.mask, self.override, base + self.bias)
-            ints = np.rint(self.values) if self.kind == "Integer" else (self.values != 0.0)
-            for i, x in enumerate(ints):
-                self.buf[i] = int(x)
+            if self.kind == "String":
+                table = self.strings
+                assert table is not None
+                for i, x in enumerate(self.values):
+                    self.buf[i] = table[x].encode("utf-8")
+            else:
+                ints = np.rint(self.values) if self.kind == "Integer" else (self.values != 0.0)
+                for i, x in enumerate(ints):
+                    self.buf[i] = int(x)
             inst = self.inst
             inst._raw_call(f"fmi2Set{self.kind}", self.set_fn, inst.handle, self.vr, self.n, self.buf)

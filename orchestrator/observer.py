@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,7 +21,7 @@ from .errors import SystemStructureError
 if TYPE_CHECKING:
     from .views import ExecutionView
 
-__all__ = ["Recorder", "ProgressObserver", "RealTimePacer", "select_variables"]
+__all__ = ["Recorder", "ProgressObserver", "RealTimePacer", "csv_cell", "select_variables"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,6 +46,14 @@ def select_variables(names: list[str], patterns: list[str]) -> list[str]:
             raise SystemStructureError(f"record pattern {pat!r} matches no output")
         chosen.extend(h for h in hits if h not in chosen)
     return [n for n in names if n in chosen]
+
+
+def csv_cell(text: str) -> str:
+    """``text`` as one CSV cell (RFC 4180): quoted when it holds a comma, a quote, a line
+    break or surrounding spaces, with quotes doubled."""
+    if any(ch in text for ch in ',"\r\n') or text != text.strip():
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 class Recorder:
@@ -99,7 +108,8 @@ class Recorder:
         self._view: np.ndarray | None = None
         self._fh = None
         self._csv_size = 0
-        self._discrete: list[bool] | None = None
+        self._kinds: list[str] | None = None  # per column: "real", "whole" or "text"; None: all Real
+        self._text: Callable[[float], str] | None = None
         self._width = 1
 
     def start(self, execution: ExecutionView) -> None:
@@ -107,13 +117,16 @@ class Recorder:
         self._idx = np.array([execution.slot(n) for n in self.names], dtype=int)
         self._width = 1 + len(self.names)
         types = [execution.output_type(n) for n in self.names]
-        # Integer, Enumeration and Boolean columns are written as integers (exact), the rest in full precision
-        self._discrete = [t != "Real" for t in types] if any(t != "Real" for t in types) else None
+        # Integer, Enumeration and Boolean columns are written as integers (exact), String
+        # columns as (CSV-quoted) text, Real columns in full precision
+        kinds = ["text" if t == "String" else "real" if t == "Real" else "whole" for t in types]
+        self._kinds = kinds if any(k != "real" for k in kinds) else None
+        self._text = execution.text
         if self.csv_path is not None:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.csv_path, "wb", buffering=0)  # noqa: SIM115 - closed in finish()
             self._csv_size = 0
-            self._write_line(",".join(["time", *self.names]) + "\n")
+            self._write_line(",".join(csv_cell(n) for n in ["time", *self.names]) + "\n")
 
     def _write_line(self, line: str) -> None:
         """Write one whole CSV line straight to the file (unbuffered: a row on disk is
@@ -153,12 +166,19 @@ class Recorder:
             self._view = None
         self._n += 1
         if self._fh is not None:
-            if self._discrete is None:
+            if self._kinds is None:
                 cells = ",".join(repr(float(v)) for v in vals)
             else:
-                cells = ",".join(str(int(v)) if d else repr(float(v))
-                                 for v, d in zip(vals, self._discrete, strict=True))
+                cells = ",".join(self._cell(v, k) for v, k in zip(vals, self._kinds, strict=True))
             self._write_line(repr(t) + "," + cells + "\n")
+
+    def _cell(self, value: float, kind: str) -> str:
+        if kind == "real":
+            return repr(float(value))
+        if kind == "whole":
+            return str(int(value))
+        assert self._text is not None
+        return csv_cell(self._text(value))
 
     def _new_block(self) -> None:
         kept = sum(b.nbytes for b in self._blocks)
@@ -231,13 +251,22 @@ class Recorder:
             j = self.names.index(name)
         except ValueError:
             raise SystemStructureError(f"{name!r} was not recorded") from None
-        return self.data[:, 1 + j]
+        return self._column(j)
+
+    def _column(self, j: int) -> np.ndarray:
+        """Column ``j`` of the variables: floats, or the texts (object array) of a String output."""
+        col = self.data[:, 1 + j]
+        if self._kinds is not None and self._kinds[j] == "text":
+            assert self._text is not None
+            text = self._text
+            return np.array([text(v) for v in col], dtype=object)
+        return col
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        """``{"time": ..., name: ...}``."""
+        """``{"time": ..., name: ...}``, shape (n,) each (a String output's texts as an object array)."""
         d = {"time": self.time}
         for j, n in enumerate(self.names):
-            d[n] = self.data[:, 1 + j]
+            d[n] = self._column(j)
         return d
 
 
@@ -294,7 +323,7 @@ class RealTimePacer:
     def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         import time
 
-        target = self._t0 + (t_ns / 1e9) / self.factor
+        target = self._t0 + ((t_ns - execution.start_ns) / 1e9) / self.factor
         delay = target - time.perf_counter()
         if delay > 0:
             time.sleep(delay)
@@ -303,4 +332,4 @@ class RealTimePacer:
         import time
 
         wall = time.perf_counter() - self._t0
-        self.achieved = execution.time / wall if wall > 0 else None
+        self.achieved = (execution.time - execution.start_time) / wall if wall > 0 else None

@@ -51,9 +51,11 @@ def explain_schedule(
         raise ConfigurationError(f"system {system.name} names no base step; give one (--step)")
     schedule = bound.schedule(algorithm, break_loops=break_loops)
     order = schedule.order
-    n_steps = to_ns(stop, "stop time") // to_ns(h, "step size")
+    start = system.start_time
+    n_steps = (to_ns(stop, "stop time") - to_ns(start, "start time")) // to_ns(h, "step size")
+    span = f"start {start:g} s, stop {stop:g} s" if start else f"stop {stop:g} s"
     lines = [
-        f"System {system.name}: base step {h:g} s, stop {stop:g} s ({n_steps} base steps), "
+        f"System {system.name}: base step {h:g} s, {span} ({n_steps} base steps), "
         f"algorithm {algorithm}",
         "",
         "Components, in stepping order:",

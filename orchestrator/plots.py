@@ -17,14 +17,20 @@ logger = logging.getLogger(__name__)
 
 
 def read_results_csv(path: Path) -> dict[str, np.ndarray]:
-    """Read a ``results.csv`` written by the recorder into ``{column: array}``."""
-    with open(path, encoding="utf-8") as fh:
+    """Read a ``results.csv`` written by the recorder into ``{column: array}``, shape (n,)
+    each: floats, or the texts (object array) of a String column."""
+    with open(path, encoding="utf-8", newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader)
-        rows = np.array([[float(x) for x in r] for r in reader if r])
-    if rows.size == 0:
-        rows = np.zeros((0, len(header)))
-    return {h: rows[:, j] for j, h in enumerate(header)}
+        rows = [r for r in reader if r]
+    out: dict[str, np.ndarray] = {}
+    for j, h in enumerate(header):
+        cells = [r[j] for r in rows]
+        try:
+            out[h] = np.array([float(x) for x in cells], dtype=float)
+        except ValueError:
+            out[h] = np.array(cells, dtype=object)
+    return out
 
 
 def _rms(t: np.ndarray, y: np.ndarray, window: list[float] | None) -> float | None:

@@ -139,8 +139,9 @@ class ScenarioRunner:
         self._ns: list[int] = []
 
     def start(self, execution: InputModifier) -> None:
-        h = execution.h_ns
-        self._ns = [-(-round(e.time * 1e9) // h) * h for e in self.scenario.events]  # ceil to grid
+        h, t0 = execution.h_ns, execution.start_ns
+        # event times are absolute; each is rounded up to the next base step of the run's grid
+        self._ns = [t0 + max(0, -(-(round(e.time * 1e9) - t0) // h)) * h for e in self.scenario.events]
         for e in self.scenario.events:
             execution.check_manipulable(e.target)
         self._next = 0

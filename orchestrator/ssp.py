@@ -54,6 +54,8 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+#: OMSimulator's annotation namespace (its fixed-step master's step size is read)
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 FCS = "urn:fuzzycosim:study"
 FCS_OLD = "urn:fuzzycosim:scenario"  # archives written before the annotation was renamed
 NSMAP = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "fcs": FCS}
@@ -119,7 +121,9 @@ def write_ssv(name: str, values: dict[str, tuple[str, float | int | bool | str]]
             text = "true" if value in (True, 1, 1.0, "true") else "false"
         elif kind == "String":
             text = str(value)
-        else:  # Integer, Enumeration
+        elif kind == "Enumeration" and isinstance(value, str) and not value.lstrip("-").isdigit():
+            text = value  # an item's name, as SSP writes enumeration values
+        else:  # Integer, Enumeration by value
             text = str(int(value))
         etree.SubElement(p, _q(SSV, kind), value=text)
     validate_xml(root, "SystemStructureParameterValues.xsd", f"parameter set {name}")
@@ -152,6 +156,7 @@ def write_ssd(
         sysel.set("description", " ".join(system.description.split()))
     elements = etree.SubElement(sysel, _q(SSD, "Elements"))
     units: dict[str, Any] = {}
+    enums: dict[str, list[tuple[str, Any]]] = {}
     for name, comp in system.components.items():
         md = model_descriptions[name]
         defs = {u.name: u for u in md.unitDefinitions}
@@ -166,6 +171,9 @@ def write_ssd(
             if v.type == "Real" and v.unit:
                 attrs["unit"] = v.unit
                 units.setdefault(v.unit, defs.get(v.unit))
+            elif v.type == "Enumeration" and v.declaredType is not None:
+                attrs["name"] = v.declaredType.name  # declared in ssd:Enumerations
+                enums.setdefault(v.declaredType.name, [(i.name, i.value) for i in v.declaredType.items])
             etree.SubElement(c, _q(SSC, v.type), attrs)
         if name in ssv_files:
             pb = etree.SubElement(el, _q(SSD, "ParameterBindings"))
@@ -184,11 +192,17 @@ def write_ssd(
             if c.explicit or c.factor != 1.0 or c.offset != 0.0:
                 etree.SubElement(e, _q(SSC, "LinearTransformation"), factor=repr(c.factor),
                                  offset=repr(c.offset))
+    if enums:
+        ee = etree.SubElement(root, _q(SSD, "Enumerations"))
+        for ename in sorted(enums):
+            en = etree.SubElement(ee, _q(SSC, "Enumeration"), name=ename)
+            for item, value in enums[ename]:
+                etree.SubElement(en, _q(SSC, "Item"), name=str(item), value=str(value))
     if units:
         ue = etree.SubElement(root, _q(SSD, "Units"))
         for u in sorted(units):
             _unit_element(ue, u, units[u])
-    de = etree.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0",
+    de = etree.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=repr(float(system.start_time)),
                           stopTime=repr(system.stop_time))
     anns = etree.SubElement(de, _q(SSD, "Annotations"))
     a = etree.SubElement(anns, _q(SSC, "Annotation"), type="com.opensimulationplatform")
@@ -416,8 +430,9 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     assert sysel is not None  # the schema requires it
     _check_children(root, _SUPPORTED_ROOT_CHILDREN, where)
     _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
-    stop, step, algorithm, extras = _default_experiment(root, where)
-    ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), step)
+    ex = _default_experiment(root, where)
+    extras = ex.extras
+    ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), ex.step)
     tree = _Tree()
     _read_system(sysel, (), ctx, tree)
     components, connections = _flatten(tree, ctx)
@@ -427,9 +442,10 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
         description=str(extras.get("description") or sysel.get("description") or ""),
         components=components,
         connections=connections,
-        stop_time=stop if stop is not None else 1.0,
-        step_size=step if step is not None else 0.0,
-        study=Study(algorithm=algorithm, record=record, record_decimation=record_decimation, metrics=metrics,
+        start_time=ex.start,
+        stop_time=ex.stop if ex.stop is not None else ex.start + 1.0,
+        step_size=ex.step if ex.step is not None else 0.0,
+        study=Study(algorithm=ex.algorithm, record=record, record_decimation=record_decimation, metrics=metrics,
                     plots=plots),
         source=path,
     )
@@ -469,33 +485,55 @@ def _check_children(el: etree._Element, supported: set[str], where: str) -> None
             raise _unsupported(child, where)
 
 
-def _default_experiment(root: etree._Element, where: str) -> tuple[float | None, float | None, str, dict[str, Any]]:
-    """``(stop time, base step, algorithm, study extras)`` of ``DefaultExperiment`` and its
-    annotations (OSP's fixed-step algorithm, the project's study annotation)."""
-    stop, step, algorithm, extras = None, None, "jacobi", {}
+@dataclass
+class _Experiment:
+    """What ``DefaultExperiment`` and the algorithm annotations of an SSD say."""
+
+    start: float = 0.0
+    stop: float | None = None
+    step: float | None = None  # the base step (OSP's, else OMSimulator's fixed-step master)
+    algorithm: str = "jacobi"
+    extras: dict[str, Any] = field(default_factory=dict)  # the project's study annotation
+
+
+def _default_experiment(root: etree._Element, where: str) -> _Experiment:
+    """The default experiment (start, stop), the base step and the study annotation.
+
+    The base step is OSP's ``osp:FixedStepAlgorithm baseStepSize`` (libcosim), else the
+    ``stepSize`` of OMSimulator's ``oms:FixedStepMaster`` on the top-level system.
+    """
+    ex = _Experiment()
     de = root.find(_q(SSD, "DefaultExperiment"))
-    if de is None:
-        return stop, step, algorithm, extras
-    stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
-    start = _num(de, "startTime", where) if de.get("startTime") is not None else 0.0
-    if start != 0.0:
-        raise SystemStructureError(
-            f"{where} line {de.sourceline}: DefaultExperiment startTime={de.get('startTime')} is not supported "
-            "(runs start at t = 0; shift the experiment or set the FMUs' start values)"
-        )
-    for a in de.iter(_q(SSC, "Annotation")):
-        if a.get("type") == "com.opensimulationplatform":
-            fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
-            if fs is not None:
-                step = _num(fs, "baseStepSize", where)
-        elif a.get("type") in ("org.fuzzycosim.study", "org.fuzzycosim.scenario"):
-            sc = a.find(_q(FCS, "Study"))
-            if sc is None:
-                sc = a.find(_q(FCS_OLD, "Scenario"))
-            if sc is not None:
-                algorithm = sc.get("algorithm", "gauss-seidel")
-                extras = _study_json(sc, where)
-    return stop, step, algorithm, extras
+    if de is not None:
+        ex.stop = _num(de, "stopTime", where) if de.get("stopTime") is not None else None
+        ex.start = _num(de, "startTime", where) if de.get("startTime") is not None else 0.0
+        for a in de.iter(_q(SSC, "Annotation")):
+            if a.get("type") == "com.opensimulationplatform":
+                fs = a.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
+                if fs is not None:
+                    ex.step = _num(fs, "baseStepSize", where)
+            elif a.get("type") in ("org.fuzzycosim.study", "org.fuzzycosim.scenario"):
+                sc = a.find(_q(FCS, "Study"))
+                if sc is None:
+                    sc = a.find(_q(FCS_OLD, "Scenario"))
+                if sc is not None:
+                    ex.algorithm = sc.get("algorithm", "gauss-seidel")
+                    ex.extras = _study_json(sc, where)
+    if ex.step is None:
+        ex.step = _oms_step(root.find(_q(SSD, "System")), where)
+    return ex
+
+
+def _oms_step(sysel: etree._Element | None, where: str) -> float | None:
+    """``stepSize`` of OMSimulator's fixed-step master annotation on a system, if any."""
+    anns = sysel.find(_q(SSD, "Annotations")) if sysel is not None else None
+    for a in anns.findall(_q(SSC, "Annotation")) if anns is not None else []:
+        if a.get("type") != "org.openmodelica":
+            continue
+        for fs in a.iter(f"{{{OMS}}}FixedStepMaster"):
+            if fs.get("stepSize") is not None:
+                return float(_num(fs, "stepSize", where))
+    return None
 
 
 def _study_json(sc: etree._Element, where: str) -> dict[str, Any]:

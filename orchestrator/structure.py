@@ -230,6 +230,8 @@ class SystemStructure:
     ----------
     stop_time, step_size : float
         The default experiment, s (``step_size`` 0.0: the file names no base step).
+    start_time : float
+        Start of the default experiment, s (``ssd:DefaultExperiment startTime``; 0.0 by default).
     study : Study
         Algorithm, recording, metrics, figures, design recipe.
     source : Path, optional
@@ -243,6 +245,7 @@ class SystemStructure:
     stop_time: float
     step_size: float
     study: Study = field(default_factory=Study)
+    start_time: float = 0.0
     source: Path | None = None
 
     @property
@@ -304,6 +307,7 @@ class SystemStructure:
                 {"from": c.source, "to": c.target, "factor": c.factor, "offset": c.offset}
                 for c in self.connections
             ],
+            "start_time": self.start_time,
             "stop_time": self.stop_time,
             "step_size": self.step_size,
             "algorithm": self.study.algorithm,
@@ -347,7 +351,7 @@ def safe_name(name: str) -> str:
 
 
 #: keys a system file may hold, per level (anything else is an error with a hint)
-SYSTEM_KEYS = ("name", "description", "extends", "components", "connections", "stop_time", "step_size",
+SYSTEM_KEYS = ("name", "description", "extends", "components", "connections", "start_time", "stop_time", "step_size",
                "algorithm", "record", "record_decimation", "metrics", "plots", "design")
 COMPONENT_KEYS = ("fmu", "parameters", "decimation")
 CONNECTION_KEYS = ("from", "to", "factor", "offset")
@@ -650,6 +654,7 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         connections=connections,
         stop_time=evaluate_number(_require(data, "stop_time", where), f"{where}: stop_time"),
         step_size=evaluate_number(_require(data, "step_size", where), f"{where}: step_size"),
+        start_time=evaluate_number(data.get("start_time", 0.0), f"{where}: start_time"),
         study=Study(
             algorithm=str(data.get("algorithm", "gauss-seidel")),
             record=[str(r) for r in (data.get("record") or ["*"])],

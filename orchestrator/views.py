@@ -57,6 +57,16 @@ class _Clock:
         """Stop time, s."""
         return self._ex.stop_time
 
+    @property
+    def start_time(self) -> float:
+        """Start time, s (the first step begins here)."""
+        return self._ex.start_time
+
+    @property
+    def start_ns(self) -> int:
+        """Start time, integer nanoseconds."""
+        return self._ex.start_ns
+
 
 class ExecutionView(_Clock):
     """Read-only view of an execution, for observers.
@@ -72,8 +82,12 @@ class ExecutionView(_Clock):
         return self._ex.output_names()
 
     def output_type(self, ref: str) -> str:
-        """FMI type of the output ``instance.variable`` (Real, Integer, Enumeration, Boolean)."""
+        """FMI type of the output ``instance.variable`` (Real, Integer, Enumeration, Boolean, String)."""
         return self._ex.slot_types[self._ex.slot(ref)]
+
+    def text(self, index: float) -> str:
+        """The String value a String output's slot holds (its index in the run's table)."""
+        return self._ex.strings[index]
 
     def slot(self, ref: str) -> int:
         """Index in :attr:`values` of the output ``instance.variable``."""

@@ -5,6 +5,7 @@ FMU without state support."""
 
 from __future__ import annotations
 
+import csv as csv_module
 import importlib.util
 import json
 import shutil
@@ -18,6 +19,7 @@ from fuzzycosim.orchestrator.errors import SystemStructureError
 from fuzzycosim.orchestrator.execution import Execution
 from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.observer import Recorder
+from fuzzycosim.orchestrator.plots import read_results_csv
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
@@ -42,7 +44,7 @@ step_size: 0.1
 components:
   counter:
     fmu: {typed}
-    parameters: {{label: counting sheep, mode: up, gain: 0.5{extra}}}
+    parameters: {{label: counting sheep, mode: up, gain: 0.5, tag: 'say "hi", twice'{extra}}}
   follower:
     fmu: {typed}
     parameters: {{mode: 1, label: "2.5"}}
@@ -51,6 +53,7 @@ components:
 connections:
   - [counter.count, follower.increment]
   - [counter.odd, follower.enable]
+  - [counter.parity, follower.tag]
   - {{from: counter.count, to: plant.force, factor: 0.01}}
 record: ['counter.*', 'follower.*', plant.angle]
 """)
@@ -76,11 +79,21 @@ def test_mixed_types_run_and_record(typed: Path, tmp_path: Path, fmu_dir: Path) 
             expected.append(expected[-1] + (src if src % 2 else 0))
         np.testing.assert_array_equal(follower, expected)
         assert rec.series("plant.angle")[-1] != rec.series("plant.angle")[0]  # the Integer drove a Real input
-        header, *rows = (tmp_path / f"{algorithm}.csv").read_text().splitlines()
-        cols = header.split(",")
-        last = dict(zip(cols, rows[-1].split(","), strict=True))
+        with open(tmp_path / f"{algorithm}.csv", newline="") as fh:
+            last = list(csv_module.DictReader(fh))[-1]
         assert last["counter.count"] == "10" and last["counter.odd"] == "0"  # integers written as integers
         assert last["follower.count"] == str(int(expected[-1]))
+        # String outputs: recorded as text, connected String to String
+        parity = ["odd" if k % 2 else "even" for k in range(11)]
+        assert list(rec.series("counter.parity")) == parity
+        heard = list(rec.series("follower.heard"))
+        assert heard[1:] == (parity[1:] if first else parity[:-1])  # the follower hears what it was last given
+        assert set(rec.series("counter.heard")) == {'say "hi", twice'}  # an unconnected String input's start
+        assert ex.get("counter.parity") == "even" and ex.get("counter.count") == 10.0
+        csv = read_results_csv(tmp_path / f"{algorithm}.csv")
+        assert list(csv["counter.parity"]) == parity and list(csv["follower.heard"]) == heard
+        assert set(csv["counter.heard"]) == {'say "hi", twice'}  # quoted in the file, read back whole
+        np.testing.assert_array_equal(csv["counter.count"], count)
 
 
 def test_start_values_of_every_type_are_checked(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
@@ -151,16 +164,36 @@ def test_capability_flags_are_checked_before_use(typed: Path, tmp_path: Path, fm
         ex.initialize()
 
 
-def test_start_time_other_than_zero_is_named(tmp_path: Path, fmu_dir: Path) -> None:
-    from ssd_samples import GOOD_SSD
+def test_start_time_is_honoured(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    """A run from t = 5 s: the FMUs are set up at 5 s, steps and recorded times start there,
+    scenario event times are absolute; the same from YAML ``start_time`` and SSD ``startTime``."""
+    from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
+    from fuzzycosim.orchestrator.binding import bind
+    from fuzzycosim.orchestrator.ssp import read_ssp, write_ssp
 
-    from fuzzycosim.orchestrator.ssp import read_ssd
-
-    p = tmp_path / "s.ssd"
-    p.write_text(GOOD_SSD.replace("{fmus}", str(fmu_dir)).replace("{extra_connection}", "")
-                 .replace('startTime="0"', 'startTime="5"'))
-    with pytest.raises(SystemStructureError, match="DefaultExperiment startTime=5 is not supported"):
-        read_ssd(p)
+    p = _system(tmp_path, typed, stop=5.5)
+    p.write_text("start_time: 5\n" + p.read_text())
+    (tmp_path / "sc.yaml").write_text("events:\n  - {time: 5.25, model: counter, variable: increment, action: override, "
+                                      "value: 3}\n")
+    system = load_system(p)
+    assert system.start_time == 5.0
+    write_ssp(bind(system, fmu_dir), tmp_path / "s.ssp")
+    packed = read_ssp(tmp_path / "s.ssp", tmp_path / "x")
+    assert packed.start_time == 5.0
+    for sys_ in (system, packed):
+        ex = Execution(sys_, fmu_dir)
+        rec = Recorder(["counter.*"])
+        ex.add_observer(rec)
+        ex.add_manipulator(ScenarioRunner(load_scenario(tmp_path / "sc.yaml")))
+        ex.run()
+        assert ex.n_steps == 5 and ex.time == pytest.approx(5.5)
+        np.testing.assert_allclose(rec.time, 5.0 + 0.1 * np.arange(6), atol=1e-12)
+        np.testing.assert_allclose(rec.series("counter.clock"), rec.time, atol=1e-12)  # the FMU's own time
+        # the override from t = 5.3 s (5.25 rounded up to the step grid): 1, 2, 3, then +3
+        np.testing.assert_array_equal(rec.series("counter.count"), [0, 1, 2, 3, 6, 9])
+    p.write_text(p.read_text().replace("stop_time: 5.5", "stop_time: 4"))
+    with pytest.raises(Exception, match="stop time must be > the start time 5 s"):
+        Execution(load_system(p), fmu_dir)
 
 
 def test_scenario_events_on_integer_and_boolean_inputs(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:

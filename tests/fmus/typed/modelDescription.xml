@@ -44,17 +44,35 @@
     <ScalarVariable name="label" valueReference="0" causality="parameter" variability="fixed" initial="exact">
       <String start="typed"/>
     </ScalarVariable>
+    <ScalarVariable name="clock" valueReference="3" causality="output" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <ScalarVariable name="parity" valueReference="1" causality="output" variability="discrete" initial="calculated">
+      <String/>
+    </ScalarVariable>
+    <ScalarVariable name="tag" valueReference="2" causality="input" variability="discrete">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="heard" valueReference="3" causality="output" variability="discrete" initial="calculated">
+      <String/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
       <Unknown index="2" dependencies="3" dependenciesKind="dependent"/>
       <Unknown index="4" dependencies=""/>
       <Unknown index="8" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="14" dependencies="13" dependenciesKind="dependent"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="2" dependencies="1 3"/>
       <Unknown index="4" dependencies=""/>
       <Unknown index="8" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="14" dependencies="13"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

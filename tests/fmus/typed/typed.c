@@ -4,6 +4,7 @@
  *   0   gain        Real         parameter  y = gain * count
  *   1   y           Real         output
  *   2   u           Real         input      added to y
+ *   3   clock       Real         output     the FMU's own time (start time, then end of each step)
  *   0   count       Integer      output     steps taken (+ increment each step)
  *   1   increment   Integer      input      added to count at each step (default 1)
  *   2   stop_at     Integer      parameter  ask to terminate when count reaches it (0: never)
@@ -11,6 +12,9 @@
  *   0   odd         Boolean      output     count is odd
  *   1   enable      Boolean      input      no counting while false
  *   0   label       String       parameter  any text (echoed in the log at initialization)
+ *   1   parity      String       output     "odd" or "even" (count)
+ *   2   tag         String       input      any text
+ *   3   heard       String       output     the tag input, as set
  *
  * No FMU state support (canGetAndSetFMUstate="false"). Steps are discarded with
  * fmi2Terminated true once count reaches stop_at.
@@ -27,6 +31,7 @@ typedef struct {
     fmi2Integer count, increment, stop_at, mode;
     fmi2Boolean odd, enable, terminated;
     char label[256];
+    char tag[256];
 } Typed;
 
 static void logf_(Typed *t, fmi2Status s, const char *msg) {
@@ -81,6 +86,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         case 0: v[i] = t->gain; break;
         case 1: v[i] = t->y; break;
         case 2: v[i] = t->u; break;
+        case 3: v[i] = t->time; break;
         default: return fmi2Error;
         }
     }
@@ -145,6 +151,8 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     Typed *t = c;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 0) v[i] = t->label;
+        else if (vr[i] == 1) v[i] = t->odd ? "odd" : "even";
+        else if (vr[i] == 2 || vr[i] == 3) v[i] = t->tag;
         else return fmi2Error;
     }
     return fmi2OK;
@@ -152,9 +160,10 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
     Typed *t = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 0 || !v[i]) return fmi2Error;
-        strncpy(t->label, v[i], sizeof t->label - 1);
-        t->label[sizeof t->label - 1] = 0;
+        char *dst = vr[i] == 0 ? t->label : vr[i] == 2 ? t->tag : NULL;
+        if (!dst || !v[i]) return fmi2Error;
+        strncpy(dst, v[i], 255);
+        dst[255] = 0;
     }
     return fmi2OK;
 }
