@@ -223,10 +223,11 @@ class Execution:
         for comp in system.components.values():
             period = comp.decimation * self.h_ns
             if span % period:
+                span_text = (f"stop time {self.stop_time:g} s" if not self.start_ns else
+                             f"run from {self.start_time:g} s to {self.stop_time:g} s")
                 raise ConfigurationError(
-                    f"stop time {self.stop_time:g} s is not a whole number of steps of "
-                    f"{comp.name} ({comp.decimation} x {self.step_size:g} s) after the start time "
-                    f"{self.start_time:g} s"
+                    f"{span_text} is not a multiple of the step of "
+                    f"{comp.name} ({comp.decimation} x {self.step_size:g} s)"
                 )
         self.n_steps = span // self.h_ns
         self.fmu_dir = Path(fmu_dir)
@@ -347,8 +348,14 @@ class Execution:
         for c in self._comps.values():
             c.inst.enter_initialization_mode()
         for name, comp in sys_.components.items():
+            known = self._comps[name].inst.image.variables
+            unknown = [] if comp.strict else [v for v in comp.parameters if v not in known]
+            if unknown:  # an SSP parameter binding's names that match no variable are ignored
+                logger.warning("system %s: %s has no variable %s; its parameter binding value is ignored",
+                               sys_.name, name, ", ".join(unknown[:5]) + (", ..." if len(unknown) > 5 else ""))
             for var, value in comp.parameters.items():
-                self._comps[name].inst.set_start(var, value, f"system {sys_.name}: {name}")
+                if var not in unknown:
+                    self._comps[name].inst.set_start(var, value, f"system {sys_.name}: {name}")
         for ref, value in self.overrides.items():
             inst, _, var = ref.partition(".")
             if inst not in self._comps:

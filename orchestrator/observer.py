@@ -121,7 +121,7 @@ class Recorder:
         # columns as (CSV-quoted) text, Real columns in full precision
         kinds = ["text" if t == "String" else "real" if t == "Real" else "whole" for t in types]
         self._kinds = kinds if any(k != "real" for k in kinds) else None
-        self._text = execution.text
+        self._text = execution.text if "text" in kinds else None
         if self.csv_path is not None:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.csv_path, "wb", buffering=0)  # noqa: SIM115 - closed in finish()

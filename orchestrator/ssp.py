@@ -37,6 +37,7 @@ __all__ = [
     "SSD",
     "SSC",
     "SSV",
+    "SSM",
     "OSP",
     "FCS",
     "SspPackage",
@@ -53,6 +54,7 @@ logger = logging.getLogger(__name__)
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSM = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 #: OMSimulator's annotation namespace (its fixed-step master's step size is read)
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
@@ -311,10 +313,34 @@ def _local(el: etree._Element) -> str:
     return etree.QName(el).localname
 
 
+#: what the SSP features this reader refuses are, in the words of their error message
+_FEATURES = {
+    "SignalDictionaries": "signal dictionaries are",
+    "SignalDictionaryReference": "signal dictionary references are",
+    "SSDVariant": "SSD variants are",
+    "BooleanMappingTransformation": "Boolean mappings on connections are",
+    "IntegerMappingTransformation": "Integer mappings on connections are",
+    "EnumerationMappingTransformation": "Enumeration mappings on connections are",
+}
+
+
 def _unsupported(el: etree._Element, where: str) -> SystemStructureError:
-    return SystemStructureError(
-        f"{where} line {el.sourceline}: element <{etree.QName(el).localname}> is not supported"
-    )
+    local = etree.QName(el).localname
+    what = _FEATURES.get(local, f"element <{local}> is")
+    return SystemStructureError(f"{where} line {el.sourceline}: {what} not supported (<{local}>)")
+
+
+#: annotation types the reader understands; the others are listed at debug level
+_KNOWN_ANNOTATIONS = ("com.opensimulationplatform", "org.fuzzycosim.study", "org.fuzzycosim.scenario",
+                      "org.openmodelica")
+
+
+def _note_annotations(el: etree._Element | None, where: str) -> None:
+    """Log (debug) the annotations of ``el`` this reader does not interpret."""
+    anns = el.find(_q(SSD, "Annotations")) if el is not None else None
+    for a in anns.findall(_q(SSC, "Annotation")) if anns is not None else []:
+        if a.get("type") not in _KNOWN_ANNOTATIONS:
+            logger.debug("%s line %s: annotation of type %r ignored", where, a.sourceline, a.get("type"))
 
 
 def _parse_xml(path: Path, data: bytes | None = None) -> etree._Element:
@@ -331,12 +357,140 @@ def _parse_xml(path: Path, data: bytes | None = None) -> etree._Element:
     return tree
 
 
-def _read_ssv(path: Path, where: str) -> dict[str, float]:
+#: SSP 2.0 types that mean what an SSP 1.0 (FMI 2.0) type means: read as that type
+_SSP2_TYPES = {"Float64": "Real", "Float32": "Real",
+               **{f"{u}Int{n}": "Integer" for u in ("", "U") for n in (8, 16, 32, 64)}}
+#: SSP 2.0 types without an SSP 1.0 meaning
+_SSP2_REFUSED = ("Binary", "Clock")
+
+
+def _read_version(root: etree._Element, where: str) -> str:
+    """Check the ``version`` of an SSP document and return it; an SSP 2.x document is read
+    in place as 1.0 where the meaning is the same (same namespaces; its FMI 3.0 types
+    ``Float64``, ``Float32``, ``Int8`` ... ``UInt64`` become Real and Integer), so that the
+    SSP 1.0 schemas and the rest of the reader apply.
+
+    Raises
+    ------
+    SystemStructureError
+        A version other than 1.x or 2.x, or an SSP 2.0 type without a 1.0 meaning (Binary, Clock).
+    """
+    version = str(root.get("version", ""))
+    major = version.split(".", 1)[0]
+    if major == "1":
+        return version
+    if major != "2":
+        raise SystemStructureError(f"{where}: SSP version {version!r} is not supported (1.x and 2.x are read)")
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        q = etree.QName(el)
+        if q.namespace in (SSC, SSV):
+            if q.localname in _SSP2_TYPES:
+                el.tag = _q(q.namespace, _SSP2_TYPES[q.localname])
+            elif q.localname in _SSP2_REFUSED:
+                raise SystemStructureError(
+                    f"{where} line {el.sourceline}: type {q.localname} (SSP 2.0) is not supported"
+                )
+        if q.namespace in (SSD, SSV, SSM) and str(el.get("version", "")).startswith("2."):
+            el.set("version", "1.0")
+    logger.debug("%s: SSP %s read as SSP 1.0 (same namespaces; 2.0 types mapped to 1.0 types)", where, version)
+    return version
+
+
+def _read_ssv(path: Path, where: str) -> dict[str, float | str]:
     if not path.exists():
         raise SystemStructureError(f"{where}: parameter set {path.name} does not exist")
     root = _parse_xml(path)
+    _read_version(root, path.name)
     validate_xml(root, "SystemStructureParameterValues.xsd", path.name)
     return _parameter_values(root, path.name)
+
+
+#: one mapping entry: (target name, the transformation element or None, file for messages)
+_MappingEntry = tuple[str, "etree._Element | None", str]
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
+
+
+def _read_mapping(pm: etree._Element, ctx: _Reading) -> dict[str, _MappingEntry]:
+    """An ``ssd:ParameterMapping`` (an ``.ssm`` file or inline ``ssm:ParameterMapping``):
+    ``{source name: (target name, transformation, where)}``."""
+    where, line = ctx.where, pm.sourceline
+    if pm.get("type", PARAMETER_MAPPING_TYPE) != PARAMETER_MAPPING_TYPE:
+        raise SystemStructureError(f"{where} line {line}: parameter mapping of type {pm.get('type')} is not supported")
+    if pm.get("sourceBase", "SSD") != "SSD":
+        raise SystemStructureError(f"{where} line {line}: parameter mapping with sourceBase={pm.get('sourceBase')!r} "
+                                   "(a file inside the component) is not supported")
+    if pm.get("source"):
+        path = _source_path(ctx.base, str(pm.get("source")), ctx.confine, f"{where} line {line}: parameter mapping")
+        if not path.exists():
+            raise SystemStructureError(f"{where} line {line}: parameter mapping {path.name} does not exist")
+        m, mwhere = _parse_xml(path), path.name
+        _read_version(m, mwhere)
+    else:
+        m, mwhere = pm.find(_q(SSM, "ParameterMapping")), where
+        if m is None:
+            raise SystemStructureError(f"{where} line {line}: ParameterMapping has no source and no "
+                                       "ssm:ParameterMapping")
+        m = etree.fromstring(etree.tostring(m))  # validated as a document of its own
+    validate_xml(m, "SystemStructureParameterMapping.xsd", mwhere)
+    entries: dict[str, _MappingEntry] = {}
+    for e in m.findall(_q(SSM, "MappingEntry")):
+        transforms = [c for c in e if isinstance(c.tag, str) and etree.QName(c).namespace == SSC]
+        entries[str(e.get("source"))] = (str(e.get("target")), transforms[0] if transforms else None, mwhere)
+    return entries
+
+
+def _xml_bool(text: str | None, where: str) -> bool:
+    if text in ("true", "1"):
+        return True
+    if text in ("false", "0"):
+        return False
+    raise SystemStructureError(f"{where}: {text!r} is not a Boolean")
+
+
+def _transform(value: float | str, t: etree._Element, name: str, where: str) -> float | str:
+    """``value`` through a mapping entry's transformation (SSP 1.0 §5.3.2: linear, or a
+    Boolean, Integer or Enumeration map; a value a map does not list is an error)."""
+    at = f"{where} line {t.sourceline}: mapping of {name}"
+    kind = _local(t)
+    if kind == "LinearTransformation":
+        if isinstance(value, str):
+            raise SystemStructureError(f"{at}: a linear transformation needs a number, got {value!r}")
+        return _num(t, "factor", where, "1") * value + _num(t, "offset", where, "0")
+    pairs = [(me.get("source"), me.get("target")) for me in t.findall(_q(SSC, "MapEntry"))]
+    out: float | str | None
+    try:
+        if kind == "BooleanMappingTransformation":
+            booleans = {_xml_bool(a, at): _xml_bool(b, at) for a, b in pairs}
+            hit = booleans.get(value not in (0, 0.0, "false"))
+            out = None if hit is None else float(hit)
+        elif kind == "IntegerMappingTransformation":
+            integers = {int(str(a)): int(str(b)) for a, b in pairs}
+            found = integers.get(int(float(value)))
+            out = None if found is None else float(found)
+        elif kind == "EnumerationMappingTransformation":
+            out = {str(a): str(b) for a, b in pairs}.get(value if isinstance(value, str) else str(int(value)))
+        else:
+            raise SystemStructureError(f"{at}: transformation <{kind}> is not supported")
+    except (TypeError, ValueError):
+        raise SystemStructureError(f"{at}: value {value!r} does not fit a {kind}") from None
+    if out is None:
+        raise SystemStructureError(f"{at}: value {value!r} has no MapEntry in its {kind}")
+    return out
+
+
+def _map_values(values: dict[str, float | str], entries: dict[str, _MappingEntry]) -> dict[str, float | str]:
+    """Parameter values renamed and transformed by a mapping (names it does not list stay)."""
+    out: dict[str, float | str] = {}
+    for name, value in values.items():
+        if name in entries:
+            target, transform, mwhere = entries[name]
+            out[target] = value if transform is None else _transform(value, transform, name, mwhere)
+        else:
+            out[name] = value
+    return out
 
 
 def _parameter_values(pset: etree._Element, where: str) -> dict[str, float | str]:
@@ -425,11 +579,14 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     root = _parse_xml(path, data)
     if _local(root) != "SystemStructureDescription" or etree.QName(root).namespace != SSD:
         raise SystemStructureError(f"{where}: root element is not ssd:SystemStructureDescription")
+    _read_version(root, where)
     validate_xml(root, "SystemStructureDescription.xsd", where)
     sysel = root.find(_q(SSD, "System"))
     assert sysel is not None  # the schema requires it
     _check_children(root, _SUPPORTED_ROOT_CHILDREN, where)
     _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
+    _note_annotations(root, where)
+    _note_annotations(root.find(_q(SSD, "DefaultExperiment")), where)
     ex = _default_experiment(root, where)
     extras = ex.extras
     ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), ex.step)
@@ -568,6 +725,7 @@ def _read_component(el: etree._Element, ctx: _Reading) -> tuple[Component, dict[
             params.update(_read_bindings(child, ctx))
         elif tag == "Annotations":
             decimation = _decimation(child, name, ctx) or decimation
+            _note_annotations(el, where)
         else:
             raise _unsupported(child, where)
     return Component(name, str(src_path), params, decimation), conn_map
@@ -587,24 +745,36 @@ def _read_connectors(el: etree._Element, component: str, where: str) -> dict[str
     return out
 
 
-def _read_bindings(el: etree._Element, ctx: _Reading) -> dict[str, float]:
+def _read_bindings(el: etree._Element, ctx: _Reading) -> dict[str, float | str]:
+    """The values of ``ssd:ParameterBindings``, in order (a later binding wins): each from
+    an ``.ssv`` source or inline ``ssd:ParameterValues``, with its ``prefix`` prepended and
+    then its ``ssd:ParameterMapping`` applied."""
     where = ctx.where
-    params: dict[str, float] = {}
+    params: dict[str, float | str] = {}
     for pb in el.findall(_q(SSD, "ParameterBinding")):
-        if pb.get("prefix"):
-            raise SystemStructureError(f"{where} line {pb.sourceline}: ParameterBinding prefix is not supported")
-        mapping = pb.find(_q(SSD, "ParameterMapping"))
-        if mapping is not None:
-            raise _unsupported(mapping, where)
+        line = pb.sourceline
+        if pb.get("type", PARAMETER_SET_TYPE) != PARAMETER_SET_TYPE:
+            raise SystemStructureError(f"{where} line {line}: parameter binding of type {pb.get('type')} "
+                                       "is not supported")
+        if pb.get("sourceBase", "SSD") != "SSD":
+            raise SystemStructureError(f"{where} line {line}: parameter binding with sourceBase="
+                                       f"{pb.get('sourceBase')!r} (a file inside the component) is not supported")
         if pb.get("source"):
             ssv = _source_path(ctx.base, str(pb.get("source")), ctx.confine,
-                               f"{where} line {pb.sourceline}: parameter binding")
-            params.update(_read_ssv(ssv, f"{where} line {pb.sourceline}"))
-            continue
-        pv = pb.find(_q(SSD, "ParameterValues"))
-        if pv is None:
-            raise SystemStructureError(f"{where} line {pb.sourceline}: ParameterBinding has no source and no values")
-        params.update(_parameter_values(pv, where))
+                               f"{where} line {line}: parameter binding")
+            values = _read_ssv(ssv, f"{where} line {line}")
+        else:
+            pv = pb.find(_q(SSD, "ParameterValues"))
+            if pv is None:
+                raise SystemStructureError(f"{where} line {line}: ParameterBinding has no source and no values")
+            values = _parameter_values(pv, where)
+        prefix = pb.get("prefix") or ""
+        if prefix:
+            values = {prefix + k: v for k, v in values.items()}
+        mapping = pb.find(_q(SSD, "ParameterMapping"))
+        if mapping is not None:
+            values = _map_values(values, _read_mapping(mapping, ctx))
+        params.update(values)
     return params
 
 
@@ -663,6 +833,7 @@ def _read_system(sysel: etree._Element, path: tuple[str, ...], ctx: _Reading, tr
     connections and system-level parameter bindings), recursively."""
     where = ctx.where
     _check_children(sysel, _SUPPORTED_SYSTEM_CHILDREN, where)
+    _note_annotations(sysel, where)
     tree.systems.add(path)
     tree.connectors[path] = _read_connectors(sysel.find(_q(SSD, "Connectors")), f"system {'/'.join(path) or 'root'}",
                                              where) if sysel.find(_q(SSD, "Connectors")) is not None else {}
@@ -719,14 +890,24 @@ def _flatten(tree: _Tree, ctx: _Reading) -> tuple[dict[str, Component], list[Con
     names = {p: NESTED.join(p) for p in tree.components}
     components = {}
     for p, comp in tree.components.items():
-        components[names[p]] = Component(names[p], comp.fmu, dict(comp.parameters), comp.decimation)
-    for sys_path, values in tree.bindings.items():  # "element.variable" relative to that system
-        for ref, value in values.items():
-            el, _, var = ref.partition(".")
-            target = (*sys_path, *el.split(NESTED))
-            if not var or target not in tree.components:
-                raise SystemStructureError(f"{where}: system parameter binding {ref!r} names no component variable")
-            components[names[target]].parameters.setdefault(var, value)
+        components[names[p]] = Component(names[p], comp.fmu, dict(comp.parameters), comp.decimation, strict=False)
+    # a system's bindings take precedence over those of its subsystems and components
+    # (SSP 1.0, ParameterBinding): applied deepest first, each level overriding the one below
+    feeds: dict[_End, list[_End]] = {}
+    for link in tree.links:
+        feeds.setdefault(link.start, []).append(link.end)
+    for sys_path in sorted(tree.bindings, key=len, reverse=True):
+        ignored = []
+        for ref, value in tree.bindings[sys_path].items():
+            targets = _binding_targets(tree, feeds, sys_path, ref)
+            if not targets:
+                ignored.append(ref)
+            for comp_path, var in targets:
+                components[names[comp_path]].parameters[var] = value
+        if ignored:  # SSP: names that match no variable are ignored
+            logger.warning("%s: %d parameter binding(s) of system %s name no variable and are ignored: %s", where,
+                           len(ignored), NESTED.join(sys_path) or "root", ", ".join(ignored[:5]) +
+                           (", ..." if len(ignored) > 5 else ""))
     incoming: dict[_End, _Link] = {}
     for link in tree.links:
         if link.end in incoming:
@@ -753,6 +934,37 @@ def _flatten(tree: _Tree, ctx: _Reading) -> tuple[dict[str, Component], list[Con
             continue
         connections.append(_connection(start, end, factor, offset, explicit, names, tree, ctx, link.line))
     return components, connections
+
+
+def _binding_targets(tree: _Tree, feeds: dict[_End, list[_End]], system: tuple[str, ...],
+                     ref: str) -> list[_End]:
+    """The component variables a system-level parameter name binds: a hierarchical name
+    (``sub.plant.k``: elements then the variable, which may itself contain dots; ``sub/plant.k``
+    is read the same), or a connector of the system (every component input it feeds)."""
+    head, dot, tail = ref.partition(".")
+    if NESTED in head:
+        ref = head.replace(NESTED, ".") + dot + tail
+    node, rest = system, ref
+    while True:
+        head, dot, tail = rest.partition(".")
+        child = (*node, head)
+        if dot and child in tree.systems:
+            node, rest = child, tail
+        elif dot and child in tree.components:
+            return [(child, tail)]
+        else:
+            break
+    if rest not in tree.connectors.get(node, {}):
+        return []
+    out, todo, seen = [], [(node, rest)], set()
+    while todo:  # follow the system connector to what it feeds
+        end = todo.pop()
+        for nxt in feeds.get(end, []):
+            if nxt in seen:
+                continue
+            seen.add(nxt)
+            (out if nxt[0] in tree.components else todo).append(nxt)
+    return out
 
 
 def _connection(start: _End, end: _End, factor: float, offset: float, explicit: bool,

@@ -132,12 +132,16 @@ class Component:
         Start values of parameters (and inputs), by FMI variable name.
     decimation : int
         The component steps every ``decimation`` base steps.
+    strict : bool
+        A parameter name the FMU does not have is an error (system files of this project);
+        False: it is ignored with a warning, as SSP specifies for parameter bindings.
     """
 
     name: str
     fmu: str
     parameters: dict[str, float] = field(default_factory=dict)
     decimation: int = 1
+    strict: bool = True
 
 
 @dataclass

@@ -210,14 +210,21 @@ def test_bad_ssd_is_one_clear_error(tmp_path: Path, fmu_dir: Path, mutation, mes
 def test_unsupported_element_names_element_and_line(tmp_path: Path, fmu_dir: Path) -> None:
     dictionary = '<ssd:SignalDictionaryReference name="signals" dictionary="bus"/>\n      '
     text = GOOD_SSD.replace('<ssd:Component name="gen"', dictionary + '<ssd:Component name="gen"')
-    with pytest.raises(SystemStructureError, match=r"line \d+: element <SignalDictionaryReference> is not supported"):
+    with pytest.raises(SystemStructureError, match=r"line \d+: signal dictionary references are not supported"):
         read_ssd(_ssd(tmp_path, fmu_dir, text))
 
 
-def test_binding_to_unknown_variable_and_cycle(tmp_path: Path, fmu_dir: Path) -> None:
-    """A parameter binding to a variable the FMU lacks fails at initialization, naming it."""
+def test_binding_to_unknown_variable_is_ignored_with_a_warning(tmp_path: Path, fmu_dir: Path,
+                                                               caplog: pytest.LogCaptureFixture) -> None:
+    """SSP: names of a parameter binding that match no variable of the FMU are ignored; the
+    reader says so once, naming them (a system file of this project keeps them an error)."""
     text = GOOD_SSD.replace('name="angle0"', 'name="angle_zero"')
     system = read_ssd(_ssd(tmp_path, fmu_dir, text))
+    with caplog.at_level("WARNING"):
+        Execution(system, fmu_dir).run()
+    assert [r.getMessage() for r in caplog.records if "angle_zero" in r.getMessage()] == [
+        "system foreign: plant has no variable angle_zero; its parameter binding value is ignored"]
+    system.components["plant"].strict = True
     with pytest.raises(SystemStructureError, match="angle_zero"):
         Execution(system, fmu_dir).run()
 
