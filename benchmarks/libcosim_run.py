@@ -39,7 +39,8 @@ def _unpacked(ssp: Path) -> Iterator[Path]:
 def run_libcosim(
     ssp: Path, stop: float, variables: list[str], scenario: Path | None = None
 ) -> dict[str, np.ndarray]:
-    """Run in this process; return ``{"time": ..., var: ...}`` sampled after every base step."""
+    """Run in this process; return ``{"time": ..., var: ...}`` sampled after every base step
+    (Real, Integer and Boolean variables; Boolean as 0.0/1.0)."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -69,13 +70,17 @@ def _record(ex, observer_cls, system, stop: float, variables: list[str],  # noqa
         if not ex.load_scenario(manip, str(scenario)):
             raise RuntimeError(f"libcosim could not load scenario {scenario}")
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
-    refs: list[tuple[int, int]] = []
+    getters = {CosimVariableType.REAL.value: obs.last_real_values,
+               CosimVariableType.INTEGER.value: obs.last_integer_values,
+               CosimVariableType.BOOLEAN.value: obs.last_boolean_values}
+    refs: list[tuple[int, int, object]] = []
     for v in variables:
         inst, _, name = v.partition(".")
         descs = {d.name.decode(): d for d in ex.slave_variables(idx[inst])}
         d = descs[name]
-        assert d.type == CosimVariableType.REAL.value
-        refs.append((idx[inst], d.reference))
+        if d.type not in getters:
+            raise ValueError(f"{v}: variables of libcosim type {d.type} are not sampled (Real, Integer, Boolean)")
+        refs.append((idx[inst], d.reference, getters[d.type]))
     n = round(stop / system.step_size)
     out = np.zeros((n + 1, len(variables) + 1))
     t0 = time.perf_counter()
@@ -87,8 +92,8 @@ def _record(ex, observer_cls, system, stop: float, variables: list[str],  # noqa
             # values before any step are not observable through the observer; use the
             # first step's inputs instead: record after stepping from k = 1 on
             continue
-        for j, (si, vr) in enumerate(refs):
-            out[k, j + 1] = obs.last_real_values(slave_index=si, variable_references=[vr])[0]
+        for j, (si, vr, get) in enumerate(refs):
+            out[k, j + 1] = float(get(slave_index=si, variable_references=[vr])[0])
         out[k, 0] = k * system.step_size
     wall = time.perf_counter() - t0
     res = {"time": out[1:, 0], "wall_time": np.array(wall)}
