@@ -167,14 +167,14 @@ def test_capability_flags_are_checked_before_use(typed: Path, tmp_path: Path, fm
 def test_start_time_is_honoured(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
     """A run from t = 5 s: the FMUs are set up at 5 s, steps and recorded times start there,
     scenario event times are absolute; the same from YAML ``start_time`` and SSD ``startTime``."""
-    from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
     from fuzzycosim.orchestrator.binding import bind
+    from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
     from fuzzycosim.orchestrator.ssp import read_ssp, write_ssp
 
     p = _system(tmp_path, typed, stop=5.5)
     p.write_text("start_time: 5\n" + p.read_text())
-    (tmp_path / "sc.yaml").write_text("events:\n  - {time: 5.25, model: counter, variable: increment, action: override, "
-                                      "value: 3}\n")
+    (tmp_path / "sc.yaml").write_text("events:\n  - {time: 5.25, model: counter, variable: increment, "
+                                      "action: override, value: 3}\n")
     system = load_system(p)
     assert system.start_time == 5.0
     write_ssp(bind(system, fmu_dir), tmp_path / "s.ssp")
