@@ -557,8 +557,9 @@ class Execution:
                     status = ip.set_fn(handle, ip.vr, ip.n, ip.buf)
                     if status > 1:
                         inst.status_error(function, status)
-                for port, src in c.discrete_in:
-                    port.write(values[src])
+                if c.discrete_in:  # Integer, Boolean, String inputs (none on the Real-only fast path)
+                    for port, src in c.discrete_in:
+                        port.write(values[src])
                 function = "fmi2DoStep"
                 status = c.do_step_fn(handle, t, c.h_comm, 1)
                 if status > 1:
@@ -570,8 +571,9 @@ class Execution:
                     if status > 1:
                         inst.status_error(function, status)
                     values[c.out_slots] = op.values
-                for port, slots in c.discrete_out:
-                    values[slots] = port.read()
+                if c.discrete_out:
+                    for port, slots in c.discrete_out:
+                        values[slots] = port.read()
             except OSError as exc:  # an access violation inside the FMU
                 inst.access_violation(function, exc)
             c.stale = c.has_cold
