@@ -360,14 +360,17 @@ def load_sweep_spec(path: Path, max_runs: int = MAX_RUNS) -> dict[str, Any]:
 def _model_parameters(fmu_path: Path) -> dict[str, float | None]:
     from fmpy import read_model_description
 
+    from fuzzycosim.orchestrator.fmu import fmi3_elements
+
     md = read_model_description(str(fmu_path), validate=False)
+    scalars = fmi3_elements(md) if md.fmiVersion == "3.0" else {v.name: v for v in md.modelVariables}
     out: dict[str, float | None] = {}
-    for v in md.modelVariables:
+    for name, v in scalars.items():
         if v.causality == "parameter":
             try:
-                out[v.name] = float(v.start) if v.start is not None else None
+                out[name] = float(v.start) if v.start is not None else None
             except (TypeError, ValueError):
-                out[v.name] = None
+                out[name] = None
     return out
 
 

@@ -150,15 +150,7 @@ class FixedStepAlgorithm:
 
 def _feedthrough_inputs(image: FmuImage) -> dict[str, set[str]]:
     """For each output name, the input names it depends on directly."""
-    md = image.md
-    deps: dict[str, set[str]] = {}
-    for unknown in md.outputs:
-        v = unknown.variable
-        if unknown.dependencies is None:  # no attribute: depends on every input
-            deps[v.name] = {x.name for x in md.modelVariables if x.causality == "input"}
-        else:
-            deps[v.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
-    return deps
+    return image.feedthrough()
 
 
 def schedule_order(

@@ -37,6 +37,7 @@ from .algorithm import Schedule, schedule_order
 from .binding import BoundSystem, bind
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
 from .fmu import DiscretePort, FmuImage, FmuInstance, RealPort, StringTable
+from .fmu3 import new_instance
 from .structure import SystemStructure
 from .views import ExecutionView, InputModifier
 
@@ -294,15 +295,15 @@ class Execution:
         # slots: every output of every component
         slot_names: list[str] = []
         for name in sys_.components:
-            for v in images[name].md.modelVariables:
+            for vname, v in images[name].variables.items():
                 if v.causality == "output" and v.type in _SLOT_TYPES:
-                    slot_names.append(f"{name}.{v.name}")
+                    slot_names.append(f"{name}.{vname}")
         self.slot_names = slot_names
         self.slot_types = [images[ref.partition(".")[0]].variables[ref.partition(".")[2]].type for ref in slot_names]
         self._slot_index = {n: i for i, n in enumerate(slot_names)}
         self._values = np.zeros(len(slot_names))
         for name, comp in sys_.components.items():
-            inst = FmuInstance(name, images[name])
+            inst = new_instance(name, images[name])
             self._comps[name] = _Comp(name, inst, comp.decimation, feedthrough=feed[name])
         sources = {x.source for x in sys_.connections}
         outs_of: dict[str, list[str]] = {name: [] for name in self._comps}

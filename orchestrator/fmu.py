@@ -36,7 +36,8 @@ from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
 from .structure import safe_name
 
-__all__ = ["DiscretePort", "FmuInstance", "FmuImage", "RealPort", "StringTable", "load_image"]
+__all__ = ["FMI3_KIND", "DiscretePort", "Element", "FmuInstance", "FmuImage", "RealPort", "StringTable",
+           "fmi3_elements", "load_image"]
 
 logger = logging.getLogger(__name__)
 
@@ -51,14 +52,117 @@ _free.restype = None
 
 
 @dataclass
+class Element:
+    """One scalar of an FMI 3.0 variable, as the orchestrator sees a variable: the variable
+    itself, or one element of an array named as FMI 2.0 names array elements (``K[1,2]``,
+    row-major, 1-based), with its type as the FMI 2.0 type of the same meaning.
+
+    Attributes
+    ----------
+    type : str
+        ``Real`` (Float64, Float32), ``Integer`` (Int8 ... UInt64), ``Boolean``, ``String``,
+        ``Enumeration``; Binary and Clock keep their names (not exchanged).
+    fmi3_type : str
+        The FMI 3.0 type (``Float64``, ``Int32``, ...).
+    offset, size : int
+        Position of the element in its variable's values and their number (1 for a scalar).
+    """
+
+    name: str
+    type: str
+    fmi3_type: str
+    valueReference: int
+    offset: int
+    size: int
+    causality: str
+    variability: str | None
+    initial: str | None
+    start: str | None
+    unit: str | None
+    description: str | None
+    declaredType: Any
+    variable: Any
+
+
+#: the FMI 2.0 type of the same meaning as each FMI 3.0 type
+FMI3_KIND = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
+             "Enumeration": "Enumeration", "Binary": "Binary", "Clock": "Clock",
+             **{f"{u}Int{n}": "Integer" for u in ("", "U") for n in (8, 16, 32, 64)}}
+
+
+def fmi3_elements(md: ModelDescription) -> dict[str, Element]:
+    """Every scalar of an FMI 3.0 model description (arrays element by element), by name.
+
+    Raises
+    ------
+    SystemStructureError
+        An array whose start values do not match its shape.
+    """
+    out: dict[str, Element] = {}
+    for v in md.modelVariables:
+        if v.causality == "independent":
+            continue
+        shape = tuple(v.shape or ())
+        size = int(np.prod(shape)) if shape else 1
+        starts: list[str | None] = [v.start] if not shape else (v.start.split() if v.start is not None else
+                                                                [None] * size)
+        if shape and len(starts) == 1 and size > 1:
+            starts = starts * size  # one start value for every element
+        if len(starts) != size:
+            raise SystemStructureError(f"FMU {md.modelName}: {v.name} has {len(starts)} start values for "
+                                       f"shape {list(shape)}")
+        for k, index in enumerate(np.ndindex(*shape) if shape else [()]):
+            name = v.name + ("[" + ",".join(str(i + 1) for i in index) + "]" if shape else "")
+            out[name] = Element(name, FMI3_KIND.get(v.type, v.type), v.type, v.valueReference, k, size,
+                                v.causality, v.variability, v.initial, starts[k], v.unit, v.description,
+                                v.declaredType, v)
+    return out
+
+
+@dataclass
 class FmuImage:
-    """An extracted FMU: its path, model description and unzip folder (shared by instances)."""
+    """An extracted FMU: its path, model description and unzip folder (shared by instances).
+
+    ``variables`` holds the model's scalars by name: FMI 2.0 scalar variables, or the
+    :class:`Element` s of an FMI 3.0 model (arrays element by element).
+    """
 
     path: Path
     md: ModelDescription
     unzip_dir: Path
-    variables: dict[str, ScalarVariable]
+    variables: dict[str, Any]
     quirks: RuntimeQuirks
+
+    @property
+    def fmi3(self) -> bool:
+        """True for an FMI 3.0 FMU."""
+        return str(self.md.fmiVersion).startswith("3.")
+
+    def feedthrough(self) -> dict[str, set[str]]:
+        """For each output (scalar or array element), the inputs it depends on directly
+        (``ModelStructure``; no ``dependencies`` attribute: every input)."""
+        md = self.md
+        inputs = [n for n, v in self.variables.items() if v.causality == "input"]
+        deps: dict[str, set[str]] = {}
+        if not self.fmi3:
+            for unknown in md.outputs:
+                v = unknown.variable
+                if unknown.dependencies is None:
+                    deps[v.name] = set(inputs)
+                else:
+                    deps[v.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
+            return deps
+        by_variable: dict[str, list[str]] = {}
+        for n, e in self.variables.items():
+            by_variable.setdefault(e.variable.name, []).append(n)
+        for unknown in md.outputs:
+            if unknown.dependencies is None:
+                on = set(inputs)
+            else:
+                on = {n for d in unknown.dependencies if d.causality == "input" for n in by_variable.get(d.name, [])}
+            for n in by_variable.get(unknown.variable.name, []):
+                deps[n] = on
+        return deps
 
     def variable(self, name: str, where: str) -> ScalarVariable:
         try:
@@ -99,15 +203,16 @@ def load_image(path: Path) -> FmuImage:
         md = read_model_description(str(path))
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions for bad archives
         raise SystemStructureError(f"{path}: cannot read the model description ({exc})") from None
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise SystemStructureError(f"{path}: not an FMI 2.0 co-simulation FMU")
+    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
+        raise SystemStructureError(f"{path}: not an FMI 2.0 or 3.0 co-simulation FMU")
     work = scratch.make_dir(f"fcs_{safe_name(md.modelName)}_")
     try:
         unzip = safe_extract(path, work)
     except BaseException:
         scratch.remove_dir(work)
         raise
-    img = FmuImage(path, md, unzip, {v.name: v for v in md.modelVariables}, quirks_for(md))
+    variables = fmi3_elements(md) if md.fmiVersion == "3.0" else {v.name: v for v in md.modelVariables}
+    img = FmuImage(path, md, unzip, variables, quirks_for(md))
     _IMAGES[key] = img
     return img
 
@@ -365,33 +470,51 @@ class FmuInstance:
             raise SystemStructureError(
                 f"{where}: {ref} has causality {v.causality}; only parameters and inputs take start values"
             )
-        vr = [v.valueReference]
+        self._write_start(name, v, self._start_value(v, value, where, ref))
+
+    #: the range of an FMI 2.0 Integer (a 32-bit int: a larger value would wrap)
+    INTEGER_RANGE = (-(2**31), 2**31 - 1)
+
+    def _integer_range(self, v: Any) -> tuple[int, int]:
+        return self.INTEGER_RANGE
+
+    def _start_value(self, v: Any, value: float | bool | str, where: str, ref: str) -> float | bool | str:
+        """``value`` checked against and converted to the type of ``v`` (number, flag or text)."""
         if v.type == "Real":
             if isinstance(value, str):
                 raise SystemStructureError(f"{where}: {ref} is Real; {value!r} is not a number")
-            self._call("fmi2SetReal", self._fmu.setReal, vr, [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
+            return float(value)
+        if v.type in ("Integer", "Enumeration"):
             number = self._enumeration_value(v, value, where) if v.type == "Enumeration" else value
             if isinstance(number, str) or not float(number).is_integer():
                 raise SystemStructureError(f"{where}: {ref} must be an integer, got {value!r}")
-            if not -(2**31) <= int(number) < 2**31:  # fmi2Integer is a 32-bit int: a larger value would wrap
-                raise SystemStructureError(f"{where}: {ref} = {int(number)} is outside the FMI "
-                                           "Integer range [-2147483648, 2147483647]")
-            self._call("fmi2SetInteger", self._fmu.setInteger, vr, [int(number)])
-        elif v.type == "Boolean":
+            lo, hi = self._integer_range(v)
+            if not lo <= int(number) <= hi:
+                raise SystemStructureError(f"{where}: {ref} = {int(number)} is outside the range of its type "
+                                           f"[{lo}, {hi}]")
+            return int(number)
+        if v.type == "Boolean":
             truth = {"true": True, "false": False, "1": True, "0": False}
             if isinstance(value, str) and value.lower() in truth:
-                flag = truth[value.lower()]
-            elif isinstance(value, (bool, int, float)) and not isinstance(value, str) and value in (0, 1):
-                flag = bool(value)
-            else:
-                raise SystemStructureError(f"{where}: {ref} is Boolean; {value!r} is not true/false")
-            self._call("fmi2SetBoolean", self._fmu.setBoolean, vr, [flag])
-        elif v.type == "String":
-            text = value if isinstance(value, str) else (f"{value:g}" if isinstance(value, float) else str(value))
-            self._call("fmi2SetString", self._fmu.setString, vr, [text])
+                return truth[value.lower()]
+            if isinstance(value, (bool, int, float)) and not isinstance(value, str) and value in (0, 1):
+                return bool(value)
+            raise SystemStructureError(f"{where}: {ref} is Boolean; {value!r} is not true/false")
+        if v.type == "String":
+            return value if isinstance(value, str) else (f"{value:g}" if isinstance(value, float) else str(value))
+        raise SystemStructureError(f"{where}: {ref} of type {v.type} unsupported")
+
+    def _write_start(self, name: str, v: Any, value: float | bool | str) -> None:
+        """Set one checked start value (``fmi2Set{Real,Integer,Boolean,String}``)."""
+        vr = [v.valueReference]
+        if v.type == "Real":
+            self._call("fmi2SetReal", self._fmu.setReal, vr, [value])
+        elif v.type in ("Integer", "Enumeration"):
+            self._call("fmi2SetInteger", self._fmu.setInteger, vr, [value])
+        elif v.type == "Boolean":
+            self._call("fmi2SetBoolean", self._fmu.setBoolean, vr, [value])
         else:
-            raise SystemStructureError(f"{where}: {ref} of type {v.type} unsupported")
+            self._call("fmi2SetString", self._fmu.setString, vr, [value])
 
     @staticmethod
     def _enumeration_value(v: ScalarVariable, value: float | bool | str, where: str) -> float | str:
@@ -545,34 +668,48 @@ class DiscretePort:
         if self.n:
             inst = self.inst
             inst._raw_call(f"fmi2Get{self.kind}", self.get_fn, inst.handle, self.vr, self.n, self.buf)
-            if self.kind == "String":
-                table = self.strings
-                assert table is not None
-                for i, raw in enumerate(self.buf):
-                    self.values[i] = table.index((raw or b"").decode("utf-8", "replace"))
-                return self.values
-            self.values[:] = self.buf
-            if self.kind == "Boolean":
-                self.values[:] = self.values != 0.0
+            self._from_buffer(self.buf, self.values)
         return self.values
 
     def write(self, values: np.ndarray | None = None) -> None:
         """Set the values from ``values`` or :attr:`values` (rounded to integers; Boolean: != 0;
         String: the texts of the indices)."""
         if self.n:
-            if values is not None:
-                self.values[:] = values
-            if self.mask is not None:
-                base = np.where(self.fixed, self.fixed_value, self.values)
-                self.values[:] = np.where(self.mask, self.override, base + self.bias)
-            if self.kind == "String":
-                table = self.strings
-                assert table is not None
-                for i, x in enumerate(self.values):
-                    self.buf[i] = table[x].encode("utf-8")
-            else:
-                ints = np.rint(self.values) if self.kind == "Integer" else (self.values != 0.0)
-                for i, x in enumerate(ints):
-                    self.buf[i] = int(x)
+            self._manipulated(values)
+            self._to_buffer(self.values, self.buf)
             inst = self.inst
             inst._raw_call(f"fmi2Set{self.kind}", self.set_fn, inst.handle, self.vr, self.n, self.buf)
+
+    def _manipulated(self, values: np.ndarray | None) -> None:
+        """:attr:`values` from ``values`` (if given), then the scenario's manipulation."""
+        if values is not None:
+            self.values[:] = values
+        if self.mask is not None:
+            base = np.where(self.fixed, self.fixed_value, self.values)
+            self.values[:] = np.where(self.mask, self.override, base + self.bias)
+
+    def _from_buffer(self, buf: Any, out: np.ndarray) -> None:
+        """FMI values (a ctypes array) into the float64 ``out`` (Boolean 0/1, String as index)."""
+        if self.kind == "String":
+            table = self.strings
+            assert table is not None
+            for i, raw in enumerate(buf):
+                out[i] = table.index((raw or b"").decode("utf-8", "replace"))
+            return
+        out[:] = buf
+        if self.kind == "Boolean":
+            out[:] = out != 0.0
+
+    def _to_buffer(self, values: np.ndarray, buf: Any) -> None:
+        """Float64 ``values`` into FMI values (rounded integers, Boolean != 0, String texts)."""
+        if self.kind == "String":
+            table = self.strings
+            assert table is not None
+            for i, x in enumerate(values):
+                buf[i] = table[x].encode("utf-8")
+        elif self.kind == "Real":
+            buf[:] = values.tolist()
+        else:
+            ints = np.rint(values) if self.kind == "Integer" else (values != 0.0)
+            for i, x in enumerate(ints):
+                buf[i] = int(x)
