@@ -10,6 +10,7 @@ them sees the same files and the same checks.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,6 +109,7 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
             raise SystemStructureError(
                 f"system {system.name}: components {', '.join(names)} share {images[names[0]].md.modelName}, which "
                 "can be instantiated only once per process (canBeInstantiatedOnlyOncePerProcess)")
+    system = _expand_arrays(system, images)
     for c in system.connections:
         where = f"system {system.name}: connection {c.source} -> {c.target}"
         sv = images[c.source_instance].variable(c.source_variable, where)
@@ -123,3 +125,34 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
         if c.explicit and tv.type != "Real":
             raise SystemStructureError(f"{where}: a linear transformation applies to connections into Real inputs only")
     return BoundSystem(system, Path(fmu_dir), images)
+
+
+def _array_elements(image: FmuImage, name: str) -> list[str]:
+    """The element names of an FMI 3.0 array variable ``name`` (``y`` -> ``y[1]``, ``y[2]``), or []."""
+    if not image.fmi3 or name in image.variables:
+        return []
+    return [n for n, e in image.variables.items() if e.variable.name == name and n != name]
+
+
+def _expand_arrays(system: SystemStructure, images: dict[str, FmuImage]) -> SystemStructure:
+    """``system`` with each connection between two whole FMI 3.0 arrays (``a.y -> b.u``) made
+    element by element (same shape required); the system itself if there is none."""
+    out, changed = [], False
+    for c in system.connections:
+        src = _array_elements(images[c.source_instance], c.source_variable)
+        dst = _array_elements(images[c.target_instance], c.target_variable)
+        if not (src and dst):
+            out.append(c)
+            continue
+        shape = [n[len(c.source_variable):] for n in src]
+        if shape != [n[len(c.target_variable):] for n in dst]:
+            raise SystemStructureError(f"system {system.name}: connection {c.source} -> {c.target}: the arrays "
+                                       f"have different shapes ({len(src)} and {len(dst)} elements)")
+        changed = True
+        out.extend(dataclasses.replace(c, source=f"{c.source_instance}.{a}", target=f"{c.target_instance}.{b}")
+                   for a, b in zip(src, dst, strict=True))
+    if not changed:
+        return system
+    expanded = dataclasses.replace(system, connections=out)
+    expanded.validate()
+    return expanded

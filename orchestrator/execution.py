@@ -277,8 +277,8 @@ class Execution:
 
     def initialize(self) -> None:
         """Load, instantiate and initialize every component; propagate initial outputs."""
-        sys_ = self.system
         self.bound = bind(self._given, self.fmu_dir)
+        sys_ = self.system = self.bound.system  # whole-array connections made element by element
         images = self.bound.images
         self._images = images
         self._unique_images = self.bound.unique_images

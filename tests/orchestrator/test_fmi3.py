@@ -186,3 +186,29 @@ def test_fmi3_fmu_in_an_ssd_and_from_a_start_time(typed3: Path, tmp_path: Path, 
     np.testing.assert_allclose(a_y2, rec.series("a.count"))  # K[2,2] = 3 times u[2] = 0
     # an SSD's algorithm is Jacobi: b reads a's output of the step before
     np.testing.assert_allclose(rec.series("b.y[2]")[1:], rec.series("b.count")[1:] + a_y2[:-1])
+
+
+def test_whole_array_connection(typed3: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    """``a.y -> b.u`` connects the arrays element by element (Gauss-Seidel: b reads a's new
+    values); arrays of different shapes are a one-line error."""
+    p = tmp_path / "arrays.yaml"
+    p.write_text(f"""name: arrays
+stop_time: 0.3
+step_size: 0.1
+components:
+  a: {{fmu: {typed3}, parameters: {{gain: 1.5}}}}
+  b: {{fmu: {typed3}, parameters: {{gain: 0}}}}
+connections:
+  - [a.y, b.u]
+""")
+    ex = Execution(load_system(p), fmu_dir)
+    rec = Recorder(["a.y[1]", "a.y[2]", "b.y[1]", "b.y[2]"])
+    ex.add_observer(rec)
+    ex.run()
+    assert sorted(c.target for c in ex.system.connections) == ["b.u[1]", "b.u[2]"]
+    np.testing.assert_allclose(rec.series("a.y[1]"), 1.5 * np.arange(4))
+    for i in (1, 2):
+        np.testing.assert_array_equal(rec.series(f"b.y[{i}]"), rec.series(f"a.y[{i}]"))
+    p.write_text(p.read_text().replace("[a.y, b.u]", "[a.y, b.K]"))
+    with pytest.raises(SystemStructureError, match=r"a.y -> b.K: the arrays have different shapes \(2 and 4"):
+        Execution(load_system(p), fmu_dir).initialize()
