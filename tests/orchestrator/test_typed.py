@@ -221,3 +221,26 @@ def test_scenario_events_on_integer_and_boolean_inputs(typed: Path, tmp_path: Pa
         ex.add_manipulator(ScenarioRunner(load_scenario(tmp_path / "bad.yaml")))
         with pytest.raises(SystemStructureError, match=message):
             ex.run()
+
+
+def test_step_api_get_and_set_every_type(typed: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    """``get`` gives each output in its type's terms (a String's text); ``set_input`` sets an
+    unconnected Integer, Boolean or String input between steps."""
+    ex = Execution(load_system(_system(tmp_path, typed)), fmu_dir)
+    ex.initialize()
+    try:
+        ex.step_until(0.2)
+        assert ex.get("counter.count") == 2.0 and ex.get("counter.odd") == 0.0
+        assert ex.get("counter.parity") == "even" and ex.get("counter.heard") == 'say "hi", twice'
+        ex.set_input("counter.increment", 5)
+        ex.set_input("counter.tag", "changed")
+        ex.step_until(0.3)
+        assert ex.get("counter.count") == 7.0 and ex.get("counter.parity") == "odd"
+        assert ex.get("counter.heard") == "changed"
+        ex.set_input("counter.enable", "false")
+        ex.step_until(0.5)
+        assert ex.get("counter.count") == 7.0
+        with pytest.raises(SystemStructureError, match="must be an integer"):
+            ex.set_input("counter.increment", 1.5)
+    finally:
+        ex.close()
