@@ -142,8 +142,9 @@ def write_crosscheck(fmu_dir: Path, out: Path) -> list[dict[str, object]]:
             f"{name}: FMI 2.0 co-simulation FMU of the fuzzycosim project.\n"
             f"Reference result: fmpy.simulate_fmu, step {STEP} s, stop {STOP} s, inputs from "
             f"{name}_in.csv (held over each step) where present, all outputs recorded at every step.\n"
-            "Needs CPython 3.11 with numpy and scipy (see resources/requirements.txt); the binary\n"
-            "embeds the interpreter through pythonfmu, so a non-Python host preloads libpython3.11.so.\n",
+            "Needs CPython 3.11 with numpy and scipy (see resources/requirements.txt). The binary is the\n"
+            "project's own FMU runtime: in a Python host it uses the host's interpreter, in any other host\n"
+            "it loads the libpython named in resources/runtime.cfg (no environment variable is needed).\n",
             encoding="utf-8",
         )
         problems = validate_test_fmu(str(d))
