@@ -873,7 +873,8 @@ def _read_link(c: etree._Element, path: tuple[str, ...], tree: _Tree, ctx: _Read
             what = f"component {el_name}" if node in tree.components else f"system {'/'.join(node) or 'root'}"
             raise SystemStructureError(f"{where} line {line}: {what} has no connector {cname!r}")
         ends.append((node, cname))
-    factor, offset, explicit = 1.0, 0.0, False
+    # suppressUnitConversion: the value passes as it is, whatever the connectors' units
+    factor, offset, explicit = 1.0, 0.0, c.get("suppressUnitConversion") in ("true", "1")
     for t in _children(c):
         if _local(t) != "LinearTransformation":
             raise _unsupported(t, where)

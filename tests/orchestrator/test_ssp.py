@@ -182,6 +182,12 @@ def test_foreign_ssd_inline_parameters_and_unit_conversion(tmp_path: Path, fmu_d
     ex.add_observer(r)
     ex.run()
     assert r.time[-1] == pytest.approx(0.01)
+    # suppressUnitConversion: the kN value passes as it is
+    text = (tmp_path / "SystemStructure.ssd").read_text().replace(
+        'endConnector="force"/>', 'endConnector="force" suppressUnitConversion="true"/>')
+    (tmp_path / "SystemStructure.ssd").write_text(text)
+    (conn,) = read_ssd(tmp_path / "SystemStructure.ssd").connections
+    assert (conn.factor, conn.offset, conn.explicit) == (1.0, 0.0, True)
 
 
 @pytest.mark.parametrize(
