@@ -31,6 +31,7 @@ from lxml import etree
 from .archive import safe_extract
 from .binding import BoundSystem
 from .errors import SystemStructureError
+from .fmu import fmi3_elements
 from .structure import Component, Connection, MetricSpec, PlotSpec, Study, SystemStructure, _local_path
 
 __all__ = [
@@ -165,8 +166,10 @@ def write_ssd(
         el = etree.SubElement(elements, _q(SSD, "Component"), name=name, type=FMU_TYPE,
                               source=sources[name])
         conns = etree.SubElement(el, _q(SSD, "Connectors"))
-        for v in md.modelVariables:
-            if v.causality not in ("input", "output", "parameter"):
+        # FMI 3.0: one connector per scalar or array element, typed as SSP 1.0 (FMI 2.0) types
+        scalars = fmi3_elements(md).values() if md.fmiVersion == "3.0" else md.modelVariables
+        for v in scalars:
+            if v.causality not in ("input", "output", "parameter") or v.type in ("Binary", "Clock"):
                 continue
             c = etree.SubElement(conns, _q(SSD, "Connector"), name=v.name, kind=v.causality)
             attrs = {}
@@ -265,7 +268,7 @@ def write_ssp(
         values = dict(comp.parameters)
         values.update((extra_parameters or {}).get(name, {}))
         if values:
-            types = {v.name: v.type for v in md.modelVariables}
+            types = {n: v.type for n, v in bound.images[name].variables.items()}  # FMI 3.0: by element
             for var in values:
                 if var not in types:
                     raise SystemStructureError(

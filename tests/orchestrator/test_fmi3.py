@@ -212,3 +212,25 @@ connections:
     p.write_text(p.read_text().replace("[a.y, b.u]", "[a.y, b.K]"))
     with pytest.raises(SystemStructureError, match=r"a.y -> b.K: the arrays have different shapes \(2 and 4"):
         Execution(load_system(p), fmu_dir).initialize()
+
+
+def test_system_with_fmi3_fmus_packs_as_ssp(typed: Path, typed3: Path, tmp_path: Path, fmu_dir: Path) -> None:
+    """The SSP writer gives FMI 3.0 components a connector per scalar and array element
+    (SSP 1.0 types: Float64 as Real, Int32 as Integer); the packed system runs as the YAML one."""
+    from fuzzycosim.orchestrator.binding import bind
+    from fuzzycosim.orchestrator.ssp import read_ssp, write_ssp
+
+    system = load_system(_mixed(tmp_path, typed, typed3))
+    text = write_ssp(bind(system, fmu_dir), tmp_path / "m.ssp").ssd.decode()
+    assert '<ssd:Connector name="y[2]" kind="output">' in text and "Float64" not in text
+    packed = read_ssp(tmp_path / "m.ssp", tmp_path / "x")
+    record = ["follower.count", "follower.y[1]", "follower.parity", "plant.angle"]
+    runs = []
+    for sys_ in (system, packed):
+        ex = Execution(sys_, fmu_dir)
+        rec = Recorder(record)
+        ex.add_observer(rec)
+        ex.run()
+        runs.append(rec)
+    for name in record:
+        assert list(runs[0].series(name)) == list(runs[1].series(name)), name
