@@ -107,6 +107,7 @@ def test_mixed_fmi2_and_fmi3_system(typed: Path, typed3: Path, tmp_path: Path, f
     np.testing.assert_allclose(rec.series("follower.clock"), rec.time, atol=1e-12)
     assert rec.series("plant.angle")[-1] != rec.series("plant.angle")[0]  # the FMI 3.0 array drove the FMI 2.0 plant
     assert ex.get("follower.parity") in ("odd", "even")
+    assert ex._comps["follower"].inst.log[0] == "[OK] label 'three', mode 1"  # its own log, start values applied
 
 
 def test_fmi3_termination_ends_the_cli_run_with_exit_0(typed: Path, typed3: Path, tmp_path: Path, fmu_dir: Path,
