@@ -58,7 +58,7 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 
 from fuzzycosim.fmus import runtime as fcs_runtime
-from fuzzycosim.fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.common.slave import FMI3_TYPES, Fmi3Variable, FuzzySlave
 
 __all__ = [
     "BuildError",
@@ -68,7 +68,10 @@ __all__ = [
     "build_all",
     "build_fmu",
     "discover_sources",
+    "FMI3_SUBDIR",
+    "FMI_VERSIONS",
     "model_description_xml",
+    "model_description_xml3",
     "requirements",
     "unit_definitions",
 ]
@@ -80,6 +83,12 @@ ROOT = FMUS_DIR.parent
 BUILDER_VERSION = "4"
 #: the FMU binaries: the project's own C runtime, or pythonfmu 0.7's prebuilt wrapper
 RUNTIMES = ("fuzzycosim", "pythonfmu")
+#: the FMI versions the builder writes
+FMI_VERSIONS = ("2.0", "3.0")
+#: folder of the FMI 3.0 FMUs inside the FMI 2.0 FMU folder (``build/fmus/3.0``)
+FMI3_SUBDIR = "3.0"
+#: FMI 3.0 platform tuple of each FMI 2.0 platform folder the runtime compiles for
+FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 #: top-level packages of the project that FMUs vendor (their imports are rewritten)
 OWN_PACKAGES = ("controllers", "fmus", "orchestrator", "pythonfmu")
 
@@ -469,6 +478,150 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
         for m in outs:
             ET.SubElement(iu, "Unknown", index=str(index[m.name]),
                           dependencies=deps(m.init_depends_on, "initial dependencies", m.name))
+    _indent(root)
+    buf = io.BytesIO()
+    ET.ElementTree(root).write(buf, encoding="UTF-8", xml_declaration=True)
+    return buf.getvalue()
+
+
+def _fmi3_number(value: float) -> str:
+    return repr(float(value))
+
+
+def model_description_xml3(src: FmuSource, digest: str) -> bytes:
+    """The complete FMI 3.0 ``modelDescription.xml`` of an FMU source.
+
+    The same slave class as the FMI 2.0 description: every declared vector or matrix
+    is one array variable with its ``Dimension`` elements (value reference of its first
+    entry, start values in row-major order), scalars keep their FMI 2.0 value reference;
+    Real variables are ``Float64``, Integer ones ``Int32``. ``time`` is the independent
+    variable, with the value reference after the last of the slave's. ``ModelStructure``
+    has one ``Output`` per output with its direct-feedthrough dependencies and one
+    ``InitialUnknown`` per output (all ``initial="calculated"``), dependencies naming
+    whole arrays.
+    """
+    slave = src.cls(instance_name="builder", resources=str(src.path))
+    meta = slave.meta
+    variables = slave.fmi3_variables()
+    can_save = getattr(src.cls, "CAN_SAVE_STATE", True)
+    can_serialize = getattr(src.cls, "CAN_SERIALIZE_STATE", can_save)
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "3.0",
+            "modelName": src.name,
+            "instantiationToken": guid_of(src, digest),
+            "description": src.cls.fmu_description,
+            "version": src.cls.fmu_version,
+            "generationTool": generation_tool("fuzzycosim"),
+            "variableNamingConvention": "structured",
+        },
+    )
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": src.name,
+            # the binary runs the model in a CPython interpreter with the packages of
+            # resources/requirements.txt, installed outside the FMU
+            "needsExecutionTool": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true" if can_save else "false",
+            "canSerializeFMUState": "true" if can_serialize else "false",
+            "providesDirectionalDerivatives": "false",
+            "providesAdjointDerivatives": "false",
+            "providesPerElementDependencies": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "maxOutputDerivativeOrder": "0",
+            "providesIntermediateUpdate": "false",
+            "mightReturnEarlyFromDoStep": "false",
+            "canReturnEarlyAfterIntermediateUpdate": "false",
+            "hasEventMode": "false",
+            "providesEvaluateDiscreteStates": "false",
+        },
+    )
+    missing = [m.name for m in meta if m.kind == "Real" and not m.unit]
+    if missing:
+        raise BuildError(f"{src.name}: Real variables without a unit: {missing}")
+    unknown = sorted({m.kind for m in meta} - set(FMI3_TYPES))
+    if unknown:
+        raise BuildError(f"{src.name}: variable kinds without an FMI 3.0 type: {unknown}")
+    units = {m.unit for m in meta if m.kind == "Real" and m.unit} | {"s"}
+    root.append(unit_definitions(units))
+    cats = ET.SubElement(root, "LogCategories")
+    for name, desc in slave.log_categories.items():
+        ET.SubElement(cats, "Category", name=name, description=desc.replace("fmi2", "fmi3"))
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime="0.0",
+        stopTime=repr(float(src.cls.default_stop)),
+        stepSize=repr(float(src.cls.default_step)),
+    )
+    mv = ET.SubElement(root, "ModelVariables")
+    time_vr = len(meta)
+    ET.SubElement(mv, "Float64", name="time", valueReference=str(time_vr), description="Simulation time",
+                  causality="independent", variability="continuous", unit="s")
+    owner: dict[str, Fmi3Variable] = {}
+    names = {"time"}
+    for v in variables:
+        first = v.entries[0]
+        if v.name in names:
+            raise BuildError(f"{src.name}: FMI 3.0 variable name {v.name} is not unique")
+        names.add(v.name)
+        for m in v.entries:
+            if not m.description:
+                raise BuildError(f"{src.name}: variable {m.name} has no description")
+            owner[m.name] = v
+        attrs = {
+            "name": v.name,
+            "valueReference": str(v.vr),
+            "description": first.description,
+            "causality": first.causality,
+            "variability": first.variability,
+        }
+        if first.initial is not None:
+            attrs["initial"] = first.initial
+        if first.kind == "Real":
+            attrs["unit"] = str(first.unit)
+        if first.start is not None:
+            if first.kind == "Real":
+                attrs["start"] = " ".join(_fmi3_number(m.start) for m in v.entries)
+            elif first.kind == "Boolean":
+                attrs["start"] = " ".join("true" if m.start else "false" for m in v.entries)
+            elif first.kind == "String":
+                attrs["start"] = ""  # one Start element per entry below
+            else:
+                attrs["start"] = " ".join(str(int(m.start)) for m in v.entries)
+        if first.kind == "String":
+            attrs.pop("start", None)
+        el = ET.SubElement(mv, v.type, attrs)
+        if first.kind == "String" and first.start is not None:
+            for m in v.entries:
+                ET.SubElement(el, "Start", value=str(m.start))
+        for n in v.shape:
+            ET.SubElement(el, "Dimension", start=str(n))
+    ms = ET.SubElement(root, "ModelStructure")
+
+    def deps(dep_names: tuple[str, ...], what: str, who: str) -> str:
+        try:
+            vrs = [owner[n].vr for n in dep_names]
+        except KeyError as exc:
+            raise BuildError(f"{src.name}: {what} of {who} names unknown variable {exc}") from exc
+        return " ".join(str(vr) for vr in dict.fromkeys(vrs))
+
+    outs = [v for v in variables if v.entries[0].causality == "output"]
+
+    def union(v: Fmi3Variable, field: str) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(n for m in v.entries for n in getattr(m, field)))
+
+    for v in outs:
+        ET.SubElement(ms, "Output", valueReference=str(v.vr),
+                      dependencies=deps(union(v, "depends_on"), "dependencies", v.name))
+    for v in outs:
+        if v.entries[0].initial in ("calculated", "approx"):
+            ET.SubElement(ms, "InitialUnknown", valueReference=str(v.vr),
+                          dependencies=deps(union(v, "init_depends_on"), "initial dependencies", v.name))
     _indent(root)
     buf = io.BytesIO()
     ET.ElementTree(root).write(buf, encoding="UTF-8", xml_declaration=True)

@@ -49,6 +49,8 @@ __all__ = [
     "FmuParameterError",
     "FmuStepError",
     "FmuCallError",
+    "Fmi3Variable",
+    "FMI3_TYPES",
     "positive",
     "is_spd",
     "nonnegative",
@@ -128,6 +130,34 @@ class VariableMeta:
     bound: float = 1e9
     attr: str = ""  # attribute holding the value
     flat: int = -1  # index into the attribute's (C-ordered) array, -1 for a scalar attribute
+
+
+#: FMI 3.0 type of each variable kind (``VariableMeta.kind``)
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+
+
+@dataclass
+class Fmi3Variable:
+    """One FMI 3.0 variable: a scalar, or every entry of one declared vector or matrix.
+
+    Its value reference is that of its first scalar entry (FMI 2.0 numbering), so the
+    scalar value references ``vr .. vr + size - 1`` are its entries in row-major order.
+    """
+
+    name: str
+    vr: int
+    shape: tuple[int, ...]  # () for a scalar
+    entries: list[VariableMeta]
+
+    @property
+    def size(self) -> int:
+        """Number of scalar entries (1 for a scalar)."""
+        return len(self.entries)
+
+    @property
+    def type(self) -> str:
+        """FMI 3.0 type element name (``Float64``, ``Int32``, ...)."""
+        return FMI3_TYPES[self.entries[0].kind]
 
 
 def _encode(obj: Any) -> Any:
@@ -392,6 +422,45 @@ class FuzzySlave(Fmi2Slave):
                 getter=getter,
             )
             self._register(meta, None)
+
+    def fmi3_variables(self) -> list[Fmi3Variable]:
+        """The declared variables as FMI 3.0 variables: each vector or matrix is one array.
+
+        Entries of one array attribute (``K[1,1]``, ``K[1,2]``, ...) are grouped into
+        the variable ``K`` with the attribute's shape; scalars stay as they are.
+
+        Returns
+        -------
+        list of Fmi3Variable
+            In value-reference order.
+        """
+        out: list[Fmi3Variable] = []
+        for m in self.meta:
+            if m.flat > 0 and out and out[-1].entries[0].attr == m.attr and out[-1].shape:
+                out[-1].entries.append(m)
+                continue
+            shape = tuple(np.shape(getattr(self, m.attr))) if m.flat >= 0 and m.attr else ()
+            out.append(Fmi3Variable(m.attr if shape else m.name, m.vr, shape, [m]))
+        for v in out:
+            if v.shape and v.size != int(np.prod(v.shape)):
+                raise ValueError(f"array {v.name}: {v.size} entries declared for shape {v.shape}")
+        return out
+
+    def fmi3_layout(self) -> list[tuple[int, str]]:
+        """Per scalar value reference: (size of the FMI 3.0 variable starting there, FMI 3.0 type).
+
+        The FMU runtime's FMI 3.0 layer expands an array's value reference to its entries
+        with it; the size is 0 for the entries after an array's first.
+
+        Returns
+        -------
+        list of (int, str)
+            Length ``len(self.meta)``.
+        """
+        layout = [(0, FMI3_TYPES[m.kind]) for m in self.meta]
+        for v in self.fmi3_variables():
+            layout[v.vr] = (v.size, v.type)
+        return layout
 
     def input_names(self, name: str) -> list[str]:
         """FMI names of the declared input (or any variable) ``name`` (``x`` -> ``x[1]``, ...)."""
