@@ -1,4 +1,4 @@
-"""Build every FMU source under ``fmus/`` into a compliant FMI 2.0 co-simulation FMU.
+"""Build every FMU source under ``fmus/`` into a compliant FMI 2.0 or FMI 3.0 co-simulation FMU.
 
 The slave classes use pythonfmu's Python API (``Fmi2Slave``, variable declarations);
 the binary is the project's own C runtime (:mod:`fmus.runtime`), compiled per FMU with
@@ -31,6 +31,14 @@ code is a real package of that name: its absolute imports of the project's packa
 import ...`` when it is written into the archive (line numbers unchanged), so two FMUs
 (or two versions of one) in one process never share or replace each other's modules,
 and imports made late (inside functions) resolve like the others.
+
+An FMI 3.0 FMU (``fmi_version="3.0"``, written from the same slave class) has the same
+layout with the FMI 3.0 model description (:func:`model_description_xml3`: arrays for the
+declared vectors and matrices, ``instantiationToken``) and binaries compiled from the
+runtime's FMI 3.0 layer in ``binaries/x86_64-linux/`` and ``binaries/x86_64-windows/``
+(the latter only with MinGW-w64; pythonfmu has no FMI 3.0 wrapper). ``build_all`` puts the
+FMI 3.0 FMUs in the ``3.0/`` folder of the FMI 2.0 ones by convention
+(:data:`FMI3_SUBDIR`).
 
 A build is skipped when the content hash of an FMU's inputs is unchanged.
 """
@@ -345,10 +353,12 @@ def _win64_runtime_available() -> bool:
     return fcs_runtime.find_compiler("win64") is not None
 
 
-def source_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
-    """Content hash of the FMU's code, the builder, the runtime and the build interpreter."""
+def source_digest(src: FmuSource, runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> str:
+    """Content hash of the FMU's code, the builder, the runtime, the build interpreter and the FMI version."""
     h = hashlib.sha256()
     h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__} runtime {runtime}\n".encode())
+    if fmi_version != "2.0":
+        h.update(f"fmi {fmi_version}\n".encode())
     h.update(Path(__file__).read_bytes())
     if runtime == "fuzzycosim":
         h.update(fcs_runtime.source_digest().encode())
@@ -698,6 +708,21 @@ def _documentation(src: FmuSource) -> bytes:
     ).encode()
 
 
+def _binaries3(src: FmuSource) -> dict[str, bytes]:
+    """``{archive path: bytes}`` of an FMI 3.0 FMU's binaries (the runtime's FMI 3.0 layer)."""
+    out: dict[str, bytes] = {}
+    try:
+        for plat, tuple_ in FMI3_PLATFORMS.items():
+            if plat == "win64" and not _win64_runtime_available():
+                logger.warning("%s: no MinGW-w64 compiler; the FMI 3.0 FMU has no %s binary", src.name, tuple_)
+                continue
+            out[f"binaries/{tuple_}/{src.name}{fcs_runtime.PLATFORMS[plat][1]}"] = fcs_runtime.compile_binary(
+                src.name, plat, "3.0")
+    except fcs_runtime.RuntimeBuildError as exc:
+        raise BuildError(f"{src.name}: {exc}") from None
+    return out
+
+
 def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
     """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime, and whether any
     of them is pythonfmu's wrapper (whose entry-module conventions the archive must then follow)."""
@@ -722,7 +747,8 @@ def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
     return out, wrapper_used
 
 
-def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim") -> BuildResult:
+def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim",
+              fmi_version: str = "2.0") -> BuildResult:
     """Build ``out_dir/<Name>.fmu`` unless it is up to date.
 
     Parameters
@@ -735,6 +761,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
         Rebuild even when the content hash is unchanged.
     runtime : {"fuzzycosim", "pythonfmu"}
         The binaries: the project's C runtime (compiled here) or pythonfmu's wrapper.
+    fmi_version : {"2.0", "3.0"}
+        The FMI version of the FMU (3.0 needs the project's runtime).
 
     Raises
     ------
@@ -743,7 +771,12 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     """
     if runtime not in RUNTIMES:
         raise BuildError(f"unknown runtime {runtime!r}; choose one of {', '.join(RUNTIMES)}")
-    digest = source_digest(src, runtime)
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"unknown FMI version {fmi_version!r}; choose one of {', '.join(FMI_VERSIONS)}")
+    if fmi_version == "3.0" and runtime != "fuzzycosim":
+        raise BuildError("FMI 3.0 FMUs need the project's runtime (pythonfmu's wrapper is FMI 2.0 only)")
+    fmi3 = fmi_version == "3.0"
+    digest = source_digest(src, runtime, fmi_version)
     target = out_dir / f"{src.name}.fmu"
     if not force and target.exists():
         try:
@@ -755,8 +788,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     out_dir.mkdir(parents=True, exist_ok=True)
     pkg = f"fcs_{src.folder}_{digest[:8]}"
     entry_name = f"{pkg}_entry"
-    xml = model_description_xml(src, digest, runtime)
-    binaries, wrapper_used = _binaries(src, runtime)
+    xml = model_description_xml3(src, digest) if fmi3 else model_description_xml(src, digest, runtime)
+    binaries, wrapper_used = (_binaries3(src), False) if fmi3 else _binaries(src, runtime)
     entry = ENTRY_TEMPLATE.format(name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__)
     if wrapper_used:
         entry += PYTHONFMU_ENTRY.format(name=src.name, description=src.cls.fmu_description)
@@ -770,7 +803,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
             cfg = fcs_runtime.runtime_config(guid_of(src, digest), entry_name, _interpreter())
             _write(zf, "resources/runtime.cfg", cfg)
             _write(zf, "resources/fuzzycosim_runtime.py", fcs_runtime.BOOTSTRAP.read_bytes())
-        _write(zf, "resources/slavemodule.txt", entry_name.encode())
+        if not fmi3:
+            _write(zf, "resources/slavemodule.txt", entry_name.encode())
         _write(zf, f"resources/{entry_name}.py", entry.encode())
         _write(zf, f"resources/{pkg}/__init__.py",
                f'"""The {src.name} FMU\'s vendored code (generated by the fuzzycosim builder)."""\n'.encode())
@@ -785,20 +819,24 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
         _write(zf, "resources/build-hash.txt", digest.encode())
         _write(zf, "documentation/index.html", _documentation(src))
     tmp.replace(target)
-    logger.info("built %s (%s, %s runtime)", target, digest[:8], runtime)
+    logger.info("built %s (FMI %s, %s, %s runtime)", target, fmi_version, digest[:8], runtime)
     return BuildResult(src.name, target, True, digest)
 
 
 def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = None,
-              runtime: str = "fuzzycosim") -> list[BuildResult]:
-    """Build every FMU source (or those named in ``only``) into ``out_dir``."""
+              runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> list[BuildResult]:
+    """Build every FMU source (or those named in ``only``) into ``out_dir``.
+
+    ``out_dir`` is the folder of the FMUs themselves for either FMI version (the command
+    line puts the FMI 3.0 ones in ``build/fmus/3.0``, :data:`FMI3_SUBDIR`).
+    """
     sources = discover_sources()
     if only:
         unknown = set(only) - {s.name for s in sources}
         if unknown:
             raise BuildError(f"unknown FMU(s) {sorted(unknown)}; known: {[s.name for s in sources]}")
         sources = [s for s in sources if s.name in only]
-    results = [build_fmu(s, out_dir, force=force, runtime=runtime) for s in sources]
+    results = [build_fmu(s, out_dir, force=force, runtime=runtime, fmi_version=fmi_version) for s in sources]
     index = {r.name: {"path": str(r.path.name), "digest": r.digest} for r in results}
     (out_dir / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
     return results

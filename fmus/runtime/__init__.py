@@ -1,12 +1,17 @@
-"""The project's own FMU runtime: a C layer (``fmi2_runtime.c``) over the Python slave classes.
+"""The project's own FMU runtime: a C layer over the Python slave classes, for FMI 2.0 and 3.0.
 
-Every FMU's binary (``binaries/linux64/<Name>.so``, ``binaries/win64/<Name>.dll``) is
-compiled from the same C source with the model identifier as its SONAME; the binary
+``runtime_core.h`` holds what does not depend on the FMI version (interpreter, instance,
+logging, values, state); ``fmi2_runtime.c`` and ``fmi3_runtime.c`` include it and add the
+entry points of their standard. Every FMU's binary (FMI 2.0: ``binaries/linux64/<Name>.so``,
+``binaries/win64/<Name>.dll``; FMI 3.0: ``binaries/x86_64-linux/<Name>.so``,
+``binaries/x86_64-windows/<Name>.dll``) is compiled from the C source of its FMI version
+with the model identifier as its SONAME; the binary
 has no link-time dependency on libpython. At run time it uses the host's interpreter
 when the host is Python, and otherwise loads the libpython recorded in
 ``resources/runtime.cfg`` (or the one of the Python executable named by the
-environment variable :data:`PYTHON_ENV`). See the C file's header for the lifecycle,
-statuses, threads and logging.
+environment variable :data:`PYTHON_ENV`). See the header of ``runtime_core.h`` for the
+lifecycle, statuses, threads and logging, and that of ``fmi3_runtime.c`` for how FMI 3.0
+arrays map to the slave's scalar variables.
 
 This module compiles the binaries (:func:`compile_binary`) and writes the metadata
 (:func:`runtime_config`).
@@ -42,7 +47,9 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 HERE = Path(__file__).resolve().parent
-SOURCES = (HERE / "fmi2_runtime.c", HERE / "pyapi.h")
+#: the C file compiled per FMI version
+MAIN_SOURCES = {"2.0": HERE / "fmi2_runtime.c", "3.0": HERE / "fmi3_runtime.c"}
+SOURCES = (*MAIN_SOURCES.values(), HERE / "runtime_core.h", HERE / "pyapi.h")
 BOOTSTRAP = HERE / "bootstrap.py"
 RUNTIME_VERSION = "1"
 #: environment variable naming a Python executable whose interpreter a non-Python host uses
@@ -59,12 +66,14 @@ class RuntimeBuildError(RuntimeError):
 
 
 def fmi_headers() -> Path:
-    """The FMI 2.0 headers that fmpy ships (``fmi2Functions.h`` and its includes)."""
+    """The FMI 2.0 and 3.0 headers that fmpy ships (``fmi2Functions.h``, ``fmi3Functions.h``
+    and their includes)."""
     import fmpy
 
     path = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (path / "fmi2Functions.h").exists():
-        raise RuntimeBuildError(f"fmpy's FMI 2.0 headers are missing in {path}")
+    for header, version in (("fmi2Functions.h", "2.0"), ("fmi3Functions.h", "3.0")):
+        if not (path / header).exists():
+            raise RuntimeBuildError(f"fmpy's FMI {version} headers are missing in {path}")
     return path
 
 
@@ -88,7 +97,7 @@ def find_compiler(platform: str) -> str | None:
     return None
 
 
-def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
+def compile_binary(model_identifier: str, platform: str = "linux64", fmi_version: str = "2.0") -> bytes:
     """Compile the runtime as ``<model_identifier>.so`` (or ``.dll``) and return its bytes.
 
     Parameters
@@ -97,6 +106,8 @@ def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
         The FMU's model identifier: file name and SONAME of the library.
     platform : str
         ``linux64`` (system C compiler) or ``win64`` (MinGW-w64 cross compiler).
+    fmi_version : {"2.0", "3.0"}
+        The FMI API the library exports.
 
     Raises
     ------
@@ -105,6 +116,8 @@ def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
     """
     if platform not in PLATFORMS:
         raise RuntimeBuildError(f"unknown platform {platform!r}; known: {sorted(PLATFORMS)}")
+    if fmi_version not in MAIN_SOURCES:
+        raise RuntimeBuildError(f"unknown FMI version {fmi_version!r}; known: {sorted(MAIN_SOURCES)}")
     cc = find_compiler(platform)
     _, suffix, extra = PLATFORMS[platform]
     if cc is None:
@@ -118,7 +131,7 @@ def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
         out = Path(tmp) / f"{model_identifier}{suffix}"
         cmd = [cc, "-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
                "-Wno-unused-parameter", "-Wno-format-truncation", "-D_POSIX_C_SOURCE=200809L", "-D_GNU_SOURCE",
-               f"-I{fmi_headers()}", f"-I{HERE}", "-o", out.name, str(SOURCES[0])]
+               f"-I{fmi_headers()}", f"-I{HERE}", "-o", out.name, str(MAIN_SOURCES[fmi_version])]
         if platform == "linux64":
             cmd += [f"-Wl,-soname,{out.name}", "-Wl,--no-undefined"]
         cmd += list(extra)
@@ -128,7 +141,7 @@ def compile_binary(model_identifier: str, platform: str = "linux64") -> bytes:
             lines = proc.stderr.strip().splitlines() or ["(no output)"]
             first = next((ln for ln in lines if "error" in ln), lines[0])
             raise RuntimeBuildError(f"{Path(cc).name} failed to compile the FMU runtime for {platform}: {first}")
-        logger.debug("compiled %s for %s with %s", out.name, platform, cc)
+        logger.debug("compiled %s (FMI %s) for %s with %s", out.name, fmi_version, platform, cc)
         return out.read_bytes()
 
 
@@ -168,7 +181,8 @@ def interpreter_config() -> dict[str, str]:
 
 
 def runtime_config(guid: str, entry: str, interpreter: dict[str, str]) -> bytes:
-    """``resources/runtime.cfg``: what the C layer reads at ``fmi2Instantiate``."""
+    """``resources/runtime.cfg``: what the C layer reads at instantiation (``guid`` is the
+    FMI 2.0 GUID or the FMI 3.0 instantiation token)."""
     lines = [
         "# fuzzycosim FMU runtime configuration (key=value); the interpreter entries are used",
         f"# by non-Python hosts only, and ${PYTHON_ENV} (a Python executable) overrides them",

@@ -1,4 +1,4 @@
-"""Python half of the FMU runtime: what the C layer (``fmi2_runtime.c``) calls by name.
+"""Python half of the FMU runtime: what the C layer (``runtime_core.h``) calls by name.
 
 The C layer reads this file from the FMU's ``resources/`` folder, compiles it and
 executes it as a module of its own (``<entry>__runtime``) once per FMU and process.
