@@ -38,7 +38,7 @@ from fuzzycosim.orchestrator.loader import available_systems, load_system
 from fuzzycosim.orchestrator.scratch import install_signal_cleanup, terminated
 from fuzzycosim.orchestrator.structure import evaluate_number
 
-__all__ = ["CliError", "console_main", "main"]
+__all__ = ["CliError", "console_main", "fmi_versions", "main"]
 
 logger = logging.getLogger("fuzzycosim")
 
@@ -61,11 +61,37 @@ def _parse_sets(items: list[str]) -> dict[str, float]:
     return out
 
 
+def fmi_versions(text: str) -> list[str]:
+    """The FMI versions of ``build --fmi``: ``2``, ``3``, ``2,3`` or ``both`` (``2.0``/``3.0`` also)."""
+    items = ["2", "3"] if text.strip().lower() == "both" else [t.strip() for t in text.split(",") if t.strip()]
+    versions = []
+    for item in items:
+        version = {"2": "2.0", "2.0": "2.0", "3": "3.0", "3.0": "3.0"}.get(item)
+        if version is None:
+            raise argparse.ArgumentTypeError(f"unknown FMI version {item!r} (choose 2, 3, 2,3 or both)")
+        if version not in versions:
+            versions.append(version)
+    if not versions:
+        raise argparse.ArgumentTypeError("no FMI version given (choose 2, 3, 2,3 or both)")
+    return versions
+
+
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
+    from fuzzycosim.fmus.builder import FMI3_SUBDIR, BuildError, build_all
+
     out = Path(args.out) if args.out else args.ws.build
-    results = ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
+    results = []
+    if "2.0" in args.fmi:
+        results += ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
+    if "3.0" in args.fmi:
+        if args.runtime != "fuzzycosim":
+            raise CliError("--fmi 3 needs --runtime fuzzycosim (pythonfmu's wrapper is FMI 2.0 only)")
+        try:
+            results += build_all(out / "fmus" / FMI3_SUBDIR, force=args.force, fmi_version="3.0")
+        except BuildError as exc:
+            raise CliError(f"build failed: {exc}") from None
     bad = 0
     for r in results:
         problems = validate_fmu(str(r.path))
@@ -75,7 +101,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
               f"{'no message' if not problems else '; '.join(problems)}")
     if bad:
         raise CliError(f"{bad} FMU(s) failed fmpy validation")
-    for p in pack_systems(out):
+    for p in pack_systems(out) if "2.0" in args.fmi else []:
         print(f"{p.stem:24s} packed      {p}  (SSP 1.0, schema-checked)")
     if args.warm:
         from fuzzycosim.controllers import jit
@@ -298,10 +324,13 @@ def _parser() -> argparse.ArgumentParser:
 
     build_dir_help = "build folder with fmus/ and design/ (default: build/ of the workspace)"
     b = command("build", "build every FMU into build/fmus (incremental) and validate each with fmpy",
-                ["build", "build --force", "build --runtime pythonfmu --out /tmp/b"])
+                ["build", "build --force", "build --fmi both", "build --runtime pythonfmu --out /tmp/b"])
     b.add_argument("--out", default=None,
                    help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--fmi", type=fmi_versions, default=["2.0"], metavar="VERSIONS",
+                   help="FMI version(s) of the FMUs: 2 (default; OUT/fmus), 3 (OUT/fmus/3.0), 2,3 or both; the "
+                        "systems are packed (SSP) when FMI 2.0 is built")
     b.add_argument("--warm", action="store_true",
                    help="then compile the FMUs' model kernels into the per-user cache (a few steps of "
                         "every bundled system), so that no run pays the first compilation")
