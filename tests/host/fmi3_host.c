@@ -18,7 +18,8 @@
  *   fmi3_host bad FMU GOOD_VR GOOD_N
  *       invalid calls on an initialized instance must return fmi3Error and leave it
  *       usable: an unknown value reference, a wrong nValues for GOOD_VR, the wrong type,
- *       a type the FMU has not, event mode, model exchange; then 10 good steps.
+ *       a type the FMU has not, event mode, model exchange, a wrong token; then 10 good
+ *       steps, fmi3Reset, initialization again and 10 steps.
  *
  * Exit status 0 only if every call returned what was expected.
  */
@@ -79,6 +80,7 @@ typedef struct {
     fmi3SerializeFMUStateTYPE *serialize;
     fmi3DeserializeFMUStateTYPE *deserialize;
     fmi3TerminateTYPE *terminate;
+    fmi3ResetTYPE *reset;
     fmi3FreeInstanceTYPE *free_instance;
 } Fmu;
 
@@ -116,6 +118,7 @@ static int load(Fmu *f, const char *unzip, const char *model_id, const char *tok
     SYM(serialize, "fmi3SerializeFMUState");
     SYM(deserialize, "fmi3DeserializeFMUState");
     SYM(terminate, "fmi3Terminate");
+    SYM(reset, "fmi3Reset");
     SYM(free_instance, "fmi3FreeInstance");
 #undef SYM
     if (strcmp(f->get_version(), "3.0") != 0) {
@@ -324,6 +327,12 @@ static int cmd_bad(char **argv, int argc) {
     EXPECT_ERROR(f.get_state(c, NULL), "fmi3GetFMUState(NULL)");
     EXPECT_ERROR(f.set_state(c, (fmi3FMUState)v), "fmi3SetFMUState(not a state)");
     CHECK(f.get_f64(c, &good, 1, v, n), "fmi3GetFloat64(good)");
+    for (int k = 0; k < 10; k++)
+        if (!step(&f, c, k * 1e-3, 1e-3)) return 0;
+    /* reset: instantiated again, initialized again, steps from 0 */
+    CHECK(f.reset(c), "fmi3Reset");
+    CHECK(f.enter(c, fmi3False, 0.0, 0.0, fmi3False, 0.0), "fmi3EnterInitializationMode after fmi3Reset");
+    CHECK(f.exit_init(c), "fmi3ExitInitializationMode after fmi3Reset");
     for (int k = 0; k < 10; k++)
         if (!step(&f, c, k * 1e-3, 1e-3)) return 0;
     CHECK(f.terminate(c), "fmi3Terminate");

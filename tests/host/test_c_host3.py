@@ -109,7 +109,8 @@ def test_c_host_runs_fmi3_fmu(host3: Path, unzipped3: dict[str, tuple[list[str],
 
 def test_c_host_invalid_calls(host3: Path, unzipped3: dict[str, tuple[list[str], Path]]) -> None:
     """Unknown value reference, wrong nValues, wrong type, no event mode, no model exchange,
-    wrong token: fmi3Error (or no instance) with the reason in the log, and the instance still steps."""
+    wrong token: fmi3Error (or no instance) with the reason in the log, and the instance still steps;
+    after fmi3Reset it initializes and steps again."""
     args, path = unzipped3["TwoLinkArm"]
     md = fmpy.read_model_description(str(path))
     tau = next(v for v in md.modelVariables if v.name == "tau")
