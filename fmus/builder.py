@@ -509,6 +509,24 @@ def model_description_xml3(src: FmuSource, digest: str) -> bytes:
     has one ``Output`` per output with its direct-feedthrough dependencies and one
     ``InitialUnknown`` per output (all ``initial="calculated"``), dependencies naming
     whole arrays.
+
+    Parameters
+    ----------
+    src : FmuSource
+        The FMU source (the same as for FMI 2.0).
+    digest : str
+        Content hash of the build; the instantiation token is derived from it.
+
+    Returns
+    -------
+    bytes
+        The UTF-8 XML document.
+
+    Raises
+    ------
+    BuildError
+        A Real variable without unit, a variable without description, a kind without an
+        FMI 3.0 type, a dependency on an unknown variable.
     """
     slave = src.cls(instance_name="builder", resources=str(src.path))
     meta = slave.meta
@@ -594,17 +612,10 @@ def model_description_xml3(src: FmuSource, digest: str) -> bytes:
             attrs["initial"] = first.initial
         if first.kind == "Real":
             attrs["unit"] = str(first.unit)
-        if first.start is not None:
-            if first.kind == "Real":
-                attrs["start"] = " ".join(_fmi3_number(m.start) for m in v.entries)
-            elif first.kind == "Boolean":
-                attrs["start"] = " ".join("true" if m.start else "false" for m in v.entries)
-            elif first.kind == "String":
-                attrs["start"] = ""  # one Start element per entry below
-            else:
-                attrs["start"] = " ".join(str(int(m.start)) for m in v.entries)
-        if first.kind == "String":
-            attrs.pop("start", None)
+        if first.start is not None and first.kind != "String":  # String start values are elements
+            fmt = {"Real": _fmi3_number, "Boolean": lambda x: "true" if x else "false"}.get(first.kind,
+                                                                                           lambda x: str(int(x)))
+            attrs["start"] = " ".join(fmt(m.start) for m in v.entries)
         el = ET.SubElement(mv, v.type, attrs)
         if first.kind == "String" and first.start is not None:
             for m in v.entries:

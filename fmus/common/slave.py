@@ -236,6 +236,9 @@ class FuzzySlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        #: prefix of the FMI functions the instance is driven through (``fmi2``, or ``fmi3``
+        #: when the FMU runtime's FMI 3.0 layer created it): its log messages name them so
+        self.fmi_api: str = str(kwargs.get("fmi_api", "fmi2"))
         self.modelName = self.fmu_name
         self.description = self.fmu_description
         self.meta: list[VariableMeta] = []
@@ -510,8 +513,8 @@ class FuzzySlave(Fmi2Slave):
 
     def enter_initialization_mode(self) -> None:
         if self._initializing or self._initialized or self._terminated:
-            self._refuse("fmi2EnterInitializationMode called out of order (only once, after "
-                         "fmi2Instantiate/fmi2SetupExperiment)")
+            first = "fmi3InstantiateCoSimulation" if self.fmi_api == "fmi3" else "fmi2Instantiate/fmi2SetupExperiment"
+            self._refuse(f"{self.fmi_api}EnterInitializationMode called out of order (only once, after {first})")
         self._initializing = True
         self._dirty = True
 
@@ -537,7 +540,7 @@ class FuzzySlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         if not self._initializing:
-            self._refuse("fmi2ExitInitializationMode called without fmi2EnterInitializationMode")
+            self._refuse(f"{self.fmi_api}ExitInitializationMode called without {self.fmi_api}EnterInitializationMode")
         problems = self._check_parameters()
         if problems:
             for p in problems:
@@ -579,10 +582,10 @@ class FuzzySlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._terminated:
-            self._error("fmi2DoStep called after fmi2Terminate")
+            self._error(f"{self.fmi_api}DoStep called after {self.fmi_api}Terminate")
             return False
         if not self._initialized:
-            self._error("fmi2DoStep called before initialization ended")
+            self._error(f"{self.fmi_api}DoStep called before initialization ended")
             return False
         if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
             self._error(f"invalid step: t = {current_time!r}, h = {step_size!r} (need h > 0)")

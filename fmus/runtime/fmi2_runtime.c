@@ -41,7 +41,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         else fprintf(stderr, "fmi2Instantiate %s: this FMU supports co-simulation only\n", name);
         return NULL;
     }
-    return core_instantiate("fmi2Instantiate", instanceName, fmuGUID, fmuResourceLocation, visible, loggingOn,
+    return core_instantiate("fmi2", "fmi2Instantiate", instanceName, fmuGUID, fmuResourceLocation, visible, loggingOn,
                             deliver2, (void (*)(void))log, env);
 }
 

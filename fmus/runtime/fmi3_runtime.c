@@ -196,7 +196,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         else fprintf(stderr, "fmi3InstantiateCoSimulation %s: %s\n", name, refuse);
         return NULL;
     }
-    Instance *in = core_instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, resourcePath,
+    Instance *in = core_instantiate("fmi3", "fmi3InstantiateCoSimulation", instanceName, instantiationToken, resourcePath,
                                     visible, loggingOn, deliver3, (void (*)(void))logMessage, instanceEnvironment);
     if (!in) return NULL;
     int gil = py.GILStateEnsure();

@@ -390,6 +390,7 @@ typedef struct fcs_Instance {
     char **categories; /* enabled categories; NULL: all */
     size_t n_categories;
     int visible;
+    char api[8]; /* "fmi2" or "fmi3": the slave's fmi_api (its messages name the functions so) */
     PyObject *runtime; /* the bootstrap module */
     PyObject *cls;
     PyObject *slave;
@@ -684,9 +685,10 @@ static int make_slave(Instance *in) {
     PyObject *kwargs = py.DictNew(), *args = py.TupleNew(0);
     PyObject *name = py.UnicodeFromString(in->name), *res = py.UnicodeFromString(in->resources);
     PyObject *vis = py.BoolFromLong(in->visible);
-    int ok = kwargs && args && name && res && vis && py.DictSetItemString(kwargs, "instance_name", name) == 0 &&
+    PyObject *api = py.UnicodeFromString(in->api);
+    int ok = kwargs && args && name && res && vis && api && py.DictSetItemString(kwargs, "instance_name", name) == 0 &&
              py.DictSetItemString(kwargs, "resources", res) == 0 &&
-             py.DictSetItemString(kwargs, "visible", vis) == 0;
+             py.DictSetItemString(kwargs, "visible", vis) == 0 && py.DictSetItemString(kwargs, "fmi_api", api) == 0;
     if (ok) {
         in->slave = py.Call(in->cls, args, kwargs);
         ok = in->slave != NULL;
@@ -696,6 +698,7 @@ static int make_slave(Instance *in) {
     if (name) py.DecRef(name);
     if (res) py.DecRef(res);
     if (vis) py.DecRef(vis);
+    if (api) py.DecRef(api);
     if (!ok) return 0;
     in->m_do_step = attr(in->slave, "do_step");
     in->m_get_real = attr(in->slave, "get_real");
@@ -769,8 +772,9 @@ static int own_resources(char *out, size_t outlen) {
 /* ------------------------------------------------------------------ lifecycle */
 /* Create an instance: read resources/runtime.cfg, check the GUID (instantiation token),
  * start or find the interpreter, load the bootstrap module and the slave class and
- * construct the slave. `fn` names the FMI function for the log; NULL on failure (logged). */
-static Instance *core_instantiate(const char *fn, const char *instanceName, const char *token,
+ * construct the slave (with fmi_api=`api`, "fmi2" or "fmi3"). `fn` names the FMI function
+ * for the log; NULL on failure (logged). */
+static Instance *core_instantiate(const char *api, const char *fn, const char *instanceName, const char *token,
                                   const char *resourceLocation, int visible, int loggingOn, fcs_Deliver deliver,
                                   void (*logger)(void), void *env) {
     const char *name = instanceName ? instanceName : "";
@@ -788,6 +792,7 @@ static Instance *core_instantiate(const char *fn, const char *instanceName, cons
     in->env = env;
     in->logging_on = loggingOn ? 1 : 0;
     in->visible = visible ? 1 : 0;
+    snprintf(in->api, sizeof in->api, "%s", api);
 #define FAIL(...)                                                                  \
     do {                                                                           \
         char m_[6000];                                                             \
@@ -804,7 +809,7 @@ static Instance *core_instantiate(const char *fn, const char *instanceName, cons
     }
     if (!read_config(in->resources, &in->cfg, err, sizeof err)) FAIL("%s", err);
     if (token && in->cfg.guid[0] && strcmp(token, in->cfg.guid) != 0)
-        FAIL("%s %s does not match this FMU's %s", strncmp(fn, "fmi3", 4) ? "GUID" : "instantiation token", token,
+        FAIL("%s %s does not match this FMU's %s", strcmp(api, "fmi3") ? "GUID" : "instantiation token", token,
              in->cfg.guid);
     if (!ensure_python(&in->cfg, err, sizeof err)) FAIL("%s", err);
     {

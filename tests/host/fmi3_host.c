@@ -18,7 +18,8 @@
  *   fmi3_host bad FMU GOOD_VR GOOD_N
  *       invalid calls on an initialized instance must return fmi3Error and leave it
  *       usable: an unknown value reference, a wrong nValues for GOOD_VR, the wrong type,
- *       a type the FMU has not, event mode, model exchange, a wrong token; then 10 good
+ *       a type the FMU has not, event mode, model exchange, a wrong token (and, on another
+ *       instance, a step before initialization: fmi3Discard, exit before enter); then 10 good
  *       steps, fmi3Reset, initialization again and 10 steps.
  *
  * Exit status 0 only if every call returned what was expected.
@@ -305,6 +306,20 @@ static int cmd_bad(char **argv, int argc) {
         fprintf(stderr, "fmi3InstantiateCoSimulation with a wrong token returned an instance\n");
         return 0;
     }
+    /* out of order: a step before initialization is discarded, exit before enter is an error */
+    fmi3Instance early = f.instantiate("early", f.token, f.resources, fmi3False, fmi3True, fmi3False, fmi3False, NULL,
+                                       0, (fmi3InstanceEnvironment) "early", logger, NULL);
+    if (!early) return 0;
+    fmi3Boolean event, terminate, early_return;
+    fmi3Float64 last = -1.0;
+    fmi3Status st = f.do_step(early, 0.0, 1e-3, fmi3True, &event, &terminate, &early_return, &last);
+    if (st != fmi3Discard || last != 0.0 || terminate) {
+        fprintf(stderr, "fmi3DoStep before initialization returned %d (last time %g, terminate %d)\n", (int)st, last,
+                (int)terminate);
+        return 0;
+    }
+    EXPECT_ERROR(f.exit_init(early), "fmi3ExitInitializationMode before fmi3EnterInitializationMode");
+    f.free_instance(early);
     fmi3Instance c = start(&f, "bad", 1.0);
     if (!c) return 0;
     double v[1024] = {0};

@@ -120,3 +120,7 @@ def test_c_host_invalid_calls(host3: Path, unzipped3: dict[str, tuple[list[str],
     assert "value reference 99999 is not a variable of this FMU" in proc.stderr
     assert "is a Float64 variable, not Int32" in proc.stderr
     assert "instantiation token {not-the-token} does not match" in proc.stderr
+    # the slave's own messages name the FMI 3.0 functions
+    assert "fmi3DoStep called before initialization ended" in proc.stderr
+    assert "fmi3ExitInitializationMode called without fmi3EnterInitializationMode" in proc.stderr
+    assert "fmi2" not in proc.stderr
