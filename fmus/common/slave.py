@@ -25,6 +25,12 @@ Lifecycle contract (the order a master calls, FMI 2.0 co-simulation)
 
 Every variable carries its unit, description, causality, variability and initial; the
 builder writes the model description from this metadata (see ``fmus.builder``).
+
+The same class is the slave of the FMI 3.0 build: the FMU runtime's FMI 3.0 layer calls
+the same methods (``fmi3EnterInitializationMode`` does ``setup_experiment`` and
+``enter_initialization_mode``); :meth:`FuzzySlave.fmi3_variables` groups the entries of
+each declared vector or matrix into one FMI 3.0 array, and a step that sets
+``stop_requested`` is ``fmi3OK`` with ``terminateSimulation``.
 """
 
 from __future__ import annotations
@@ -142,6 +148,17 @@ class Fmi3Variable:
 
     Its value reference is that of its first scalar entry (FMI 2.0 numbering), so the
     scalar value references ``vr .. vr + size - 1`` are its entries in row-major order.
+
+    Attributes
+    ----------
+    name : str
+        FMI 3.0 name: the attribute (``K``) for an array, the FMI 2.0 name for a scalar.
+    vr : int
+        Value reference (that of the first entry).
+    shape : tuple of int
+        ``()`` for a scalar, ``(n,)`` for a vector, ``(m, n)`` for a matrix.
+    entries : list of VariableMeta
+        The scalar variables, ``prod(shape)`` of them (one for a scalar), row-major.
     """
 
     name: str
