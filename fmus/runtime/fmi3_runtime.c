@@ -254,7 +254,12 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
 
 fmi3Status fmi3Terminate(fmi3Instance c) { return (fmi3Status)core_call(c, "fmi3Terminate", "terminate"); }
 
-fmi3Status fmi3Reset(fmi3Instance c) { return (fmi3Status)core_reset(c, "fmi3Reset"); }
+fmi3Status fmi3Reset(fmi3Instance c) {
+    fcs_Status s = core_reset(c, "fmi3Reset");
+    Instance *in = checked(c);
+    if (in) in->stop_reported = 0;
+    return (fmi3Status)s;
+}
 
 /* a function of a feature this FMU does not provide: fmi3Error, with the reason in the log */
 static fmi3Status unsupported(fmi3Instance c, const char *fn, const char *why) {
@@ -517,11 +522,13 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
     fcs_Status st = core_do_step(c, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
-    if (st == FCS_DISCARD) {
+    if (st == FCS_DISCARD && !in->stop_reported) {
         int stop = 0;
         if (core_stop_requested(c, "fmi3DoStep", &stop) == FCS_OK && stop) {
-            /* the step was taken; the slave asks to end the simulation here */
+            /* the step was taken; the slave asks to end the simulation here (once: a step
+             * refused afterwards, by an importer that went on, is a discard) */
             in->last_time = currentCommunicationPoint + communicationStepSize;
+            in->stop_reported = 1;
             if (terminateSimulation) *terminateSimulation = fmi3True;
             st = FCS_OK;
         }

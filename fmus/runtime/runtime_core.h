@@ -412,6 +412,7 @@ typedef struct fcs_Instance {
     char *layout_type;
     fcs_vr *expanded; /* scratch list of scalar value references */
     size_t expanded_cap;
+    int stop_reported; /* terminateSimulation was returned (a slave's stop request is reported once) */
 } Instance;
 
 typedef struct {

@@ -229,3 +229,89 @@ def test_cli_fmi_option(tmp_path: Path, fmu3_paths: dict[str, Path], capsys: pyt
     assert not (tmp_path / "systems").exists()
     with pytest.raises(SystemExit):
         main(["build", "--fmi", "4"])
+
+
+@pytest.fixture(scope="module")
+def faulty3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The Faulty test FMU (``tests/fmus/faulty``) as an FMI 3.0 FMU, unzipped."""
+    import importlib.util
+
+    from fuzzycosim.fmus.builder import FmuSource, build_fmu
+
+    here = Path(__file__).resolve().parent
+    spec = importlib.util.spec_from_file_location("faulty_model3", here / "faulty" / "model.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path_factory.mktemp("faulty3")
+    path = build_fmu(FmuSource("faulty", module.FaultySlave, here / "faulty"), out, fmi_version="3.0").path
+    assert validate_fmu(str(path)) == []
+    return path
+
+
+def _faulty_instance(path: Path, messages: list[tuple[int, str, str]], categories: list[str] | None = None):  # noqa: ANN202
+    import tempfile
+
+    md = fmpy.read_model_description(str(path))
+    unzip = safe_extract(path, Path(tempfile.mkdtemp(dir=path.parent)) / "faulty")
+
+    def log(env, status, category, message) -> None:  # noqa: ANN001
+        messages.append((int(status), category.decode(), message.decode()))
+
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="faulty")
+    fmu.instantiate(loggingOn=True, logMessage=log)
+    if categories is not None:
+        fmu.setDebugLogging(True, categories)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    return fmu, vr
+
+
+def test_stop_request_is_terminate_simulation(faulty3: Path) -> None:
+    """A step after which the slave asks to stop: fmi3OK with terminateSimulation and the
+    step's end as lastSuccessfulTime; the message arrives with category logAll."""
+    messages: list[tuple[int, str, str]] = []
+    fmu, vr = _faulty_instance(faulty3, messages)
+    fmu.setFloat64([vr["x"]], [5.0])
+    event, terminate, early, last = fmu.doStep(0.5, 0.25)
+    assert (event, terminate, early, last) == (False, True, False, 0.75)
+    assert fmu.getFloat64([vr["v"]], nValues=3) == [5.0, 10.0, 15.0]
+    assert any(c == "logAll" and "asks to end the simulation at t = 0.75 s" in m for _, c, m in messages)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_categories_filter_messages(faulty3: Path) -> None:
+    """With only logStatusError enabled, the stop request's logAll message stays out."""
+    messages: list[tuple[int, str, str]] = []
+    fmu, vr = _faulty_instance(faulty3, messages, ["logStatusError"])
+    fmu.setFloat64([vr["x"]], [5.0])
+    assert fmu.doStep(0.0, 1e-3)[1] is True
+    assert not any(c == "logAll" for _, c, _ in messages)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_discard_then_exception_is_error(faulty3: Path) -> None:
+    """A refused step (NaN input) is fmi3Discard and the instance steps on; an exception in the
+    step is fmi3Error with type, message and frame in the log, passed as it is (FMI 3.0
+    messages are no format strings)."""
+    from fmpy.fmi1 import FMICallException
+
+    messages: list[tuple[int, str, str]] = []
+    fmu, vr = _faulty_instance(faulty3, messages)
+    fmu.setFloat64([vr["x"]], [float("nan")])
+    with pytest.raises(FMICallException) as info:
+        fmu.doStep(0.0, 1e-3)
+    assert info.value.status == 2  # fmi3Discard
+    assert any("input x = nan is not finite" in m for _, _, m in messages)
+    fmu.setFloat64([vr["x"]], [1.0])
+    assert fmu.doStep(0.0, 1e-3) == (False, False, False, 1e-3)
+    fmu.setFloat64([vr["x"]], [13.0])
+    with pytest.raises(FMICallException) as info:
+        fmu.doStep(1e-3, 1e-3)
+    assert info.value.status == 3  # fmi3Error
+    assert (3, "logStatusError",
+            "fmi3DoStep: ZeroDivisionError: float division by zero (at model.py:16 in _divide)") in messages
+    fmu.freeInstance()
