@@ -1,4 +1,4 @@
-"""Build every FMU source under ``fmus/`` into a compliant FMI 2.0 co-simulation FMU.
+"""Build every FMU source under ``fmus/`` into a compliant FMI 2.0 or FMI 3.0 co-simulation FMU.
 
 The slave classes use pythonfmu's Python API (``Fmi2Slave``, variable declarations);
 the binary is the project's own C runtime (:mod:`fmus.runtime`), compiled per FMU with
@@ -32,6 +32,14 @@ import ...`` when it is written into the archive (line numbers unchanged), so tw
 (or two versions of one) in one process never share or replace each other's modules,
 and imports made late (inside functions) resolve like the others.
 
+An FMI 3.0 FMU (``fmi_version="3.0"``, written from the same slave class) has the same
+layout with the FMI 3.0 model description (:func:`model_description_xml3`: arrays for the
+declared vectors and matrices, ``instantiationToken``) and binaries compiled from the
+runtime's FMI 3.0 layer in ``binaries/x86_64-linux/`` and ``binaries/x86_64-windows/``
+(the latter only with MinGW-w64; pythonfmu has no FMI 3.0 wrapper). ``build_all`` puts the
+FMI 3.0 FMUs in the ``3.0/`` folder of the FMI 2.0 ones by convention
+(:data:`FMI3_SUBDIR`).
+
 A build is skipped when the content hash of an FMU's inputs is unchanged.
 """
 
@@ -58,7 +66,7 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 
 from fuzzycosim.fmus import runtime as fcs_runtime
-from fuzzycosim.fmus.common.slave import FuzzySlave
+from fuzzycosim.fmus.common.slave import FMI3_TYPES, Fmi3Variable, FuzzySlave
 
 __all__ = [
     "BuildError",
@@ -68,7 +76,10 @@ __all__ = [
     "build_all",
     "build_fmu",
     "discover_sources",
+    "FMI3_SUBDIR",
+    "FMI_VERSIONS",
     "model_description_xml",
+    "model_description_xml3",
     "requirements",
     "unit_definitions",
 ]
@@ -80,6 +91,12 @@ ROOT = FMUS_DIR.parent
 BUILDER_VERSION = "4"
 #: the FMU binaries: the project's own C runtime, or pythonfmu 0.7's prebuilt wrapper
 RUNTIMES = ("fuzzycosim", "pythonfmu")
+#: the FMI versions the builder writes
+FMI_VERSIONS = ("2.0", "3.0")
+#: folder of the FMI 3.0 FMUs inside the FMI 2.0 FMU folder (``build/fmus/3.0``)
+FMI3_SUBDIR = "3.0"
+#: FMI 3.0 platform tuple of each FMI 2.0 platform folder the runtime compiles for
+FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 #: top-level packages of the project that FMUs vendor (their imports are rewritten)
 OWN_PACKAGES = ("controllers", "fmus", "orchestrator", "pythonfmu")
 
@@ -336,10 +353,12 @@ def _win64_runtime_available() -> bool:
     return fcs_runtime.find_compiler("win64") is not None
 
 
-def source_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
-    """Content hash of the FMU's code, the builder, the runtime and the build interpreter."""
+def source_digest(src: FmuSource, runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> str:
+    """Content hash of the FMU's code, the builder, the runtime, the build interpreter and the FMI version."""
     h = hashlib.sha256()
     h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__} runtime {runtime}\n".encode())
+    if fmi_version != "2.0":
+        h.update(f"fmi {fmi_version}\n".encode())
     h.update(Path(__file__).read_bytes())
     if runtime == "fuzzycosim":
         h.update(fcs_runtime.source_digest().encode())
@@ -475,6 +494,161 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
     return buf.getvalue()
 
 
+def _fmi3_number(value: float) -> str:
+    return repr(float(value))
+
+
+def model_description_xml3(src: FmuSource, digest: str) -> bytes:
+    """The complete FMI 3.0 ``modelDescription.xml`` of an FMU source.
+
+    The same slave class as the FMI 2.0 description: every declared vector or matrix
+    is one array variable with its ``Dimension`` elements (value reference of its first
+    entry, start values in row-major order), scalars keep their FMI 2.0 value reference;
+    Real variables are ``Float64``, Integer ones ``Int32``. ``time`` is the independent
+    variable, with the value reference after the last of the slave's. ``ModelStructure``
+    has one ``Output`` per output with its direct-feedthrough dependencies and one
+    ``InitialUnknown`` per output (all ``initial="calculated"``), dependencies naming
+    whole arrays.
+
+    Parameters
+    ----------
+    src : FmuSource
+        The FMU source (the same as for FMI 2.0).
+    digest : str
+        Content hash of the build; the instantiation token is derived from it.
+
+    Returns
+    -------
+    bytes
+        The UTF-8 XML document.
+
+    Raises
+    ------
+    BuildError
+        A Real variable without unit, a variable without description, a kind without an
+        FMI 3.0 type, a dependency on an unknown variable.
+    """
+    slave = src.cls(instance_name="builder", resources=str(src.path))
+    meta = slave.meta
+    variables = slave.fmi3_variables()
+    can_save = getattr(src.cls, "CAN_SAVE_STATE", True)
+    can_serialize = getattr(src.cls, "CAN_SERIALIZE_STATE", can_save)
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "3.0",
+            "modelName": src.name,
+            "instantiationToken": guid_of(src, digest),
+            "description": src.cls.fmu_description,
+            "version": src.cls.fmu_version,
+            "generationTool": generation_tool("fuzzycosim"),
+            "variableNamingConvention": "structured",
+        },
+    )
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": src.name,
+            # the binary runs the model in a CPython interpreter with the packages of
+            # resources/requirements.txt, installed outside the FMU
+            "needsExecutionTool": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true" if can_save else "false",
+            "canSerializeFMUState": "true" if can_serialize else "false",
+            "providesDirectionalDerivatives": "false",
+            "providesAdjointDerivatives": "false",
+            "providesPerElementDependencies": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "maxOutputDerivativeOrder": "0",
+            "providesIntermediateUpdate": "false",
+            "mightReturnEarlyFromDoStep": "false",
+            "canReturnEarlyAfterIntermediateUpdate": "false",
+            "hasEventMode": "false",
+            "providesEvaluateDiscreteStates": "false",
+        },
+    )
+    missing = [m.name for m in meta if m.kind == "Real" and not m.unit]
+    if missing:
+        raise BuildError(f"{src.name}: Real variables without a unit: {missing}")
+    unknown = sorted({m.kind for m in meta} - set(FMI3_TYPES))
+    if unknown:
+        raise BuildError(f"{src.name}: variable kinds without an FMI 3.0 type: {unknown}")
+    units = {m.unit for m in meta if m.kind == "Real" and m.unit} | {"s"}
+    root.append(unit_definitions(units))
+    cats = ET.SubElement(root, "LogCategories")
+    for name, desc in slave.log_categories.items():
+        ET.SubElement(cats, "Category", name=name, description=desc.replace("fmi2", "fmi3"))
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime="0.0",
+        stopTime=repr(float(src.cls.default_stop)),
+        stepSize=repr(float(src.cls.default_step)),
+    )
+    mv = ET.SubElement(root, "ModelVariables")
+    time_vr = len(meta)
+    ET.SubElement(mv, "Float64", name="time", valueReference=str(time_vr), description="Simulation time",
+                  causality="independent", variability="continuous", unit="s")
+    owner: dict[str, Fmi3Variable] = {}
+    names = {"time"}
+    for v in variables:
+        first = v.entries[0]
+        if v.name in names:
+            raise BuildError(f"{src.name}: FMI 3.0 variable name {v.name} is not unique")
+        names.add(v.name)
+        for m in v.entries:
+            if not m.description:
+                raise BuildError(f"{src.name}: variable {m.name} has no description")
+            owner[m.name] = v
+        attrs = {
+            "name": v.name,
+            "valueReference": str(v.vr),
+            "description": first.description,
+            "causality": first.causality,
+            "variability": first.variability,
+        }
+        if first.initial is not None:
+            attrs["initial"] = first.initial
+        if first.kind == "Real":
+            attrs["unit"] = str(first.unit)
+        if first.start is not None and first.kind != "String":  # String start values are elements
+            fmt = {"Real": _fmi3_number, "Boolean": lambda x: "true" if x else "false"}.get(first.kind,
+                                                                                           lambda x: str(int(x)))
+            attrs["start"] = " ".join(fmt(m.start) for m in v.entries)
+        el = ET.SubElement(mv, v.type, attrs)
+        if first.kind == "String" and first.start is not None:
+            for m in v.entries:
+                ET.SubElement(el, "Start", value=str(m.start))
+        for n in v.shape:
+            ET.SubElement(el, "Dimension", start=str(n))
+    ms = ET.SubElement(root, "ModelStructure")
+
+    def deps(dep_names: tuple[str, ...], what: str, who: str) -> str:
+        try:
+            vrs = [owner[n].vr for n in dep_names]
+        except KeyError as exc:
+            raise BuildError(f"{src.name}: {what} of {who} names unknown variable {exc}") from exc
+        return " ".join(str(vr) for vr in dict.fromkeys(vrs))
+
+    outs = [v for v in variables if v.entries[0].causality == "output"]
+
+    def union(v: Fmi3Variable, field: str) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(n for m in v.entries for n in getattr(m, field)))
+
+    for v in outs:
+        ET.SubElement(ms, "Output", valueReference=str(v.vr),
+                      dependencies=deps(union(v, "depends_on"), "dependencies", v.name))
+    for v in outs:
+        if v.entries[0].initial in ("calculated", "approx"):
+            ET.SubElement(ms, "InitialUnknown", valueReference=str(v.vr),
+                          dependencies=deps(union(v, "init_depends_on"), "initial dependencies", v.name))
+    _indent(root)
+    buf = io.BytesIO()
+    ET.ElementTree(root).write(buf, encoding="UTF-8", xml_declaration=True)
+    return buf.getvalue()
+
+
 # ---------------------------------------------------------------------- archive
 ENTRY_TEMPLATE = '''"""Entry module of the {name} FMU (generated by the fuzzycosim builder).
 
@@ -545,6 +719,21 @@ def _documentation(src: FmuSource) -> bytes:
     ).encode()
 
 
+def _binaries3(src: FmuSource) -> dict[str, bytes]:
+    """``{archive path: bytes}`` of an FMI 3.0 FMU's binaries (the runtime's FMI 3.0 layer)."""
+    out: dict[str, bytes] = {}
+    try:
+        for plat, tuple_ in FMI3_PLATFORMS.items():
+            if plat == "win64" and not _win64_runtime_available():
+                logger.warning("%s: no MinGW-w64 compiler; the FMI 3.0 FMU has no %s binary", src.name, tuple_)
+                continue
+            out[f"binaries/{tuple_}/{src.name}{fcs_runtime.PLATFORMS[plat][1]}"] = fcs_runtime.compile_binary(
+                src.name, plat, "3.0")
+    except fcs_runtime.RuntimeBuildError as exc:
+        raise BuildError(f"{src.name}: {exc}") from None
+    return out
+
+
 def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
     """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime, and whether any
     of them is pythonfmu's wrapper (whose entry-module conventions the archive must then follow)."""
@@ -569,7 +758,8 @@ def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
     return out, wrapper_used
 
 
-def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim") -> BuildResult:
+def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim",
+              fmi_version: str = "2.0") -> BuildResult:
     """Build ``out_dir/<Name>.fmu`` unless it is up to date.
 
     Parameters
@@ -582,6 +772,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
         Rebuild even when the content hash is unchanged.
     runtime : {"fuzzycosim", "pythonfmu"}
         The binaries: the project's C runtime (compiled here) or pythonfmu's wrapper.
+    fmi_version : {"2.0", "3.0"}
+        The FMI version of the FMU (3.0 needs the project's runtime).
 
     Raises
     ------
@@ -590,7 +782,12 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     """
     if runtime not in RUNTIMES:
         raise BuildError(f"unknown runtime {runtime!r}; choose one of {', '.join(RUNTIMES)}")
-    digest = source_digest(src, runtime)
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"unknown FMI version {fmi_version!r}; choose one of {', '.join(FMI_VERSIONS)}")
+    if fmi_version == "3.0" and runtime != "fuzzycosim":
+        raise BuildError("FMI 3.0 FMUs need the project's runtime (pythonfmu's wrapper is FMI 2.0 only)")
+    fmi3 = fmi_version == "3.0"
+    digest = source_digest(src, runtime, fmi_version)
     target = out_dir / f"{src.name}.fmu"
     if not force and target.exists():
         try:
@@ -602,8 +799,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     out_dir.mkdir(parents=True, exist_ok=True)
     pkg = f"fcs_{src.folder}_{digest[:8]}"
     entry_name = f"{pkg}_entry"
-    xml = model_description_xml(src, digest, runtime)
-    binaries, wrapper_used = _binaries(src, runtime)
+    xml = model_description_xml3(src, digest) if fmi3 else model_description_xml(src, digest, runtime)
+    binaries, wrapper_used = (_binaries3(src), False) if fmi3 else _binaries(src, runtime)
     entry = ENTRY_TEMPLATE.format(name=src.name, pkg=pkg, folder=src.folder, cls=src.cls.__name__)
     if wrapper_used:
         entry += PYTHONFMU_ENTRY.format(name=src.name, description=src.cls.fmu_description)
@@ -617,7 +814,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
             cfg = fcs_runtime.runtime_config(guid_of(src, digest), entry_name, _interpreter())
             _write(zf, "resources/runtime.cfg", cfg)
             _write(zf, "resources/fuzzycosim_runtime.py", fcs_runtime.BOOTSTRAP.read_bytes())
-        _write(zf, "resources/slavemodule.txt", entry_name.encode())
+        if not fmi3:
+            _write(zf, "resources/slavemodule.txt", entry_name.encode())
         _write(zf, f"resources/{entry_name}.py", entry.encode())
         _write(zf, f"resources/{pkg}/__init__.py",
                f'"""The {src.name} FMU\'s vendored code (generated by the fuzzycosim builder)."""\n'.encode())
@@ -632,20 +830,24 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
         _write(zf, "resources/build-hash.txt", digest.encode())
         _write(zf, "documentation/index.html", _documentation(src))
     tmp.replace(target)
-    logger.info("built %s (%s, %s runtime)", target, digest[:8], runtime)
+    logger.info("built %s (FMI %s, %s, %s runtime)", target, fmi_version, digest[:8], runtime)
     return BuildResult(src.name, target, True, digest)
 
 
 def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = None,
-              runtime: str = "fuzzycosim") -> list[BuildResult]:
-    """Build every FMU source (or those named in ``only``) into ``out_dir``."""
+              runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> list[BuildResult]:
+    """Build every FMU source (or those named in ``only``) into ``out_dir``.
+
+    ``out_dir`` is the folder of the FMUs themselves for either FMI version (the command
+    line puts the FMI 3.0 ones in ``build/fmus/3.0``, :data:`FMI3_SUBDIR`).
+    """
     sources = discover_sources()
     if only:
         unknown = set(only) - {s.name for s in sources}
         if unknown:
             raise BuildError(f"unknown FMU(s) {sorted(unknown)}; known: {[s.name for s in sources]}")
         sources = [s for s in sources if s.name in only]
-    results = [build_fmu(s, out_dir, force=force, runtime=runtime) for s in sources]
+    results = [build_fmu(s, out_dir, force=force, runtime=runtime, fmi_version=fmi_version) for s in sources]
     index = {r.name: {"path": str(r.path.name), "digest": r.digest} for r in results}
     (out_dir / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
     return results

@@ -25,6 +25,12 @@ Lifecycle contract (the order a master calls, FMI 2.0 co-simulation)
 
 Every variable carries its unit, description, causality, variability and initial; the
 builder writes the model description from this metadata (see ``fmus.builder``).
+
+The same class is the slave of the FMI 3.0 build: the FMU runtime's FMI 3.0 layer calls
+the same methods (``fmi3EnterInitializationMode`` does ``setup_experiment`` and
+``enter_initialization_mode``); :meth:`FuzzySlave.fmi3_variables` groups the entries of
+each declared vector or matrix into one FMI 3.0 array, and a step that sets
+``stop_requested`` is ``fmi3OK`` with ``terminateSimulation``.
 """
 
 from __future__ import annotations
@@ -49,6 +55,8 @@ __all__ = [
     "FmuParameterError",
     "FmuStepError",
     "FmuCallError",
+    "Fmi3Variable",
+    "FMI3_TYPES",
     "positive",
     "is_spd",
     "nonnegative",
@@ -130,6 +138,45 @@ class VariableMeta:
     flat: int = -1  # index into the attribute's (C-ordered) array, -1 for a scalar attribute
 
 
+#: FMI 3.0 type of each variable kind (``VariableMeta.kind``)
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+
+
+@dataclass
+class Fmi3Variable:
+    """One FMI 3.0 variable: a scalar, or every entry of one declared vector or matrix.
+
+    Its value reference is that of its first scalar entry (FMI 2.0 numbering), so the
+    scalar value references ``vr .. vr + size - 1`` are its entries in row-major order.
+
+    Attributes
+    ----------
+    name : str
+        FMI 3.0 name: the attribute (``K``) for an array, the FMI 2.0 name for a scalar.
+    vr : int
+        Value reference (that of the first entry).
+    shape : tuple of int
+        ``()`` for a scalar, ``(n,)`` for a vector, ``(m, n)`` for a matrix.
+    entries : list of VariableMeta
+        The scalar variables, ``prod(shape)`` of them (one for a scalar), row-major.
+    """
+
+    name: str
+    vr: int
+    shape: tuple[int, ...]  # () for a scalar
+    entries: list[VariableMeta]
+
+    @property
+    def size(self) -> int:
+        """Number of scalar entries (1 for a scalar)."""
+        return len(self.entries)
+
+    @property
+    def type(self) -> str:
+        """FMI 3.0 type element name (``Float64``, ``Int32``, ...)."""
+        return FMI3_TYPES[self.entries[0].kind]
+
+
 def _encode(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return {
@@ -206,6 +253,9 @@ class FuzzySlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        #: prefix of the FMI functions the instance is driven through (``fmi2``, or ``fmi3``
+        #: when the FMU runtime's FMI 3.0 layer created it): its log messages name them so
+        self.fmi_api: str = str(kwargs.get("fmi_api", "fmi2"))
         self.modelName = self.fmu_name
         self.description = self.fmu_description
         self.meta: list[VariableMeta] = []
@@ -393,6 +443,45 @@ class FuzzySlave(Fmi2Slave):
             )
             self._register(meta, None)
 
+    def fmi3_variables(self) -> list[Fmi3Variable]:
+        """The declared variables as FMI 3.0 variables: each vector or matrix is one array.
+
+        Entries of one array attribute (``K[1,1]``, ``K[1,2]``, ...) are grouped into
+        the variable ``K`` with the attribute's shape; scalars stay as they are.
+
+        Returns
+        -------
+        list of Fmi3Variable
+            In value-reference order.
+        """
+        out: list[Fmi3Variable] = []
+        for m in self.meta:
+            if m.flat > 0 and out and out[-1].entries[0].attr == m.attr and out[-1].shape:
+                out[-1].entries.append(m)
+                continue
+            shape = tuple(np.shape(getattr(self, m.attr))) if m.flat >= 0 and m.attr else ()
+            out.append(Fmi3Variable(m.attr if shape else m.name, m.vr, shape, [m]))
+        for v in out:
+            if v.shape and v.size != int(np.prod(v.shape)):
+                raise ValueError(f"array {v.name}: {v.size} entries declared for shape {v.shape}")
+        return out
+
+    def fmi3_layout(self) -> list[tuple[int, str]]:
+        """Per scalar value reference: (size of the FMI 3.0 variable starting there, FMI 3.0 type).
+
+        The FMU runtime's FMI 3.0 layer expands an array's value reference to its entries
+        with it; the size is 0 for the entries after an array's first.
+
+        Returns
+        -------
+        list of (int, str)
+            Length ``len(self.meta)``.
+        """
+        layout = [(0, FMI3_TYPES[m.kind]) for m in self.meta]
+        for v in self.fmi3_variables():
+            layout[v.vr] = (v.size, v.type)
+        return layout
+
     def input_names(self, name: str) -> list[str]:
         """FMI names of the declared input (or any variable) ``name`` (``x`` -> ``x[1]``, ...)."""
         return [m.name for m in self.meta if m.name == name or m.name.startswith(name + "[")]
@@ -441,8 +530,8 @@ class FuzzySlave(Fmi2Slave):
 
     def enter_initialization_mode(self) -> None:
         if self._initializing or self._initialized or self._terminated:
-            self._refuse("fmi2EnterInitializationMode called out of order (only once, after "
-                         "fmi2Instantiate/fmi2SetupExperiment)")
+            first = "fmi3InstantiateCoSimulation" if self.fmi_api == "fmi3" else "fmi2Instantiate/fmi2SetupExperiment"
+            self._refuse(f"{self.fmi_api}EnterInitializationMode called out of order (only once, after {first})")
         self._initializing = True
         self._dirty = True
 
@@ -468,7 +557,7 @@ class FuzzySlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         if not self._initializing:
-            self._refuse("fmi2ExitInitializationMode called without fmi2EnterInitializationMode")
+            self._refuse(f"{self.fmi_api}ExitInitializationMode called without {self.fmi_api}EnterInitializationMode")
         problems = self._check_parameters()
         if problems:
             for p in problems:
@@ -510,10 +599,10 @@ class FuzzySlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._terminated:
-            self._error("fmi2DoStep called after fmi2Terminate")
+            self._error(f"{self.fmi_api}DoStep called after {self.fmi_api}Terminate")
             return False
         if not self._initialized:
-            self._error("fmi2DoStep called before initialization ended")
+            self._error(f"{self.fmi_api}DoStep called before initialization ended")
             return False
         if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
             self._error(f"invalid step: t = {current_time!r}, h = {step_size!r} (need h > 0)")
