@@ -26,3 +26,13 @@ def fmu_dir() -> Path:
 def fmu_paths(fmu_dir: Path) -> dict[str, Path]:
     """``{FMU name: path}`` of every built FMU."""
     return {p.stem: p for p in sorted(fmu_dir.glob("*.fmu"))}
+
+
+@pytest.fixture(scope="session")
+def fmu3_dir() -> Path:
+    """Folder with every FMI 3.0 build (``build/fmus/3.0/<Name>.fmu``)."""
+    from fuzzycosim.fmus.builder import FMI3_SUBDIR, build_all
+
+    out = ROOT / "build" / "fmus" / FMI3_SUBDIR
+    build_all(out, fmi_version="3.0")
+    return out
