@@ -172,12 +172,13 @@ def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
     return out
 
 
-def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim") -> list[Any]:
+def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim",
+                 fmi_version: str = "2.0") -> list[Any]:
     """Build (incrementally) every FMU into ``fmu_dir``; raise AppError on failure."""
     from fuzzycosim.fmus.builder import BuildError, build_all
 
     try:
-        return build_all(fmu_dir, force=force, runtime=runtime)
+        return build_all(fmu_dir, force=force, runtime=runtime, fmi_version=fmi_version)
     except BuildError as exc:
         raise AppError(f"build failed: {exc}") from None
 
@@ -285,6 +286,7 @@ def run_study(
     build: bool = True,
     workspace: str | Path | None = None,
     max_steps: int | None = DEFAULT_MAX_STEPS,
+    fmi: str = "2.0",
 ) -> RunResult:
     """Build if needed, design if needed, run a system, write results; return them.
 
@@ -299,6 +301,7 @@ def run_study(
     says ``running`` from before the first step and is replaced at the end.
 
     ``name`` may also be a loaded :class:`SystemStructure` (a sweep worker's shipped system).
+    ``fmi="3.0"`` runs the project's components as their FMI 3.0 builds (``build/fmus/3.0``).
 
     Raises
     ------
@@ -311,10 +314,12 @@ def run_study(
     system = name if isinstance(name, SystemStructure) else load_system(name)
     ws = Workspace.at(workspace)
     build_dir = Path(build_dir) if build_dir is not None else ws.build
-    fmu_dir = build_dir / "fmus"
+    if fmi not in ("2.0", "3.0"):
+        raise AppError(f"FMI version {fmi!r} is not 2.0 or 3.0")
+    fmu_dir = build_dir / "fmus" if fmi == "2.0" else build_dir / "fmus" / "3.0"
     out_dir = Path(out_dir) if out_dir is not None else ws.runs / safe_name(system.name)
     if build:
-        ensure_built(fmu_dir)
+        ensure_built(fmu_dir, fmi_version=fmi)
     overrides: dict[str, float] = {}
     design_record = None
     if system.study.design:
@@ -463,6 +468,7 @@ def run(
     workspace: str | Path | None = None,
     plot: bool = False,
     progress: bool = False,
+    fmi: str = "2.0",
 ) -> RunResult:
     """Run a system as ``fuzzycosim run`` does: build and design when needed, then co-simulate.
 
@@ -483,6 +489,8 @@ def run(
         Folder of ``build/`` and ``runs/`` (default: the current folder).
     plot, progress : bool
         Write the system's figures; show a progress bar.
+    fmi : {"2.0", "3.0"}
+        Run the project's components as their FMI 2.0 or FMI 3.0 builds (``--fmi``).
 
     Returns
     -------
@@ -491,7 +499,7 @@ def run(
     """
     return run_study(system, out_dir=Path(out) if out is not None else None, workspace=workspace,
                      stop=stop, step=step, algorithm=algorithm, sets=dict(set or {}), plot=plot,
-                     progress=progress, scenario=Path(scenario) if scenario else None)
+                     progress=progress, scenario=Path(scenario) if scenario else None, fmi=fmi)
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:

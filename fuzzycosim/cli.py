@@ -165,6 +165,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         init_tolerance=args.init_tolerance,
         max_steps=args.max_steps or None,
         workspace=args.ws.root,
+        fmi=f"{args.fmi}.0",
     )
     out = Path(args.out) if args.out else args.ws.runs / safe_name(info["system"])
     print(f"{info['system']}: {info['steps']} steps of {info['step_size']:g} s "
@@ -365,6 +366,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="solve algebraic loops at initialization by fixed-point iteration")
     r.add_argument("--max-steps", type=_max_steps, default=DEFAULT_MAX_STEPS, metavar="N",
                    help=f"refuse runs of more than N base steps (default {DEFAULT_MAX_STEPS:.0e}; 0: no limit)")
+    r.add_argument("--fmi", choices=["2", "3"], default="2",
+                   help="run the project's components as their FMI 2.0 (default) or FMI 3.0 builds")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--build-dir", default=None, help=build_dir_help)
     r.set_defaults(func=_cmd_run)

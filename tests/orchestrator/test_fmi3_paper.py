@@ -42,3 +42,19 @@ def test_paper_system_fmi3_equals_fmi2(name: str, fmu_dir: Path, fmu3_dir: Path)
     assert three.names == two.names and len(two.names) > 10
     assert two.n_rows > 10
     np.testing.assert_array_equal(three.data, two.data)
+
+
+def test_cli_run_with_fmi3_components(tmp_path: Path, fmu_dir: Path, fmu3_dir: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """``fuzzycosim run --fmi 3`` runs the FMI 3.0 builds and writes the FMI 2.0 run's results.csv byte for byte."""
+    import json
+
+    from fuzzycosim.cli import main
+
+    for version in ("2", "3"):
+        rc = main(["run", "pendulum-ffb", "--stop", "0.5", "--fmi", version, "--no-progress",
+                   "--out", str(tmp_path / version), "--build-dir", str(fmu_dir.parent)])
+        assert rc == 0, capsys.readouterr()
+    assert (tmp_path / "3" / "results.csv").read_bytes() == (tmp_path / "2" / "results.csv").read_bytes()
+    fmus = json.loads((tmp_path / "3" / "run.json").read_text())["fmus"]
+    assert all("/3.0/" in f["path"] for f in fmus.values())
