@@ -183,17 +183,18 @@ class Port3(DiscretePort):
     def read(self) -> np.ndarray:
         """Get the values into :attr:`values`."""
         if self.n:
+            self.inst.check_usable("fmi3Get")
             self._checked(self._get(self.inst.handle))
         return self.values
 
     def write(self, values: np.ndarray | None = None) -> None:
         """Set the values from ``values`` or :attr:`values` (with the scenario's manipulation)."""
         if self.n:
+            self.inst.check_usable("fmi3Set")
             self._manipulated(values)
             self._checked(self._set(self.inst.handle))
 
     def _checked(self, status: int) -> None:
-        self.inst.check_usable("fmi3Get/Set")
         if status > 1:
             self.inst.status_error(getattr(self, "_failed", "fmi3Get/Set"), status)
 
@@ -290,7 +291,7 @@ class Fmu3Instance(FmuInstance):
         """``fmi3DoStep`` in the FMI 2.0 call's shape; ``terminateSimulation`` is answered as
         a step that asks to end the run (status discard, :meth:`asks_to_terminate` true)."""
         status = self._step_raw(handle, t, h, bool(no_prior), *self._flags)
-        if status <= 1 and self._end.value:
+        if status <= 2 and self._end.value:  # OK, warning or discard with terminateSimulation
             self._wants_end = True
             return 2
         return int(status)
