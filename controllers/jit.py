@@ -13,9 +13,14 @@ Compiled code is cached per user in ``$FUZZYCOSIM_NUMBA_CACHE``, else
 ``$XDG_CACHE_HOME/fuzzycosim/numba``, else ``~/.cache/fuzzycosim/numba`` (the first one
 that is writable; with none, kernels are compiled in memory in every process). Entries
 are keyed by the module name and the *content* of the kernel's source file and of the
-files of the kernels it calls, not by their path: an FMU extracted to a new temporary folder in every run (its
-vendored copy of this code has the same content each time) finds the code compiled in an
-earlier run, and a changed equation is never served stale code from an unchanged caller.
+files of the kernels it calls, not by their path or modification time: an FMU extracted
+to a new temporary folder in every run (its vendored copy of this code has the same content
+each time) finds the code compiled in an earlier run, and a changed equation is never
+served stale code from an unchanged caller. The module name cannot be left out of the key:
+numba's cached code finds its globals by importing its module by name. An FMU's vendored
+package is therefore named after the content of its code alone
+(``fmus.builder.code_digest``), so two checkouts of one source version, each with its own
+virtual environment, share the entries.
 
 ``FUZZYCOSIM_NO_JIT=1`` in the environment disables compilation (the pure-Python path),
 e.g. to check that both paths agree.

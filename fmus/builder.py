@@ -25,7 +25,8 @@ Layout of a built FMU::
     resources/build-hash.txt          content hash of everything above
     documentation/index.html          the FMU's readme
 
-``<pkg>`` is ``fcs_<folder>_<hash8>``: unique per FMU and per source version. The vendored
+``<pkg>`` is ``fcs_<folder>_<hash8>``: unique per FMU and per source version, the same in
+every checkout and interpreter (:func:`code_digest`, contents only). The vendored
 code is a real package of that name: its absolute imports of the project's packages
 (``from controllers.fuzzy import ...``) are rewritten to ``from <pkg>.controllers.fuzzy
 import ...`` when it is written into the archive (line numbers unchanged), so two FMUs
@@ -336,19 +337,37 @@ def _win64_runtime_available() -> bool:
     return fcs_runtime.find_compiler("win64") is not None
 
 
-def source_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
-    """Content hash of the FMU's code, the builder, the runtime and the build interpreter."""
+def code_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
+    """Content hash of the code the FMU carries: its sources, the builder and the runtime.
+
+    It names the vendored package (``fcs_<folder>_<hash8>``) and so the modules of every
+    compiled kernel the FMU holds, which are part of the kernels' cache keys. It depends on
+    file contents only, never on where the project or its interpreter live: two checkouts
+    of one source version vendor the same package, whose kernels one compilation serves.
+    """
     h = hashlib.sha256()
     h.update(f"builder {BUILDER_VERSION} pythonfmu {pythonfmu.__version__} runtime {runtime}\n".encode())
     h.update(Path(__file__).read_bytes())
     if runtime == "fuzzycosim":
         h.update(fcs_runtime.source_digest().encode())
-        h.update(json.dumps(_interpreter(), sort_keys=True).encode())
         h.update(b"win64 runtime" if _win64_runtime_available() else b"win64 pythonfmu")
     for f, arc in _code_files(src):
         h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
     for arc, f in sorted(src.resource_files.items()):
         h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def source_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
+    """Content hash of everything a build writes: :func:`code_digest` and the build interpreter.
+
+    The interpreter (``resources/runtime.cfg``: libpython, home, module search path, e.g. a
+    checkout's own virtual environment) decides when an FMU is rebuilt and its GUID, but not
+    the name of its vendored package.
+    """
+    h = hashlib.sha256(code_digest(src, runtime).encode())
+    if runtime == "fuzzycosim":
+        h.update(json.dumps(_interpreter(), sort_keys=True).encode())
     return h.hexdigest()
 
 
@@ -600,7 +619,7 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
         except (KeyError, zipfile.BadZipFile):
             pass
     out_dir.mkdir(parents=True, exist_ok=True)
-    pkg = f"fcs_{src.folder}_{digest[:8]}"
+    pkg = f"fcs_{src.folder}_{code_digest(src, runtime)[:8]}"
     entry_name = f"{pkg}_entry"
     xml = model_description_xml(src, digest, runtime)
     binaries, wrapper_used = _binaries(src, runtime)
