@@ -7,6 +7,11 @@ Kinematic law (24): with ``e = R(phi)(qr - q)``, ``uc = ur cos e_phi + kx ex``,
 Adaptive kinematics (41): ``a' = gamma ex uc``, ``b' = delta vc sin(e_phi) / ky``; wheel
 commands (48): ``eta_c = [[a, b], [a, -b]] [uc, vc]`` (a ~ 1/r, b ~ b/r).
 Torque law (56), signs as seed-models §3.5 derives from ``V2``.
+
+The scheduler's inference (:func:`scheduler_firing`, :func:`scheduler_gains`, the bell
+sets :func:`bell` and the centroid :func:`centroid`) and the torque law with its
+adaptation (:func:`backstepping_torque`, :func:`backstepping_adapt`) are compiled kernels
+(:mod:`controllers.jit`); the classes below hold their parameters and state and call them.
 """
 
 from __future__ import annotations
@@ -18,16 +23,184 @@ from functools import cached_property
 import numpy as np
 
 from .errors import ControllerError, ParameterError
+from .jit import kernel
+from .linalg import pairwise_sum
 
-__all__ = ["centroid", "gbell", "FuzzyGainScheduler", "constant_gains", "linear_gains", "tracking_error",
-           "kinematic_commands", "AdaptiveKinematics", "BacksteppingTorque", "RULES"]
+__all__ = ["centroid", "gbell", "bell", "FuzzyGainScheduler", "constant_gains", "linear_gains", "tracking_error",
+           "kinematic_commands", "AdaptiveKinematics", "BacksteppingTorque", "RULES", "scheduler_firing",
+           "scheduler_gains", "backstepping_torque", "backstepping_adapt"]
 
 TWO_PI = 2.0 * math.pi
 
 
+@kernel
+def bell(x: float, a: float, b: float, c: float) -> float:
+    """Generalized bell ``1 / (1 + |(x - c)/a|^(2b))`` (MathWorks gbellmf) at one point."""
+    return 1.0 / (1.0 + abs((x - c) / a) ** (2.0 * b))
+
+
+@kernel
+def _gbell_into(x: np.ndarray, a: float, b: float, c: float, out: np.ndarray) -> None:
+    for i in range(x.shape[0]):
+        out[i] = bell(x[i], a, b, c)
+
+
 def gbell(x: np.ndarray | float, a: float, b: float, c: float) -> np.ndarray:
-    """Generalized bell ``1 / (1 + |(x - c)/a|^(2b))`` (MathWorks gbellmf)."""
-    return 1.0 / (1.0 + np.abs((np.asarray(x, dtype=float) - c) / a) ** (2.0 * b))
+    """:func:`bell` elementwise: an array of the shape of ``x``."""
+    xa = np.asarray(x, dtype=float)
+    flat = np.ascontiguousarray(xa.ravel())
+    out = np.empty_like(flat)
+    _gbell_into(flat, float(a), float(b), float(c), out)
+    return out.reshape(xa.shape)
+
+
+@kernel
+def centroid(z: np.ndarray, mu: np.ndarray) -> float:
+    """Centroid of the piecewise-linear membership ``mu(z)``, shapes (n,) (exact integrals per
+    segment, as scikit-fuzzy's ``defuzz(..., "centroid")``); the midpoint of ``z`` if ``mu`` is 0.
+
+    Per segment ``dz = z[i+1] - z[i]``: area ``dz (mu_i + mu_i+1) / 2`` and first moment
+    ``dz (z_i (mu_i + mu_i+1) / 2 + dz (mu_i + 2 mu_i+1) / 6)``, each summed pairwise
+    (:func:`controllers.linalg.pairwise_sum`, as numpy's ``sum``).
+    """
+    n = z.shape[0] - 1
+    area, moment = np.empty(n), np.empty(n)
+    for i in range(n):
+        dz = z[i + 1] - z[i]
+        y1, y2 = mu[i], mu[i + 1]
+        area[i] = 0.5 * dz * (y1 + y2)
+        moment[i] = dz * (z[i] * (y1 + y2) / 2.0 + dz * (y1 + 2.0 * y2) / 6.0)
+    total = pairwise_sum(area)
+    return pairwise_sum(moment) / total if total > 0 else 0.5 * (z[0] + z[n])
+
+
+@kernel
+def scheduler_firing(ex: float, ey: float, ephi: float, a_e: float, a_phi: float, b: float, c_e: np.ndarray,
+                     c_phi: np.ndarray, ix: np.ndarray, iy: np.ndarray, ip: np.ndarray, w: np.ndarray) -> None:
+    """Rule strengths of the scheduler (§3.3) with AND = min, into ``w`` (r,).
+
+    Parameters
+    ----------
+    ex, ey, ephi : float
+        Tracking error; ``|ex|``, ``|ey|`` saturate at 2 m, ``|e_phi|`` at 2 pi.
+    a_e, a_phi, b : float
+        Bell widths of the error sets and of the angle sets, bell exponent.
+    c_e : ndarray, shape (3,)
+        Centres of S/M/H on ``|ex|``, ``|ey|``.
+    c_phi : ndarray, shape (5,)
+        Centres of S1/M1/OPP/M2/S2 on ``|e_phi|``.
+    ix, iy, ip : ndarray of int, shape (r,)
+        Set of each rule on each premise.
+    w : ndarray, shape (r,)
+        Output: ``min(mu_ix(|ex|), mu_iy(|ey|), mu_ip(|e_phi|))``.
+    """
+    x = min(abs(ex), 2.0)
+    y = min(abs(ey), 2.0)
+    f = min(abs(ephi), 2.0 * math.pi)
+    mx, my, mf = np.empty(c_e.shape[0]), np.empty(c_e.shape[0]), np.empty(c_phi.shape[0])
+    for k in range(c_e.shape[0]):
+        mx[k] = bell(x, a_e, b, c_e[k])
+        my[k] = bell(y, a_e, b, c_e[k])
+    for k in range(c_phi.shape[0]):
+        mf[k] = bell(f, a_phi, b, c_phi[k])
+    for r in range(w.shape[0]):
+        w[r] = min(min(mx[ix[r]], my[iy[r]]), mf[ip[r]])
+
+
+@kernel
+def scheduler_gains(ex: float, ey: float, ephi: float, a_e: float, a_phi: float, b: float, c_e: np.ndarray,
+                    c_phi: np.ndarray, ix: np.ndarray, iy: np.ndarray, ip: np.ndarray, label: np.ndarray,
+                    out_mf: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
+    """``(kx, ky, kf)`` of the scheduler into ``out`` (3,): min implication, max aggregation, centroid.
+
+    The aggregation ``max_r min(w_r, mu_{L(r)}(z))`` is taken as
+    ``max_L min(max_{r: L(r) = L} w_r, mu_L(z))`` over the output labels (min is monotone,
+    so both are equal exactly). ``label`` (3, r) is the output label of each rule per
+    output, ``out_mf`` (labels, n) the sampled output sets on the universe ``z`` (n,); the
+    other parameters as :func:`scheduler_firing`.
+    """
+    n_rules = ix.shape[0]
+    n_labels, n = out_mf.shape
+    w = np.empty(n_rules)
+    scheduler_firing(ex, ey, ephi, a_e, a_phi, b, c_e, c_phi, ix, iy, ip, w)
+    strength = np.empty(n_labels)
+    agg = np.empty(n)
+    for j in range(3):
+        for lab in range(n_labels):
+            strength[lab] = 0.0
+        for r in range(n_rules):
+            lab = label[j, r]
+            if w[r] > strength[lab]:
+                strength[lab] = w[r]
+        for k in range(n):
+            m = min(strength[0], out_mf[0, k])
+            for lab in range(1, n_labels):
+                m = max(m, min(strength[lab], out_mf[lab, k]))
+            agg[k] = m
+        out[j] = centroid(z, agg)
+
+
+@kernel
+def backstepping_torque(eta: np.ndarray, eta_c: np.ndarray, eta_c_dot: np.ndarray, e: np.ndarray, ky: float,
+                        p: np.ndarray, theta: np.ndarray, Kd: float, last: np.ndarray, tau: np.ndarray) -> bool:
+    """Torques (56) ``tau = -Kd eta~ + Y p_hat - (dV1/dq S_hat)^T`` into ``tau`` (2,).
+
+    With ``eta~ = eta - eta_c``, ``Y = [[dr, dl, w cl], [dl, dr, -w cr]]`` (``w = wr - wl``,
+    ``eta_c' = (dr, dl)``), ``g1 = [-ex, -sk]``, ``g2 = [-ex, sk]``, ``sk = sin(e_phi) / ky``.
+
+    Parameters
+    ----------
+    eta, eta_c, eta_c_dot : ndarray, shape (2,)
+        Wheel speeds, their commands and the commands' derivative.
+    e : ndarray, shape (3,)
+        Kinematic tracking error.
+    ky : float
+        Kinematic gain (at least 1e-9 is used).
+    p, theta : ndarray, shapes (3,), (2,)
+        Adapted dynamic and kinematic parameters.
+    Kd : float
+        Velocity-error gain.
+    last : ndarray, shape (8,)
+        Output: ``[eta~r, eta~l, dr, dl, Y13, Y23, ex, sk]``, what :func:`backstepping_adapt` needs.
+    tau : ndarray, shape (2,)
+        Output: the torques.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when a wheel speed or command is not finite.
+    """
+    er, el = eta[0], eta[1]
+    cr, cl = eta_c[0], eta_c[1]
+    if not (math.isfinite(er) and math.isfinite(el) and math.isfinite(cr) and math.isfinite(cl)):
+        return False
+    dr, dl = eta_c_dot[0], eta_c_dot[1]
+    tr, tl = er - cr, el - cl
+    w = er - el
+    p1, p2, p3 = p[0], p[1], p[2]
+    t1, t2 = theta[0], theta[1]
+    ex = e[0]
+    sk = math.sin(e[2]) / max(ky, 1e-9)
+    last[0], last[1], last[2], last[3] = tr, tl, dr, dl
+    last[4], last[5], last[6], last[7] = w * cl, -w * cr, ex, sk
+    tau[0] = -Kd * tr + dr * p1 + dl * p2 + w * cl * p3 - (-ex * t1 - sk * t2)
+    tau[1] = -Kd * tl + dl * p1 + dr * p2 - w * cr * p3 - (-ex * t1 + sk * t2)
+    return True
+
+
+@kernel
+def backstepping_adapt(last: np.ndarray, C: float, L: float, h: float, p: np.ndarray, theta: np.ndarray) -> None:
+    """Euler step of ``p_hat' = -C Y^T eta~`` and ``theta' = L (g1 eta~1 + g2 eta~2)``, in place.
+
+    ``last`` (8,) as written by :func:`backstepping_torque`; ``p`` (3,), ``theta`` (2,).
+    """
+    tr, tl, dr, dl, y13, y23, ex, sk = last[0], last[1], last[2], last[3], last[4], last[5], last[6], last[7]
+    c, lg = h * C, h * L
+    p[0] = p[0] - c * (dr * tr + dl * tl)
+    p[1] = p[1] - c * (dl * tr + dr * tl)
+    p[2] = p[2] - c * (y13 * tr + y23 * tl)
+    theta[0] = theta[0] + lg * (-ex * tr - ex * tl)
+    theta[1] = theta[1] + lg * (-sk * tr + sk * tl)
 
 
 _EX = {"S": 0.0, "M": 1.0, "H": 2.0}
@@ -75,54 +248,37 @@ class FuzzyGainScheduler:
         return np.linspace(0.0, 10.0, self.n_points)
 
     @cached_property
-    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Rule index arrays, output-label masks (3 outputs, 3 labels, 45) and the sampled
-        output sets (3, n_points); computed once per scheduler."""
-        ix = np.array([list(_EX).index(r[0]) for r in RULES])
-        iy = np.array([list(_EX).index(r[1]) for r in RULES])
-        ip = np.array([list(_EF).index(r[2]) for r in RULES])
+    def _tables(self) -> tuple[np.ndarray, ...]:
+        """The kernels' tables, computed once per scheduler: centres of the error and angle
+        sets (3,), (5,); set of each rule per premise (45,) x 3; output label of each rule
+        per output (3, 45); the sampled output sets (3, n_points) and the universe (n_points,)."""
+        c_e = np.array(list(_EX.values()))
+        c_phi = np.array(list(_EF.values()))
+        ix = np.array([list(_EX).index(r[0]) for r in RULES], dtype=np.int64)
+        iy = np.array([list(_EX).index(r[1]) for r in RULES], dtype=np.int64)
+        ip = np.array([list(_EF).index(r[2]) for r in RULES], dtype=np.int64)
         labels = list(_OUT)
-        masks = np.array([[[r[3 + j] == lab for r in RULES] for lab in labels] for j in range(3)])
-        out_mf = np.array([gbell(self.universe, self.a_out, self.b, _OUT[lab]) for lab in labels])
-        return ix, iy, ip, masks, out_mf, self.universe
-
-    def _bell(self, x: float, a: float, c: float) -> float:
-        return 1.0 / (1.0 + abs((x - c) / a) ** (2.0 * self.b))
+        label = np.array([[labels.index(r[3 + j]) for r in RULES] for j in range(3)], dtype=np.int64)
+        z = self.universe
+        out_mf = np.array([gbell(z, self.a_out, self.b, _OUT[lab]) for lab in labels])
+        return c_e, c_phi, ix, iy, ip, label, out_mf, z
 
     def firing(self, ex: float, ey: float, ephi: float) -> np.ndarray:
-        """Rule strengths (45,) with AND = min."""
-        x = min(abs(ex), 2.0)
-        y = min(abs(ey), 2.0)
-        f = min(abs(ephi), TWO_PI)
-        ix, iy, ip = self._tables[:3]
-        mx = np.array([self._bell(x, self.a_e, c) for c in _EX.values()])
-        my = np.array([self._bell(y, self.a_e, c) for c in _EX.values()])
-        mf = np.array([self._bell(f, self.a_phi, c) for c in _EF.values()])
-        return np.minimum(np.minimum(mx[ix], my[iy]), mf[ip])
+        """Rule strengths (45,) with AND = min (:func:`scheduler_firing`)."""
+        c_e, c_phi, ix, iy, ip = self._tables[:5]
+        w = np.empty(len(RULES))
+        scheduler_firing(float(ex), float(ey), float(ephi), self.a_e, self.a_phi, self.b, c_e, c_phi, ix, iy, ip, w)
+        return w
+
+    def gains_into(self, ex: float, ey: float, ephi: float, out: np.ndarray) -> None:
+        """:func:`scheduler_gains` into ``out`` (3,)."""
+        scheduler_gains(ex, ey, ephi, self.a_e, self.a_phi, self.b, *self._tables, out)
 
     def gains(self, ex: float, ey: float, ephi: float) -> np.ndarray:
-        """``(kx, ky, kf)``: min implication, max aggregation, centroid defuzzification.
-
-        The aggregation ``max_r min(w_r, mu_{L(r)}(z))`` is taken as
-        ``max_L min(max_{r: L(r) = L} w_r, mu_L(z))`` over the three output labels
-        (min is monotone, so both are equal exactly).
-        """
-        w = self.firing(ex, ey, ephi)
-        masks, out_mf, z = self._tables[3:]
-        strength = np.max(np.where(masks, w, 0.0), axis=2)  # (3 outputs, 3 labels)
-        agg = np.max(np.minimum(strength[:, :, None], out_mf[None, :, :]), axis=1)  # (3, n_points)
-        return np.array([centroid(z, agg[j]) for j in range(3)])
-
-
-def centroid(z: np.ndarray, mu: np.ndarray) -> float:
-    """Centroid of the piecewise-linear membership ``mu(z)`` (exact integrals per segment,
-    as scikit-fuzzy's ``defuzz(..., "centroid")``); the midpoint of ``z`` if ``mu`` is 0."""
-    dz = np.diff(z)
-    y1, y2 = mu[:-1], mu[1:]
-    area = 0.5 * dz * (y1 + y2)
-    moment = dz * (z[:-1] * (y1 + y2) / 2.0 + dz * (y1 + 2.0 * y2) / 6.0)
-    total = float(area.sum())
-    return float(moment.sum() / total) if total > 0 else float(0.5 * (z[0] + z[-1]))
+        """``(kx, ky, kf)`` (3,): min implication, max aggregation, centroid defuzzification."""
+        out = np.empty(3)
+        self.gains_into(float(ex), float(ey), float(ephi), out)
+        return out
 
 
 def constant_gains(ex: float, ey: float, ephi: float, k: float = 5.0) -> np.ndarray:
@@ -179,6 +335,10 @@ class BacksteppingTorque:
         self.p = np.array(p0, dtype=float)
         self.theta = np.array(theta0, dtype=float)  # [r/2, r/(2b)] estimates, shape (2,)
         self.Kd, self.C, self.L, self.adapt_on = float(Kd), float(C), float(L), bool(adapt)
+        #: the signals of the last torque the adaptation needs (8,) (see :func:`backstepping_torque`)
+        self.last = np.zeros(8)
+        #: False until a torque has been computed (the adaptation waits for it)
+        self.has_last = False
 
     @staticmethod
     def regressor(eta: np.ndarray, eta_c: np.ndarray, eta_c_dot: np.ndarray) -> np.ndarray:
@@ -189,32 +349,23 @@ class BacksteppingTorque:
 
     def torque(self, eta: np.ndarray, eta_c: np.ndarray, eta_c_dot: np.ndarray, e: np.ndarray,
                ky: float) -> np.ndarray:
-        """Torques (56) (2,); keeps the signals the adaptation needs.
+        """Torques (56) (2,) (:func:`backstepping_torque`); keeps the signals the adaptation needs.
 
-        Written on floats (the law runs at 10 kHz; the 2x3 regressor products are
-        cheaper unrolled than as numpy calls); :meth:`regressor` gives ``Y`` itself.
+        Raises
+        ------
+        ControllerError
+            A wheel speed or command is not finite.
         """
-        er, el = float(eta[0]), float(eta[1])
-        cr, cl = float(eta_c[0]), float(eta_c[1])
-        if not all(math.isfinite(v) for v in (er, el, cr, cl)):
+        tau = np.empty(2)
+        f = np.ascontiguousarray
+        if not backstepping_torque(f(eta, dtype=float), f(eta_c, dtype=float), f(eta_c_dot, dtype=float),
+                                   f(e, dtype=float), float(ky), self.p, self.theta, self.Kd, self.last, tau):
             raise ControllerError("wheel speeds or commands are not finite")
-        dr, dl = float(eta_c_dot[0]), float(eta_c_dot[1])
-        tr, tl = er - cr, el - cl
-        w = er - el
-        p1, p2, p3 = (float(v) for v in self.p)
-        t1, t2 = (float(v) for v in self.theta)
-        ex = float(e[0])
-        sk = math.sin(float(e[2])) / max(ky, 1e-9)
-        # Y = [[dr, dl, w cl], [dl, dr, -w cr]]; g1 = [-ex, -sk], g2 = [-ex, sk]
-        self._last = (tr, tl, dr, dl, w * cl, -w * cr, ex, sk)
-        return np.array([-self.Kd * tr + dr * p1 + dl * p2 + w * cl * p3 - (-ex * t1 - sk * t2),
-                         -self.Kd * tl + dl * p1 + dr * p2 - w * cr * p3 - (-ex * t1 + sk * t2)])
+        self.has_last = True
+        return tau
 
     def adapt(self, h: float) -> None:
-        """Euler step of ``p_hat' = -C Y^T eta~`` and ``theta' = L (g1 eta~1 + g2 eta~2)``."""
-        if not self.adapt_on or not hasattr(self, "_last"):
+        """Euler step of ``p_hat' = -C Y^T eta~``, ``theta' = L (g1 eta~1 + g2 eta~2)`` (:func:`backstepping_adapt`)."""
+        if not self.adapt_on or not self.has_last:
             return
-        tr, tl, dr, dl, y13, y23, ex, sk = self._last
-        c, lg = h * self.C, h * self.L
-        self.p = self.p - c * np.array([dr * tr + dl * tl, dl * tr + dr * tl, y13 * tr + y23 * tl])
-        self.theta = self.theta + lg * np.array([-ex * tr - ex * tl, -sk * tr + sk * tl])
+        backstepping_adapt(self.last, self.C, self.L, float(h), self.p, self.theta)

@@ -23,6 +23,8 @@ class CarKinematicControllerSlave(FuzzySlave):
     """e = R(phi)(qr - q); (24) with gains from the 45-rule fuzzy scheduler (gain_mode 0),
     constants (65) (1) or the linear law (66) (2); adaptive kinematics (41); commands (48)."""
 
+    uses_kernels = True
+
     fmu_name = "CarKinematicController"
     fmu_description = (
         "Kinematic controller of seed 002: fuzzy-scheduled gains (45 rules), constant (65) or linear "
@@ -43,6 +45,12 @@ class CarKinematicControllerSlave(FuzzySlave):
         self.input("qr", np.array([0.0, 0.0, 3.48]), "1", "reference pose")
         self.input("ur", 1.0, "m/s", "reference linear speed")
         self.input("vr", 0.0, "rad/s", "reference angular speed")
+        self._qb = np.zeros((1, 6))
+        for name, view in (("q", self._qb[0, :3]), ("qr", self._qb[0, 3:])):
+            view[:] = getattr(self, name)
+            setattr(self, name, view)
+        self._input_block = self._qb
+        self._input_scalars = ("ur", "vr")
         deps = tuple(self.input_names("q") + self.input_names("qr") + ["ur", "vr"])
         for name, n, unit, desc in [("eta_c", 2, "rad/s", "wheel-speed commands (48)"),
                                     ("e", 3, "1", "tracking error ex (m), ey (m), e_phi (rad)"),

@@ -1,4 +1,9 @@
-"""CarSensors FMU: encoders, vector compass and position sensor of seed 002, plus dead reckoning."""
+"""CarSensors FMU: encoders, vector compass and position sensor of seed 002, plus dead reckoning.
+
+The inputs ``pose, eta`` are slices of one (1, 5) array; the measurement and the dead
+reckoning are the compiled kernels :func:`measure` and :func:`dead_reckon` (the noise
+comes from numpy's generator, so the stream is the same with or without them).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +12,59 @@ from typing import Any
 
 import numpy as np
 
+from fuzzycosim.controllers.jit import kernel
 from fuzzycosim.fmus.common.slave import FuzzySlave, integer_range, nonnegative, positive
 
-__all__ = ["CarSensorsSlave"]
+__all__ = ["CarSensorsSlave", "dead_reckon", "measure"]
+
+
+@kernel
+def measure(W: np.ndarray, n: np.ndarray, prm: np.ndarray, eta_meas: np.ndarray, z: np.ndarray
+            ) -> tuple[float, float]:
+    """Noisy measurements of the car.
+
+    Parameters
+    ----------
+    W : ndarray, shape (1, 5)
+        True pose ``x, y, phi`` and wheel speeds ``wr, wl``.
+    n : ndarray, shape (5,)
+        Standard normal samples.
+    prm : ndarray, shape (5,)
+        ``[r, b, encoder_std, position_std, compass_std]``.
+    eta_meas : ndarray, shape (2,)
+        Output: ``eta + encoder_std n[:2]``.
+    z : ndarray, shape (3,)
+        Output: ``pose + (position_std n2, position_std n3, compass_std n4)``.
+
+    Returns
+    -------
+    u, w : float
+        Linear speed ``r (wr + wl) / 2`` and angular speed ``r (wr - wl) / (2 b)`` from the encoders.
+    """
+    r, b, enc, pos, comp = prm[0], prm[1], prm[2], prm[3], prm[4]
+    eta_meas[0] = W[0, 3] + enc * n[0]
+    eta_meas[1] = W[0, 4] + enc * n[1]
+    z[0] = W[0, 0] + pos * n[2]
+    z[1] = W[0, 1] + pos * n[3]
+    z[2] = W[0, 2] + comp * n[4]
+    return 0.5 * r * (eta_meas[0] + eta_meas[1]), r / (2 * b) * (eta_meas[0] - eta_meas[1])
+
+
+@kernel
+def dead_reckon(dr: np.ndarray, u: float, w: float, h: float, dr_pose: np.ndarray) -> None:
+    """Euler step of the unicycle ``(u cos phi, u sin phi, w)`` on ``dr`` (3,), in place; ``dr_pose = dr``."""
+    c, s = math.cos(dr[2]), math.sin(dr[2])
+    dr[0] = dr[0] + h * (u * c)
+    dr[1] = dr[1] + h * (u * s)
+    dr[2] = dr[2] + h * w
+    for i in range(3):
+        dr_pose[i] = dr[i]
 
 
 class CarSensorsSlave(FuzzySlave):
     """Noisy measurements of the car (Gaussian, seeded) and the dead-reckoned pose."""
+
+    uses_kernels = True
 
     fmu_name = "CarSensors"
     fmu_description = (
@@ -33,6 +84,11 @@ class CarSensorsSlave(FuzzySlave):
         self.parameter("pose0", np.array([-3.0, 2.0, 5.68]), "1", "initial pose of the dead reckoning")
         self.input("pose", np.array([-3.0, 2.0, 5.68]), "1", "true pose x (m), y (m), phi (rad)")
         self.input("eta", np.zeros(2), "rad/s", "true wheel speeds")
+        self._w = np.zeros((1, 5))
+        for name, view in (("pose", self._w[0, :3]), ("eta", self._w[0, 3:])):
+            view[:] = getattr(self, name)
+            setattr(self, name, view)
+        self._input_block = self._w
         deps = tuple(self.input_names("pose") + self.input_names("eta"))
         self.output("eta_meas", np.zeros(2), "rad/s", "measured wheel speeds", depends_on=deps)
         self.output("u_meas", 0.0, "m/s", "linear speed from the encoders", depends_on=deps)
@@ -43,29 +99,27 @@ class CarSensorsSlave(FuzzySlave):
     def setup(self) -> None:
         self.rng = np.random.default_rng(int(self.seed))
         self.dr = np.array(self.pose0, dtype=float)
+        self._n = np.empty(5)
+        self._prm = np.array([self.r, self.b, self.encoder_std, self.position_std, self.compass_std])
 
     def _measure(self) -> None:
-        n = self.rng.standard_normal(5)
-        self.eta_meas[:] = np.array(self.eta) + self.encoder_std * n[:2]
-        self.u_meas = 0.5 * self.r * (self.eta_meas[0] + self.eta_meas[1])
-        self.w_meas = self.r / (2 * self.b) * (self.eta_meas[0] - self.eta_meas[1])
-        self.z[:] = np.array(self.pose) + np.array([self.position_std * n[2], self.position_std * n[3],
-                                                     self.compass_std * n[4]])
-        self.dr_pose[:] = self.dr
+        self.rng.standard_normal(out=self._n)
+        self.u_meas, self.w_meas = measure(self._w, self._n, self._prm, self.eta_meas, self.z)
 
     def compute_outputs(self) -> None:
         self._measure()
+        self.dr_pose[:] = self.dr
 
     def step(self, t: float, h: float) -> None:
         # dead reckoning over the step with the speeds measured at its start
-        u, w = self.u_meas, self.w_meas
-        self.dr = self.dr + h * np.array([u * math.cos(self.dr[2]), u * math.sin(self.dr[2]), w])
+        dead_reckon(self.dr, self.u_meas, self.w_meas, h, self.dr_pose)
         self._measure()
 
     def internal_state(self) -> dict[str, Any]:
         return {"rng": self.rng.bit_generator.state, "dr": self.dr}
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
+        self.setup()
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = state["rng"]
         self.dr = np.array(state["dr"], dtype=float)

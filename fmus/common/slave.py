@@ -488,17 +488,26 @@ class FuzzySlave(Fmi2Slave):
         self._initialized = True
         self._dirty = False
 
-    #: a C-contiguous 2-D float array holding every input (set by slaves that stack them):
-    #: while all its entries are finite and within the smallest bound, one kernel call checks them
+    #: a C-contiguous 2-D float array holding every array input (set by slaves that stack
+    #: them), with :attr:`_input_scalars` the names of the float inputs outside it: while all
+    #: are finite and within the smallest bound, one kernel call and a comparison per scalar
+    #: check them
     _input_block: np.ndarray | None = None
+    _input_scalars: tuple[str, ...] = ()
 
     def _bad_inputs(self) -> str | None:
         block = self._input_block
         if block is not None:
-            bound = self.__dict__.get("_input_bound")
+            d = self.__dict__
+            bound = d.get("_input_bound")
             if bound is None:
                 bound = self._input_bound = min((m.bound for m in self._inputs), default=math.inf)
-            if max_abs(block) <= bound:
+            ok = max_abs(block) <= bound
+            for name in self._input_scalars:
+                if not abs(d[name]) <= bound:
+                    ok = False
+                    break
+            if ok:
                 return None
         for m in self._inputs:
             v = m.getter()

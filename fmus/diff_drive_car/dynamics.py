@@ -8,6 +8,12 @@ Dynamics (9): ``Mbar eta' + Vbar eta = tau`` with
 ``Mbar = [[b^2 c^2 m + c^2 I + Iw, b^2 c^2 m - c^2 I], [b^2 c^2 m - c^2 I, b^2 c^2 m + c^2 I + Iw]]``,
 ``Vbar = 2 b c^3 d mc (wr - wl) [[0, 1], [-1, 0]]``, ``m = mc + 2 mw``,
 ``I = mc d^2 + Ic + 2 mw b^2 + 2 Im``.
+
+The equations are the compiled kernels :func:`car_rhs` ((8)-(9) with ``Mbar^-1`` and
+``Vbar`` through the packed constants of :func:`packed`) and :func:`car_integrate` (RK4
+substeps, inputs held; see :mod:`controllers.jit`); :func:`rhs` and
+:class:`CarIntegrator` call them. :func:`mass_matrix` and :func:`coriolis` give the
+matrices of (9) themselves.
 """
 
 from __future__ import annotations
@@ -17,7 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CarIntegrator", "CarParams", "mass_matrix", "coriolis", "rhs", "p_vector"]
+from fuzzycosim.controllers.jit import kernel
+from fuzzycosim.fmus.common.integrate import rk4_stage, rk4_update
+
+__all__ = ["CarIntegrator", "CarParams", "car_integrate", "car_rhs", "coriolis", "mass_matrix", "p_vector",
+           "packed", "rhs"]
 
 
 @dataclass(frozen=True)
@@ -54,67 +64,121 @@ def p_vector(a: CarParams) -> np.ndarray:
 
 
 def mass_matrix(a: CarParams) -> np.ndarray:
-    """``Mbar`` (2, 2)."""
+    """``Mbar`` (2, 2) of (9)."""
     p = p_vector(a)
     return np.array([[p[0], p[1]], [p[1], p[0]]])
 
 
 def coriolis(eta: np.ndarray, a: CarParams) -> np.ndarray:
-    """``Vbar(eta)`` (2, 2)."""
+    """``Vbar(eta)`` (2, 2) of (9)."""
     return p_vector(a)[2] * (eta[0] - eta[1]) * np.array([[0.0, 1.0], [-1.0, 0.0]])
 
 
+def packed(a: CarParams) -> np.ndarray:
+    """Constants of the kernels, shape (5,): ``[i11, i12, p3, c b, c]``.
+
+    ``Mbar^-1 = [[i11, i12], [i12, i11]]`` (``i11 = p1 / det``, ``i12 = -p2 / det``,
+    ``det = p1^2 - p2^2``) and ``Vbar eta = p3 (wr - wl) [wl, -wr]``.
+
+    Raises
+    ------
+    ValueError
+        ``Mbar`` is not positive definite.
+    """
+    p1, p2, p3 = (float(v) for v in p_vector(a))
+    det = p1 * p1 - p2 * p2
+    if not det > 0:
+        raise ValueError(f"mass matrix not positive definite (p1 = {p1}, p2 = {p2})")
+    return np.array([p1 / det, -p2 / det, p3, a.c * a.b, a.c])
+
+
+@kernel
+def car_rhs(x: np.ndarray, tau_r: float, tau_l: float, slip: float, K: np.ndarray, out: np.ndarray) -> None:
+    """Right-hand side of (8)-(9) into ``out``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (5,)
+        ``[x, y, phi, wr, wl]``.
+    tau_r, tau_l : float
+        Wheel torques, N m.
+    slip : float
+        Lateral slip velocity along world y, m/s.
+    K : ndarray, shape (5,)
+        :func:`packed` constants.
+    out : ndarray, shape (5,)
+        Output: ``x'`` (may not be ``x``).
+    """
+    phi, wr, wl = x[2], x[3], x[4]
+    v = K[3] * (wr + wl)
+    k = K[2] * (wr - wl)  # Vbar eta = k [wl, -wr]
+    r1 = tau_r - k * wl
+    r2 = tau_l + k * wr
+    out[0] = v * math.cos(phi)
+    out[1] = v * math.sin(phi) + slip
+    out[2] = K[4] * (wr - wl)
+    out[3] = K[0] * r1 + K[1] * r2
+    out[4] = K[1] * r1 + K[0] * r2
+
+
+@kernel
+def car_integrate(x: np.ndarray, tau_r: float, tau_l: float, slip: float, h: float, n_sub: int, K: np.ndarray,
+                  out: np.ndarray) -> None:
+    """Integrate (8)-(9) over ``[t, t + h]``: ``n_sub`` equal RK4 substeps, inputs held.
+
+    Parameters
+    ----------
+    x : ndarray, shape (5,)
+        State at ``t`` (not modified).
+    tau_r, tau_l, slip : float
+        Inputs held over the step (N m, N m, m/s).
+    h : float
+        Step length, s.
+    n_sub : int
+        Substeps (>= 1).
+    K : ndarray, shape (5,)
+        :func:`packed` constants.
+    out : ndarray, shape (5,)
+        Output: the state at ``t + h`` (may not be ``x``).
+    """
+    hs = h / n_sub
+    xc = out
+    for i in range(5):
+        xc[i] = x[i]
+    k1, k2, k3, k4, xs = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    for _ in range(n_sub):
+        car_rhs(xc, tau_r, tau_l, slip, K, k1)
+        rk4_stage(xc, k1, 0.5 * hs, xs)
+        car_rhs(xs, tau_r, tau_l, slip, K, k2)
+        rk4_stage(xc, k2, 0.5 * hs, xs)
+        car_rhs(xs, tau_r, tau_l, slip, K, k3)
+        rk4_stage(xc, k3, hs, xs)
+        car_rhs(xs, tau_r, tau_l, slip, K, k4)
+        rk4_update(xc, k1, k2, k3, k4, hs, xc)
+
+
 def rhs(t: float, x: np.ndarray, u: np.ndarray, a: CarParams) -> np.ndarray:
-    """``x' = f(t, x, u, params)``, ``x = [x, y, phi, wr, wl]``, ``u = [tau_r, tau_l, slip]``."""
-    eta = x[3:]
-    v = a.c * a.b * (eta[0] + eta[1])
-    w = a.c * (eta[0] - eta[1])
-    eta_dot = np.linalg.solve(mass_matrix(a), u[:2] - coriolis(eta, a) @ eta)
-    return np.array([v * np.cos(x[2]), v * np.sin(x[2]) + u[2], w, eta_dot[0], eta_dot[1]])
+    """``x' = f(t, x, u, params)`` (5,), ``x = [x, y, phi, wr, wl]``, ``u = [tau_r, tau_l, slip]`` (:func:`car_rhs`)."""
+    out = np.empty(5)
+    car_rhs(np.ascontiguousarray(x, dtype=float), float(u[0]), float(u[1]), float(u[2]), packed(a), out)
+    return out
 
 
 class CarIntegrator:
-    """RK4 of (8)-(9) on plain floats, the constants of ``Mbar`` and ``Vbar`` precomputed.
+    """:func:`car_integrate` with the constants of ``Mbar^-1`` and ``Vbar`` computed once.
 
-    The same scheme as ``rk4_integrate(rhs, ...)`` (equal to rounding, tested); written
-    out for the 10 kHz step of the car scenarios, where numpy's per-call overhead on
-    five-element arrays and a 2x2 solve (about 150 microseconds per step) dominated.
+    Raises
+    ------
+    ValueError
+        ``Mbar`` is not positive definite.
     """
 
     def __init__(self, a: CarParams) -> None:
-        p1, p2, p3 = (float(v) for v in p_vector(a))
-        det = p1 * p1 - p2 * p2
-        if not det > 0:
-            raise ValueError(f"mass matrix not positive definite (p1 = {p1}, p2 = {p2})")
-        self.i11, self.i12 = p1 / det, -p2 / det  # Mbar^-1 = [[i11, i12], [i12, i11]]
-        self.p3 = p3
-        self.cb = a.c * a.b
-        self.c = a.c
-
-    def _f(self, phi: float, wr: float, wl: float, tr: float, tl: float, slip: float
-           ) -> tuple[float, float, float, float, float]:
-        v = self.cb * (wr + wl)
-        w = self.c * (wr - wl)
-        k = self.p3 * (wr - wl)  # Vbar eta = k [wl, -wr]
-        r1, r2 = tr - k * wl, tl + k * wr
-        return (v * math.cos(phi), v * math.sin(phi) + slip, w,
-                self.i11 * r1 + self.i12 * r2, self.i12 * r1 + self.i11 * r2)
+        self.K = packed(a)
 
     def integrate(self, x: np.ndarray, tau_r: float, tau_l: float, slip: float, h: float, n_sub: int) -> np.ndarray:
-        """State ``[x, y, phi, wr, wl]`` after ``h`` s with ``n_sub`` RK4 substeps, inputs held."""
-        X, Y, P, R, L = (float(v) for v in x)
-        hs = h / n_sub
-        f = self._f
-        for _ in range(n_sub):
-            a1, b1, c1, d1, e1 = f(P, R, L, tau_r, tau_l, slip)
-            g = 0.5 * hs
-            a2, b2, c2, d2, e2 = f(P + g * c1, R + g * d1, L + g * e1, tau_r, tau_l, slip)
-            a3, b3, c3, d3, e3 = f(P + g * c2, R + g * d2, L + g * e2, tau_r, tau_l, slip)
-            a4, b4, c4, d4, e4 = f(P + hs * c3, R + hs * d3, L + hs * e3, tau_r, tau_l, slip)
-            s = hs / 6.0
-            X += s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            Y += s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-            P += s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-            R += s * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-            L += s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-        return np.array([X, Y, P, R, L])
+        """State ``[x, y, phi, wr, wl]`` (5,) after ``h`` s with ``n_sub`` RK4 substeps, inputs held."""
+        out = np.empty(5)
+        car_integrate(np.ascontiguousarray(x, dtype=float), float(tau_r), float(tau_l), float(slip), float(h),
+                      int(n_sub), self.K, out)
+        return out

@@ -8,7 +8,16 @@ import pytest
 from fuzzycosim.controllers.car import BacksteppingTorque
 from fuzzycosim.controllers.car_ekf import CarEKF, ChainedEKF, _inv3
 from fuzzycosim.fmus.common.integrate import rk4_integrate
-from fuzzycosim.fmus.diff_drive_car.dynamics import CarIntegrator, CarParams, rhs
+from fuzzycosim.fmus.diff_drive_car.dynamics import CarIntegrator, CarParams, coriolis, mass_matrix
+
+
+def _matrix_rhs(t: float, x: np.ndarray, u: np.ndarray, a: CarParams) -> np.ndarray:
+    """(8)-(9) as printed: ``eta' = Mbar^-1 (tau - Vbar eta)``."""
+    eta = x[3:]
+    v = a.c * a.b * (eta[0] + eta[1])
+    w = a.c * (eta[0] - eta[1])
+    eta_dot = np.linalg.solve(mass_matrix(a), u[:2] - coriolis(eta, a) @ eta)
+    return np.array([v * np.cos(x[2]), v * np.sin(x[2]) + u[2], w, eta_dot[0], eta_dot[1]])
 
 
 def test_car_integrator_equals_rk4_of_the_reference_rhs():
@@ -19,7 +28,7 @@ def test_car_integrator_equals_rk4_of_the_reference_rhs():
         x = rng.normal(size=5) * [3, 3, 3, 20, 20]
         u = rng.normal(size=3) * [50, 50, 0.2]
         h, n = float(rng.choice([1e-4, 1e-3, 1e-2])), int(rng.integers(1, 4))
-        ref = rk4_integrate(lambda t, xx, uu: rhs(t, xx, uu, a), 0.0, x, u, h, n)
+        ref = rk4_integrate(lambda t, xx, uu: _matrix_rhs(t, xx, uu, a), 0.0, x, u, h, n)
         got = fast.integrate(x, u[0], u[1], u[2], h, n)
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
 

@@ -189,3 +189,54 @@ def test_ts_ffa_kernels(theorem: int, phi: float) -> None:
     _both(ts_ffa_adapt, P, theta, last[:m], last[m:m + r], last[m + r:], 1e-3)
     _both(ts_ffa_step, P, c, s, st, idx, theta, last, 1e-3, np.empty_like(last), w, np.empty((7, m)),
           np.empty(1))
+
+
+def test_car_kernels() -> None:
+    """Seed 002: the plant, the scheduler, the torque law and the EKF, and the FMUs' step kernels."""
+    from fuzzycosim.controllers.car import (
+        FuzzyGainScheduler,
+        backstepping_adapt,
+        backstepping_torque,
+        bell,
+        centroid,
+        scheduler_firing,
+        scheduler_gains,
+    )
+    from fuzzycosim.controllers.car_ekf import ekf_step, measurement_jacobian_into, transition_into, wrap_angle
+    from fuzzycosim.fmus.car_ekf.model import ekf_slave_step
+    from fuzzycosim.fmus.car_torque_controller.model import torque_slave_step
+    from fuzzycosim.fmus.diff_drive_car.dynamics import CarParams, car_integrate, car_rhs, packed
+    from fuzzycosim.fmus.diff_drive_car.model import car_step
+
+    rng = np.random.default_rng(7)
+    K = packed(CarParams())
+    sched = FuzzyGainScheduler()
+    tables = sched._tables
+    for k in range(10):
+        x = rng.standard_normal(5) * [3, 3, 3, 20, 20]
+        tau = rng.standard_normal(2) * 30
+        _both(car_rhs, x, float(tau[0]), float(tau[1]), 0.1, K, np.empty(5))
+        _both(car_integrate, x, float(tau[0]), float(tau[1]), 0.1, 1e-4, 1 + k % 3, K, np.empty(5))
+        _both(car_step, x, tau, 0.1, 1e-4, 2, K, 1e9 if k % 4 else 10.0, 1e4, np.empty(5), np.empty(3), np.empty(2))
+        e = rng.uniform(-2.5, 2.5, 3) * [1, 1, 2.5]
+        _both(bell, float(e[0]), 0.5, 2.0, 1.0)
+        _both(scheduler_firing, *e, sched.a_e, sched.a_phi, sched.b, *tables[:5], np.empty(45))
+        _both(scheduler_gains, *e, sched.a_e, sched.a_phi, sched.b, *tables, np.empty(3))
+        _both(centroid, tables[-1], rng.random(201))
+        eta, eta_c, dot = rng.standard_normal(2) * 10, rng.standard_normal(2) * 10, rng.standard_normal(2) * 50
+        p, theta, last = rng.standard_normal(3) * 0.1, rng.standard_normal(2) * 0.1, np.empty(8)
+        _both(backstepping_torque, eta, eta_c, dot, e, float(rng.uniform(0, 10)), p, theta, 5.0, last, np.empty(2))
+        _both(backstepping_adapt, rng.standard_normal(8), 2.0, 0.3, 1e-4, p, theta)
+        W = rng.standard_normal((1, 10))
+        _both(torque_slave_step, W, p, theta, rng.standard_normal(8), bool(k % 2), rng.standard_normal(2),
+              rng.standard_normal(2), np.array([5.0, 2.0, 0.3, 0.01]), 1e-4, bool(k % 3 == 0), True, np.empty(2),
+              np.empty(3))
+        xi, z = rng.standard_normal(3), rng.standard_normal(3)
+        P = np.diag(rng.uniform(0.1, 1.0, 3))
+        Q, R = 0.1 * np.eye(3), 3e-5 * np.eye(3)
+        u, w = float(rng.standard_normal()), float(rng.standard_normal()) * (0.0 if k == 0 else 1.0)
+        _both(transition_into, u, w, 1e-4, np.empty((3, 3)), np.empty(3))
+        _both(measurement_jacobian_into, xi, np.empty((3, 3)))
+        _both(wrap_angle, float(rng.standard_normal() * 10))
+        _both(ekf_step, xi, P, Q, R, u, w, 1e-4, z)
+        _both(ekf_slave_step, xi, P, Q, R, u, w, 1e-4, z, np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3))

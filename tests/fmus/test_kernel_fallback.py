@@ -30,7 +30,7 @@ from fuzzycosim.orchestrator.observer import Recorder
 system = load_system(sys.argv[2])
 stop = float(sys.argv[3])
 ex = Execution(system, Path(sys.argv[1]), stop_time=stop)
-rec = Recorder(["plant.*", "controller.*"])
+rec = Recorder(sys.argv[4].split(","))
 ex.add_observer(rec)
 ex.run()
 logs = {name: list(c.inst.log) for name, c in ex._comps.items()}
@@ -38,29 +38,35 @@ print(json.dumps({"names": rec.names, "data": rec.data.tolist(), "logs": logs}))
 """
 
 
-def _run(fmu_dir: Path, name: str, stop: float, no_jit: bool) -> dict:
+def _run(fmu_dir: Path, name: str, stop: float, no_jit: bool, record: str) -> dict:
     env = dict(os.environ)
     env.pop("FUZZYCOSIM_NO_JIT", None)
     if no_jit:
         env["FUZZYCOSIM_NO_JIT"] = "1"
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(fmu_dir), name, str(stop)], env=env, cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(fmu_dir), name, str(stop), record], env=env, cwd=ROOT,
                           capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 @pytest.mark.skipif(not jit.ENABLED, reason=f"kernels not compiled: {jit.REASON}")
-@pytest.mark.parametrize("name,stop", [("pendulum-ffb", 0.1), ("twolink-ffb", 0.05)])
-def test_pure_python_fmus_equal_compiled_ones(fmu_dir: Path, name: str, stop: float) -> None:
-    compiled = _run(fmu_dir, name, stop, no_jit=False)
-    python = _run(fmu_dir, name, stop, no_jit=True)
+@pytest.mark.parametrize("name,stop,step,kernels", [
+    ("pendulum-ffb", 0.1, 1e-3, "plant,controller,reference"),
+    ("twolink-ffb", 0.05, 1e-3, "plant,controller,reference"),
+    ("car-fuzzy-ekf", 0.02, 1e-4, "plant,sensors,ekf,kinematic,torque"),
+])
+def test_pure_python_fmus_equal_compiled_ones(fmu_dir: Path, name: str, stop: float, step: float,
+                                              kernels: str) -> None:
+    record = ",".join(f"{inst}.*" for inst in kernels.split(","))
+    compiled = _run(fmu_dir, name, stop, no_jit=False, record=record)
+    python = _run(fmu_dir, name, stop, no_jit=True, record=record)
     assert compiled["names"] == python["names"]
     a, b = np.array(compiled["data"]), np.array(python["data"])
-    assert a.shape == b.shape and a.shape[0] == round(stop / 1e-3) + 1
+    assert a.shape == b.shape and a.shape[0] == round(stop / step) + 1
     np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
     for inst, lines in python["logs"].items():
         said = [line for line in lines if "pure Python" in line]
-        if inst in ("plant", "controller", "reference"):
+        if inst in kernels.split(","):
             assert len(said) == 1 and "FUZZYCOSIM_NO_JIT" in said[0], (inst, lines)
     for lines in compiled["logs"].values():
         assert not any("pure Python" in line for line in lines)
