@@ -16,9 +16,12 @@ from fuzzycosim.fmus.cooperative_robots.dynamics import (
     check_conditioning,
     constraint_force,
     constraint_residual,
+    coop_integrate,
+    coop_outputs,
     energy,
     internal_force,
     inverse_kinematics,
+    packed,
     rhs,
     state_of,
 )
@@ -28,6 +31,8 @@ __all__ = ["CooperativeRobotsSlave"]
 
 class CooperativeRobotsSlave(FuzzySlave):
     """Closed-chain plant: RK4 on the reduced dynamics in q1 = (x, y, phi), inputs held."""
+
+    uses_kernels = True
 
     fmu_name = "CooperativeRobots"
     fmu_description = (
@@ -80,9 +85,14 @@ class CooperativeRobotsSlave(FuzzySlave):
 
     def setup(self) -> None:
         self.params = self._params()
+        self._P = packed(self.params)
         self.x = np.concatenate([np.array(self.q1_0, dtype=float), np.array(self.q1_dot0, dtype=float)])
+        self._u = np.zeros(15)
+        self._x_next = np.empty(6)
+        self._scal = np.zeros(2)
 
-    def compute_outputs(self) -> None:
+    def _outputs_python(self) -> None:
+        """The outputs through the Python-level functions (same kernels): raises the cause."""
         p, x = self.params, self.x
         try:
             cfg = state_of(x[:3], x[3:], p)
@@ -100,8 +110,20 @@ class CooperativeRobotsSlave(FuzzySlave):
         self.residual = constraint_residual(x[:3], cfg.th, p)
         self.energy = energy(x, p)
 
-    def step(self, t: float, h: float) -> None:
-        u = np.concatenate([self.tau, self.disturbance])
+    def compute_outputs(self) -> None:
+        u = self._u
+        u[:6] = self.tau
+        u[6:] = self.disturbance
+        scal = self._scal
+        if coop_outputs(self.x, u, self._P, self.q1, self.q1_dot, self.theta, self.theta_dot, self.lambda_c,
+                        self.lambda_I, scal):
+            self._outputs_python()  # raises with the cause
+            return
+        self.residual, self.energy = float(scal[0]), float(scal[1])
+
+    def _substeps(self, t: float, h: float, u: np.ndarray) -> np.ndarray:
+        """The step substep by substep through the Python-level functions (same kernels), raising
+        :class:`FmuStepError` with the cause (what :func:`coop_integrate` reports by a code only)."""
         p = self.params
         n = int(self.n_substeps)
         hs = h / n
@@ -115,6 +137,15 @@ class CooperativeRobotsSlave(FuzzySlave):
             raise FmuStepError(f"{exc}; step rejected") from exc
         if not np.all(np.isfinite(x)):
             raise FmuStepError("the state is not finite; step rejected")
+        return x
+
+    def step(self, t: float, h: float) -> None:
+        u = self._u
+        u[:6] = self.tau
+        u[6:] = self.disturbance
+        x = self._x_next
+        if coop_integrate(self.x, u, h, int(self.n_substeps), self._P, self.min_sigma, x):
+            x = self._substeps(t, h, u)  # raises with the cause
         old = self.x
         self.x = x
         try:
@@ -122,10 +153,11 @@ class CooperativeRobotsSlave(FuzzySlave):
         except FmuStepError:
             self.x = old
             raise
+        self._x_next = old
 
     def internal_state(self) -> dict[str, Any]:
         return {"x": self.x}
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
-        self.params = self._params()
+        self.setup()
         self.x = np.array(state["x"], dtype=float)

@@ -1,16 +1,23 @@
-"""MotionForceController FMU: seed 000 Theorem 4 (TS FFA motion/force control)."""
+"""MotionForceController FMU: seed 000 Theorem 4 (TS FFA motion/force control).
+
+The array inputs are slices of one (1, 27) array (views, written in place), checked in one
+kernel call with ``squeeze``; a step is the compiled kernels
+:func:`controllers.motion_force.constraint_jacobians_into` and
+:func:`controllers.motion_force.motion_force_control` on them, then the update law.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from fuzzycosim.controllers import (
-    ControllerError,
     MotionForceConfig,
     MotionForceController,
     ParameterError,
-    constraint_jacobians,
 )
+from fuzzycosim.controllers.motion_force import constraint_jacobians_into, motion_force_control
 from fuzzycosim.fmus.common.controller_slave import ControllerSlave
 from fuzzycosim.fmus.common.slave import FmuParameterError, FmuStepError, nonnegative, positive
 
@@ -23,6 +30,8 @@ THETA_START = (1.85893952168, -1.967259064822, 0.308319543142, 0.866096344614, 1
 class MotionForceControllerSlave(ControllerSlave):
     """TS FFA with 8 rules, chi of 10 entries, Theta 72 x 10; control (32), update (33),
     auxiliary input (38), force filter (28), torque distribution."""
+
+    uses_kernels = True
 
     fmu_name = "MotionForceController"
     fmu_description = (
@@ -54,6 +63,17 @@ class MotionForceControllerSlave(ControllerSlave):
         for name, n, unit, desc in ins:
             self.input(name, np.array(starts.get(name, np.zeros(n)), dtype=float), unit, desc)
         self.input("squeeze", 40.0, "N", "desired squeeze magnitude")
+        self._w = np.zeros((1, sum(n for _, n, _, _ in ins)))
+        k = 0
+        for name, n, _, _ in ins:
+            view = self._w[0, k:k + n]
+            view[:] = getattr(self, name)
+            setattr(self, name, view)
+            k += n
+        self._input_block = self._w
+        self._input_scalars = ("squeeze",)
+        self._a1, self._a2, self._J = np.empty((6, 3)), np.empty((6, 6)), np.empty((9, 3))
+        self._new = [np.empty(n) for n in (6, 9, 3, 3, 6)]  # tau, tau_g, em, s, lambda_gd
         deps = tuple(v for name, *_ in ins for v in self.input_names(name)) + ("squeeze",)
         for name, n, unit, desc in [("tau", 6, "N.m", "joint torques"), ("em", 3, "1", "motion error q1d - q1"),
                                     ("s", 3, "1/s", "auxiliary error"),
@@ -85,18 +105,21 @@ class MotionForceControllerSlave(ControllerSlave):
     def compute_outputs(self) -> None:
         if self.ctrl is None:
             self.setup()
-        try:
-            a1, a2, J = constraint_jacobians(np.array(self.q1), np.array(self.theta))
-            out = self.ctrl.control(np.array(self.q1), np.array(self.q1_dot), J, a1, a2, np.array(self.lambda_I),
-                                    np.array(self.q1d), np.array(self.q1d_dot), np.array(self.q1d_ddot),
-                                    float(self.squeeze))
-        except (ControllerError, np.linalg.LinAlgError) as exc:
-            raise FmuStepError(str(exc)) from exc
-        if not np.all(np.isfinite(out.tau)):
-            raise FmuStepError(f"torques are not finite: {out.tau}")
-        self.tau[:] = out.tau
-        self.em[:] = out.em
-        self.s[:] = out.s
-        self.force_error[:] = out.force_error
-        self.lambda_gd[:] = out.lam_gd
-        self.theta_norm = float(np.sqrt(out.theta_norm_sq))
+        ctrl = self.ctrl
+        a1, a2, J = self._a1, self._a2, self._J
+        constraint_jacobians_into(self.q1, self.theta, 0.5, a1, a2, J)
+        tau, tau_g, em, s, lam_gd = self._new
+        # new arrays for what the update law keeps (the controller's snapshots hold them by reference)
+        lam_t, ydt_js, chi = np.empty(6), np.empty(9 * ctrl.n_rules), np.empty(ctrl.n_chi)
+        nsq = motion_force_control(self.q1, self.q1_dot, J, a1, a2, self.lambda_I, self.q1d, self.q1d_dot,
+                                   self.q1d_ddot, self.squeeze, ctrl._params()[0], ctrl._theta, ctrl._e_lam, tau,
+                                   tau_g, em, s, lam_t, lam_gd, ydt_js, chi)
+        if not all(math.isfinite(v) for v in tau):
+            raise FmuStepError(f"torques are not finite: {tau}")
+        ctrl._last = (ydt_js, chi, lam_t)
+        self.tau[:] = tau
+        self.em[:] = em
+        self.s[:] = s
+        self.force_error[:] = lam_t
+        self.lambda_gd[:] = lam_gd
+        self.theta_norm = math.sqrt(nsq)

@@ -240,3 +240,79 @@ def test_car_kernels() -> None:
         _both(wrap_angle, float(rng.standard_normal() * 10))
         _both(ekf_step, xi, P, Q, R, u, w, 1e-4, z)
         _both(ekf_slave_step, xi, P, Q, R, u, w, 1e-4, z, np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3))
+
+
+def test_cooperative_robots_kernels() -> None:
+    """Seed 000 §4: inverse kinematics, the reduced model's matrices and accelerations, the RK4 step."""
+    from fuzzycosim.fmus.cooperative_robots.dynamics import (
+        CoopParams,
+        accelerations_into,
+        configuration_into,
+        coop_integrate,
+        coop_outputs,
+        coop_rhs,
+        energy_of,
+        ik_into,
+        packed,
+        residual_of,
+        sigma_min_into,
+    )
+
+    rng = np.random.default_rng(8)
+    P = packed(CoopParams())
+    for k in range(10):
+        q1 = np.array([1.0, 1.0, 0.25]) + rng.uniform(-0.2, 0.2, 3)
+        if k == 0:
+            q1[0] = -1.5  # out of reach of arm 1
+        q1d = rng.normal(scale=0.5, size=3)
+        _both(ik_into, q1, P, np.zeros(6))
+        out = [np.zeros(6), np.zeros(6), np.zeros((9, 3)), np.zeros(9), np.zeros((9, 9)), np.zeros((9, 9)),
+               np.zeros(9), np.zeros((6, 3)), np.zeros((6, 6))]
+        _both(configuration_into, q1, q1d, P, *out)
+        if k:
+            configuration_into(q1, q1d, P, *out)
+            th, _, J, jdq, M, C, gv = out[:7]
+            _both(sigma_min_into, th, np.empty(2))
+            _both(accelerations_into, J, M, jdq, C, gv, q1d, rng.normal(size=6) * 10, rng.normal(size=9),
+                  np.empty(3))
+        x = np.concatenate([q1, q1d])
+        u = np.concatenate([rng.normal(size=6) * 10, rng.normal(size=9)])
+        _both(coop_rhs, x, u, P, np.zeros(6))
+        _both(coop_integrate, x, u, 1e-3, 4, P, 0.05, np.zeros(6))
+        _both(coop_outputs, x, u, P, np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
+              np.zeros(2))
+        _both(energy_of, x, P)
+        _both(residual_of, q1, out[0] + rng.normal(size=6) * 1e-3, P)
+
+
+def test_motion_force_kernels() -> None:
+    """Seed 000 Theorem 4: premise basis, chi, constraint Jacobians, control (32)/(38), update (33)/(28)."""
+    from fuzzycosim.controllers.motion_force import (
+        chi_into,
+        constraint_jacobians_into,
+        motion_force_adapt,
+        motion_force_control,
+        premise_basis_into,
+        torque_distribution_into,
+    )
+
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        q1 = np.array([1.2, 0.95, 0.2]) + rng.uniform(-0.1, 0.1, 3)
+        th = np.array([1.86, -1.97, 0.31, 0.87, 1.98, 0.49]) + rng.uniform(-0.1, 0.1, 6)
+        q1d, v, acc = q1 + rng.normal(size=3) * 0.05, rng.normal(size=3), rng.normal(size=3)
+        _both(premise_basis_into, q1d, np.array([1.0, 1.0, -0.25]), 2.0, np.empty(8))
+        _both(chi_into, q1d, v, acc, np.empty(10))
+        a1, a2, J = np.empty((6, 3)), np.empty((6, 6)), np.empty((9, 3))
+        _both(constraint_jacobians_into, q1, th, 0.5, a1, a2, J)
+        constraint_jacobians_into(q1, th, 0.5, a1, a2, J)
+        _both(torque_distribution_into, rng.normal(size=9), a1, a2, np.empty(6))
+        prm = np.concatenate([(5 * np.eye(3)).ravel(), (50 * np.eye(3)).ravel(), (10 * np.eye(3)).ravel(),
+                              np.eye(3).ravel(), [1.0, 1.0, 1.0, 1.0, -0.25]])
+        theta, e_lam = rng.normal(size=(72, 10)), rng.normal(size=6)
+        _both(motion_force_control, q1, rng.normal(size=3), J, a1, a2, rng.normal(size=6) * 40, q1d, v, acc, 40.0,
+              prm, theta, e_lam, np.empty(6), np.empty(9), np.empty(3), np.empty(3), np.empty(6), np.empty(6),
+              np.empty(72), np.empty(10))
+        for bar in (1e4, 10.0):
+            _both(motion_force_adapt, theta, e_lam, rng.normal(size=72), rng.normal(size=10), rng.normal(size=6),
+                  1e-3, np.array([100.0, bar, bar / 10, 10.0, 10.0]))

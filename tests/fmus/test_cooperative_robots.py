@@ -130,3 +130,14 @@ def test_folded_configuration_rejected_before_it_is_entered(fmu_paths: dict[str,
     assert np.max(np.abs(np.array(energies) - e0)) < 1e-9 * e0
     inst.terminate()
     inst.free()
+
+
+def test_arm_conditioning_equals_the_singular_values() -> None:
+    """The closed-form smallest singular value of each arm's block of A2 against numpy's SVD."""
+    from fuzzycosim.fmus.cooperative_robots.dynamics import A2, arm_conditioning
+
+    rng = np.random.default_rng(12)
+    for _ in range(500):
+        th = rng.uniform(-3.2, 3.2, 6)
+        ref = [np.linalg.svd(A2(th)[3 * j:3 * j + 3, 3 * j:3 * j + 3], compute_uv=False).min() for j in range(2)]
+        np.testing.assert_allclose(arm_conditioning(th), ref, rtol=0, atol=1e-9)
