@@ -10,6 +10,9 @@
    real-time factor, microseconds per FMU step, ours / monolithic, ours / libcosim.
 3. Memory: peak RSS of a fresh process after 10^5 and 10^6 base steps of the no-op
    pair with decimated recording (every 100th step streamed to CSV).
+4. Whole processes (:mod:`benchmarks.whole_process`): ``fuzzycosim run`` with its
+   recording as configured against libcosim with a file observer recording the same
+   variables, each a fresh process timed from start to exit, side by side per scenario.
 
 Times are of the stepping (initialization excluded everywhere: libcosim's
 ``simulate_until`` is timed after ``from_ssp_file``, ours and the monolithic run after
@@ -287,6 +290,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-noop", action="store_true", help="skip the no-op pair")
     p.add_argument("--no-memory", action="store_true", help="skip the memory runs")
     p.add_argument("--memory-steps", type=int, nargs="*", default=[100_000, 1_000_000])
+    p.add_argument("--no-whole", action="store_true", help="skip the whole-process runs")
+    p.add_argument("--whole-stop", type=float,
+                   help="simulated seconds of the whole-process runs (default: 5 x each scenario's)")
     p.add_argument("--json", help="also write the results to this JSON file")
     p.add_argument("--markdown", help="also write the results as Markdown tables to this file")
     p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
@@ -382,6 +388,13 @@ def main(argv: list[str] | None = None) -> int:
         if len(mem) > 1:
             print(f"   peak RSS ratio {mem[-1]['peak_rss_mb'] / mem[0]['peak_rss_mb']:.3f} for "
                   f"{mem[-1]['steps'] / mem[0]['steps']:g} x the steps")
+    if not a.no_whole:
+        from benchmarks.whole_process import bench_whole
+
+        print("\n4. whole processes: fuzzycosim run with its recording against libcosim with a file observer "
+              "recording the same variables (start to exit)")
+        stops = {n: a.whole_stop or 5 * (a.stop or SCENARIOS.get(n, 1.0)) for n in names}
+        report["whole_process"] = bench_whole(names, stops, ssps, a.repeat)
     if a.json:
         Path(a.json).write_text(json.dumps(report, indent=2) + "\n")
     if a.markdown:
