@@ -189,3 +189,130 @@ def test_ts_ffa_kernels(theorem: int, phi: float) -> None:
     _both(ts_ffa_adapt, P, theta, last[:m], last[m:m + r], last[m + r:], 1e-3)
     _both(ts_ffa_step, P, c, s, st, idx, theta, last, 1e-3, np.empty_like(last), w, np.empty((7, m)),
           np.empty(1))
+
+
+def test_car_kernels() -> None:
+    """Seed 002: the plant, the scheduler, the torque law and the EKF, and the FMUs' step kernels."""
+    from fuzzycosim.controllers.car import (
+        FuzzyGainScheduler,
+        backstepping_adapt,
+        backstepping_torque,
+        bell,
+        centroid,
+        scheduler_firing,
+        scheduler_gains,
+    )
+    from fuzzycosim.controllers.car_ekf import ekf_step, measurement_jacobian_into, transition_into, wrap_angle
+    from fuzzycosim.fmus.car_ekf.model import ekf_slave_step
+    from fuzzycosim.fmus.car_torque_controller.model import torque_slave_step
+    from fuzzycosim.fmus.diff_drive_car.dynamics import CarParams, car_integrate, car_rhs, packed
+    from fuzzycosim.fmus.diff_drive_car.model import car_step
+
+    rng = np.random.default_rng(7)
+    K = packed(CarParams())
+    sched = FuzzyGainScheduler()
+    tables = sched._tables
+    for k in range(10):
+        x = rng.standard_normal(5) * [3, 3, 3, 20, 20]
+        tau = rng.standard_normal(2) * 30
+        _both(car_rhs, x, float(tau[0]), float(tau[1]), 0.1, K, np.empty(5))
+        _both(car_integrate, x, float(tau[0]), float(tau[1]), 0.1, 1e-4, 1 + k % 3, K, np.empty(5))
+        _both(car_step, x, tau, 0.1, 1e-4, 2, K, 1e9 if k % 4 else 10.0, 1e4, np.empty(5), np.empty(3), np.empty(2))
+        e = rng.uniform(-2.5, 2.5, 3) * [1, 1, 2.5]
+        _both(bell, float(e[0]), 0.5, 2.0, 1.0)
+        _both(scheduler_firing, *e, sched.a_e, sched.a_phi, sched.b, *tables[:5], np.empty(45))
+        _both(scheduler_gains, *e, sched.a_e, sched.a_phi, sched.b, *tables, np.empty(3))
+        _both(centroid, tables[-1], rng.random(201))
+        eta, eta_c, dot = rng.standard_normal(2) * 10, rng.standard_normal(2) * 10, rng.standard_normal(2) * 50
+        p, theta, last = rng.standard_normal(3) * 0.1, rng.standard_normal(2) * 0.1, np.empty(8)
+        _both(backstepping_torque, eta, eta_c, dot, e, float(rng.uniform(0, 10)), p, theta, 5.0, last, np.empty(2))
+        _both(backstepping_adapt, rng.standard_normal(8), 2.0, 0.3, 1e-4, p, theta)
+        W = rng.standard_normal((1, 10))
+        _both(torque_slave_step, W, p, theta, rng.standard_normal(8), bool(k % 2), rng.standard_normal(2),
+              rng.standard_normal(2), np.array([5.0, 2.0, 0.3, 0.01]), 1e-4, bool(k % 3 == 0), True, np.empty(2),
+              np.empty(3))
+        xi, z = rng.standard_normal(3), rng.standard_normal(3)
+        P = np.diag(rng.uniform(0.1, 1.0, 3))
+        Q, R = 0.1 * np.eye(3), 3e-5 * np.eye(3)
+        u, w = float(rng.standard_normal()), float(rng.standard_normal()) * (0.0 if k == 0 else 1.0)
+        _both(transition_into, u, w, 1e-4, np.empty((3, 3)), np.empty(3))
+        _both(measurement_jacobian_into, xi, np.empty((3, 3)))
+        _both(wrap_angle, float(rng.standard_normal() * 10))
+        _both(ekf_step, xi, P, Q, R, u, w, 1e-4, z)
+        _both(ekf_slave_step, xi, P, Q, R, u, w, 1e-4, z, np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3))
+
+
+def test_cooperative_robots_kernels() -> None:
+    """Seed 000 §4: inverse kinematics, the reduced model's matrices and accelerations, the RK4 step."""
+    from fuzzycosim.fmus.cooperative_robots.dynamics import (
+        CoopParams,
+        accelerations_into,
+        configuration_into,
+        coop_integrate,
+        coop_outputs,
+        coop_rhs,
+        energy_of,
+        ik_into,
+        packed,
+        residual_of,
+        sigma_min_into,
+    )
+
+    rng = np.random.default_rng(8)
+    P = packed(CoopParams())
+    for k in range(10):
+        q1 = np.array([1.0, 1.0, 0.25]) + rng.uniform(-0.2, 0.2, 3)
+        if k == 0:
+            q1[0] = -1.5  # out of reach of arm 1
+        q1d = rng.normal(scale=0.5, size=3)
+        _both(ik_into, q1, P, np.zeros(6))
+        out = [np.zeros(6), np.zeros(6), np.zeros((9, 3)), np.zeros(9), np.zeros((9, 9)), np.zeros((9, 9)),
+               np.zeros(9), np.zeros((6, 3)), np.zeros((6, 6))]
+        _both(configuration_into, q1, q1d, P, *out)
+        if k:
+            configuration_into(q1, q1d, P, *out)
+            th, _, J, jdq, M, C, gv = out[:7]
+            _both(sigma_min_into, th, np.empty(2))
+            _both(accelerations_into, J, M, jdq, C, gv, q1d, rng.normal(size=6) * 10, rng.normal(size=9),
+                  np.empty(3))
+        x = np.concatenate([q1, q1d])
+        u = np.concatenate([rng.normal(size=6) * 10, rng.normal(size=9)])
+        _both(coop_rhs, x, u, P, np.zeros(6))
+        _both(coop_integrate, x, u, 1e-3, 4, P, 0.05, np.zeros(6))
+        _both(coop_outputs, x, u, P, np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
+              np.zeros(2))
+        _both(energy_of, x, P)
+        _both(residual_of, q1, out[0] + rng.normal(size=6) * 1e-3, P)
+
+
+def test_motion_force_kernels() -> None:
+    """Seed 000 Theorem 4: premise basis, chi, constraint Jacobians, control (32)/(38), update (33)/(28)."""
+    from fuzzycosim.controllers.motion_force import (
+        chi_into,
+        constraint_jacobians_into,
+        motion_force_adapt,
+        motion_force_control,
+        premise_basis_into,
+        torque_distribution_into,
+    )
+
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        q1 = np.array([1.2, 0.95, 0.2]) + rng.uniform(-0.1, 0.1, 3)
+        th = np.array([1.86, -1.97, 0.31, 0.87, 1.98, 0.49]) + rng.uniform(-0.1, 0.1, 6)
+        q1d, v, acc = q1 + rng.normal(size=3) * 0.05, rng.normal(size=3), rng.normal(size=3)
+        _both(premise_basis_into, q1d, np.array([1.0, 1.0, -0.25]), 2.0, np.empty(8))
+        _both(chi_into, q1d, v, acc, np.empty(10))
+        a1, a2, J = np.empty((6, 3)), np.empty((6, 6)), np.empty((9, 3))
+        _both(constraint_jacobians_into, q1, th, 0.5, a1, a2, J)
+        constraint_jacobians_into(q1, th, 0.5, a1, a2, J)
+        _both(torque_distribution_into, rng.normal(size=9), a1, a2, np.empty(6))
+        prm = np.concatenate([(5 * np.eye(3)).ravel(), (50 * np.eye(3)).ravel(), (10 * np.eye(3)).ravel(),
+                              np.eye(3).ravel(), [1.0, 1.0, 1.0, 1.0, -0.25]])
+        theta, e_lam = rng.normal(size=(72, 10)), rng.normal(size=6)
+        _both(motion_force_control, q1, rng.normal(size=3), J, a1, a2, rng.normal(size=6) * 40, q1d, v, acc, 40.0,
+              prm, theta, e_lam, np.empty(6), np.empty(9), np.empty(3), np.empty(3), np.empty(6), np.empty(6),
+              np.empty(72), np.empty(10))
+        for bar in (1e4, 10.0):
+            _both(motion_force_adapt, theta, e_lam, rng.normal(size=72), rng.normal(size=10), rng.normal(size=6),
+                  1e-3, np.array([100.0, bar, bar / 10, 10.0, 10.0]))
