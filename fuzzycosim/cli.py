@@ -213,8 +213,11 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
     from fuzzycosim.orchestrator.crosscheck import write_crosscheck
 
     build_dir = Path(args.build_dir)
-    ensure_built(build_dir / "fmus")
-    reports = write_crosscheck(build_dir / "fmus", Path(args.out) if args.out else args.ws.build / "cross-check")
+    reports = []
+    for version in args.fmi:
+        fmu_dir = build_dir / "fmus" if version == "2.0" else build_dir / "fmus" / "3.0"
+        ensure_built(fmu_dir, fmi_version=version)
+        reports += write_crosscheck(fmu_dir, Path(args.out) if args.out else args.ws.build / "cross-check", version)
     bad = 0
     for r in reports:
         bad += bool(r["problems"])
@@ -390,8 +393,11 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--build-dir", default=None, help=build_dir_help)
     ex.set_defaults(func=_cmd_export)
     cc = command("crosscheck", "write FMI cross-check deliverables (_in.csv, _ref.csv, _ref.opt) for every FMU",
-                 ["crosscheck", "crosscheck --out /tmp/xc"])
+                 ["crosscheck", "crosscheck --out /tmp/xc", "crosscheck --fmi both"])
     cc.add_argument("--out", default=None, help="output folder (default: build/cross-check of the workspace)")
+    cc.add_argument("--fmi", type=fmi_versions, default=["2.0"], metavar="VERSIONS",
+                    help="FMI version(s): 2 (default; fmus/2.0/cs/linux64/...), 3 (fmus/3.0/cs/x86_64-linux/...), "
+                         "2,3 or both")
     cc.add_argument("--build-dir", default=None, help=build_dir_help)
     cc.set_defaults(func=_cmd_crosscheck)
     tb = command("table", "print a paper's table computed from the implemented rule bases",
