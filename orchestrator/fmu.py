@@ -490,7 +490,8 @@ class FmuInstance:
                 raise SystemStructureError(f"{where}: {ref} must be an integer, got {value!r}")
             lo, hi = self._integer_range(v)
             if not lo <= int(number) <= hi:
-                raise SystemStructureError(f"{where}: {ref} = {int(number)} is outside the range of its type "
+                kind = getattr(v, "fmi3_type", "Integer")
+                raise SystemStructureError(f"{where}: {ref} = {int(number)} is outside the FMI {kind} range "
                                            f"[{lo}, {hi}]")
             return int(number)
         if v.type == "Boolean":

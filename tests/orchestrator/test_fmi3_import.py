@@ -126,7 +126,7 @@ def test_fmi3_start_values_are_checked_and_state_support_is_named(typed: Path, t
                                                                  fmu_dir: Path) -> None:
     for old, new, message in (("mode: up", "mode: sideways", "has no item 'sideways'"),
                               ("gain: 2,", "gain: 2, stop_at: 3000000000,",
-                               r"outside the range of its type \[-2147483648, 2147483647\]"),
+                               r"outside the FMI Int32 range \[-2147483648, 2147483647\]"),
                               ("gain: 2,", "gain: 2, K: 1,", "has no variable 'K'")):
         p = _mixed(tmp_path, typed, typed3)
         p.write_text(p.read_text().replace(old, new, 1))
