@@ -100,3 +100,34 @@ def test_second_checkout_loads_the_kernels_the_first_compiled(tmp_path: Path,
     assert first["misses"] > 0 and first["hits"] == 0, first
     assert second["misses"] == 0 and second["hits"] > 0, second
     assert second["out"] == first["out"]
+
+
+WARM = r"""
+import json, sys, time
+from pathlib import Path
+from fuzzycosim.app import warm_kernels
+t0 = time.perf_counter()
+times = warm_kernels(Path(sys.argv[1]), [sys.argv[2]])
+print(json.dumps({"times": times, "wall": time.perf_counter() - t0}))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not jit.ENABLED, reason="numba is not importable")
+def test_build_warm_fills_the_cache_for_the_next_process(fmu_dir: Path, tmp_path: Path) -> None:
+    """``warm_kernels`` (``fuzzycosim build --warm``) compiles a system's kernels into an
+    empty cache folder; a second process warming the same system writes nothing new (it
+    loads every kernel) and takes less time."""
+    env = {**os.environ, "FUZZYCOSIM_NUMBA_CACHE": str(tmp_path / "cache")}
+    env.pop("FUZZYCOSIM_NO_JIT", None)
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", WARM, str(fmu_dir), "pendulum-fb"], env=env,
+                             capture_output=True, text=True, check=True)
+        runs.append((json.loads(out.stdout.strip().splitlines()[-1]),
+                     sorted(p.name for p in (tmp_path / "cache").rglob("*") if p.is_file())))
+    (first, files1), (second, files2) = runs
+    assert first["times"]["pendulum-fb"] == first["times"]["pendulum-fb"]  # not NaN: the system started
+    assert any(f.endswith(".nbi") for f in files1) and any(f.endswith(".nbc") for f in files1)
+    assert files2 == files1  # nothing compiled again
+    assert second["times"]["pendulum-fb"] < first["times"]["pendulum-fb"]
