@@ -292,6 +292,13 @@ class FmuInstance:
         The extracted FMU.
     """
 
+    #: fmpy's slave class of this FMI version
+    _SLAVE: Any = FMU2Slave
+    #: the FMI function and fmpy's method of the calls both FMI versions make alike
+    _CALLS = {"reset": ("fmi2Reset", "reset"), "terminate": ("fmi2Terminate", "terminate"),
+              "get_state": ("fmi2GetFMUstate", "getFMUstate"), "set_state": ("fmi2SetFMUstate", "setFMUstate"),
+              "free_state": ("fmi2FreeFMUstate", "freeFMUstate")}
+
     def __init__(self, name: str, image: FmuImage) -> None:
         self.name = name
         self.image = image
@@ -299,7 +306,7 @@ class FmuInstance:
         self.time: float | None = None
         md = image.md
         try:
-            self._fmu = FMU2Slave(
+            self._fmu = self._SLAVE(
                 guid=md.guid,
                 unzipDirectory=str(image.unzip_dir),
                 modelIdentifier=md.coSimulation.modelIdentifier,
@@ -311,18 +318,27 @@ class FmuInstance:
                 f"component {name}: cannot load the binary of {image.path.name} for this platform ({text})"
             ) from None
         self.quirks = image.quirks
+        self.fatal = False
+        self._library_loaded = True  # fmpy loads the library in the slave's constructor
+        self._instantiated = False
+        self._stepping = False  # initialization ended: stepping and terminating allowed
+        self._terminated = False
+        self._env = next(_NEXT_ENV)  # the id the instance's log messages carry
+        self._setup_calls()
+
+    def _setup_calls(self) -> None:
+        """The logger callbacks and the step function of this FMI version."""
         if self.quirks.shared_logger:
             self._callbacks = _shared_callbacks()
         else:
-            self._env = next(_NEXT_ENV)
             _BY_ENV[self._env] = self
             self._callbacks = _callback_structure(self._env, self.quirks.printf_messages)
         self._do_step_fn = self._raw("fmi2DoStep")
-        self.fatal = False
-        self._library_loaded = True  # fmpy loads the library in FMU2Slave's constructor
-        self._instantiated = False
-        self._stepping = False  # initialization ended: fmi2DoStep and fmi2Terminate allowed
-        self._terminated = False
+
+    def _named_call(self, call: str, *args: Any) -> Any:
+        """One of :attr:`_CALLS`, through fmpy's method, with its status checked."""
+        function, method = self._CALLS[call]
+        return self._call(function, getattr(self._fmu, method), *args)
 
     def _call(self, function: str, fn, *args):  # noqa: ANN001, ANN202
         self.check_usable(function)
@@ -412,7 +428,7 @@ class FmuInstance:
 
     def reset(self) -> None:
         """``fmi2Reset``: back to the state after instantiation."""
-        self._call("fmi2Reset", self._fmu.reset)
+        self._named_call("reset")
         self._terminated = False
         self._stepping = False
 
@@ -421,7 +437,7 @@ class FmuInstance:
         ended (an instance that failed in initialization mode is freed, not terminated)."""
         if self._instantiated and self._stepping and not self._terminated and not self.fatal:
             self._terminated = True
-            self._call("fmi2Terminate", self._fmu.terminate)
+            self._named_call("terminate")
 
     def free(self) -> None:
         """``fmi2FreeInstance``, then unload the library (fmpy loaded it for this instance).
@@ -552,14 +568,14 @@ class FmuInstance:
 
     def get_state(self) -> ctypes.c_void_p:
         self.check_capability("canGetAndSetFMUstate", "save its state")
-        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+        return self._named_call("get_state")
 
     def set_state(self, state: ctypes.c_void_p) -> None:
         self.check_capability("canGetAndSetFMUstate", "restore a state")
-        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+        self._named_call("set_state", state)
 
     def free_state(self, state: ctypes.c_void_p) -> None:
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+        self._named_call("free_state", state)
 
 
 class RealPort:
@@ -650,9 +666,12 @@ class DiscretePort:
         self.values = np.zeros(self.n)
         self.get_fn = inst._raw(f"fmi2Get{kind}")
         self.set_fn = inst._raw(f"fmi2Set{kind}")
-        # manipulation (scenario events), made on first use: the value written is
-        # ``override`` where ``mask`` is set, else the connected value (for an input without
-        # a connection, marked ``fixed``: ``fixed_value``) plus ``bias``
+        self._init_manipulation()
+
+    def _init_manipulation(self) -> None:
+        """Manipulation (scenario events), made on first use: the value written is
+        ``override`` where ``mask`` is set, else the connected value (for an input without
+        a connection, marked ``fixed``: ``fixed_value``) plus ``bias``."""
         self.mask: np.ndarray | None = None
         self.override = np.zeros(self.n)
         self.bias = np.zeros(self.n)

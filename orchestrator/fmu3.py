@@ -24,7 +24,7 @@ import numpy as np
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
 from .errors import FMUError, SystemStructureError
-from .fmu import _NEXT_ENV, DiscretePort, Element, FmuImage, FmuInstance, StringTable
+from .fmu import DiscretePort, Element, FmuImage, FmuInstance, StringTable
 
 __all__ = ["Fmu3Instance", "Port3", "new_instance"]
 
@@ -89,11 +89,7 @@ class Port3(DiscretePort):
         self.values = np.zeros(self.n)
         self.vr = None
         self.buf = None
-        self.mask: np.ndarray | None = None
-        self.override = np.zeros(self.n)
-        self.bias = np.zeros(self.n)
-        self.fixed = np.zeros(self.n, dtype=bool)
-        self.fixed_value = np.zeros(self.n)
+        self._init_manipulation()
         self._groups: list[_Group] = []
         for t in dict.fromkeys(e.fmi3_type for e in elements):
             if t not in _TYPES:
@@ -230,22 +226,13 @@ class Fmu3Instance(FmuInstance):
         The extracted FMU (``fmiVersion="3.0"``).
     """
 
-    def __init__(self, name: str, image: FmuImage) -> None:
-        self.name = name
-        self.image = image
-        self.log: list[str] = []
-        self.time: float | None = None
-        md = image.md
-        try:
-            self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(image.unzip_dir),
-                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exception for a missing or bad binary
-            text = str(exc).replace(str(image.unzip_dir), "").strip()
-            raise SystemStructureError(
-                f"component {name}: cannot load the binary of {image.path.name} for this platform ({text})"
-            ) from None
-        self.quirks = image.quirks
-        self._env = next(_NEXT_ENV)
+    _SLAVE = FMU3Slave
+    _CALLS = {"reset": ("fmi3Reset", "reset"), "terminate": ("fmi3Terminate", "terminate"),
+              "get_state": ("fmi3GetFMUState", "getFMUState"), "set_state": ("fmi3SetFMUState", "setFMUState"),
+              "free_state": ("fmi3FreeFMUState", "freeFMUState")}
+
+    def _setup_calls(self) -> None:
+        """The log routing and ``fmi3DoStep`` with its output flags."""
         _BY_ENV3[self._env] = self
         self._step_raw = self._raw("fmi3DoStep")
         self._event, self._end, self._early = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()
@@ -255,11 +242,6 @@ class Fmu3Instance(FmuInstance):
         self._do_step_fn = self._do_step
         self._wants_end = False
         self._experiment: tuple[float, float | None] = (0.0, None)
-        self.fatal = False
-        self._library_loaded = True
-        self._instantiated = False
-        self._stepping = False
-        self._terminated = False
 
     # ------------------------------------------------------------------ lifecycle
     def instantiate(self, logging_on: bool = True) -> None:
@@ -307,15 +289,8 @@ class Fmu3Instance(FmuInstance):
         return self._wants_end
 
     def reset(self) -> None:
-        self._call("fmi3Reset", self._fmu.reset)
-        self._terminated = False
-        self._stepping = False
+        super().reset()
         self._wants_end = False
-
-    def terminate(self) -> None:
-        if self._instantiated and self._stepping and not self._terminated and not self.fatal:
-            self._terminated = True
-            self._call("fmi3Terminate", self._fmu.terminate)
 
     def free(self) -> None:
         if self._instantiated:
@@ -347,15 +322,3 @@ class Fmu3Instance(FmuInstance):
         port = Port3(self, [name], [v], kind, table)
         port.values[0] = table.index(value) if table is not None else float(value)
         port.write()
-
-    # ------------------------------------------------------------------ state
-    def get_state(self) -> ctypes.c_void_p:
-        self.check_capability("canGetAndSetFMUstate", "save its state")
-        return self._call("fmi3GetFMUState", self._fmu.getFMUState)
-
-    def set_state(self, state: ctypes.c_void_p) -> None:
-        self.check_capability("canGetAndSetFMUstate", "restore a state")
-        self._call("fmi3SetFMUState", self._fmu.setFMUState, state)
-
-    def free_state(self, state: ctypes.c_void_p) -> None:
-        self._call("fmi3FreeFMUState", self._fmu.freeFMUState, state)

@@ -5,7 +5,6 @@ SSD, and under both algorithms."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -22,23 +21,6 @@ from fuzzycosim.orchestrator.observer import Recorder
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
-
-
-def _module(folder: str):  # noqa: ANN202
-    spec = importlib.util.spec_from_file_location(f"{folder}_fmu", HERE.parent / "fmus" / folder / "__init__.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-@pytest.fixture(scope="module")
-def typed3(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _module("typed3").build_typed3(tmp_path_factory.mktemp("typed3"))
-
-
-@pytest.fixture(scope="module")
-def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _module("typed").build_typed(tmp_path_factory.mktemp("typed"))
 
 
 def test_fmi3_variables_are_scalars_and_array_elements(typed3: Path) -> None:

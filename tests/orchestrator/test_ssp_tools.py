@@ -6,7 +6,6 @@ equals the same system written as YAML; the SSP 2.0 form of a file reads as its 
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import zipfile
 from pathlib import Path
@@ -23,14 +22,6 @@ from fuzzycosim.orchestrator.ssp import read_ssd, read_ssp
 HERE = Path(__file__).resolve().parent
 FIXTURES = HERE / "ssp_fixtures"
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
-
-
-@pytest.fixture(scope="module")
-def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    spec = importlib.util.spec_from_file_location("typed_fmu", HERE.parent / "fmus" / "typed" / "__init__.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.build_typed(tmp_path_factory.mktemp("typed"))
 
 
 def _tree(name: str, tmp_path: Path, typed: Path, fmu_dir: Path, edit=None) -> Path:  # noqa: ANN001

@@ -6,7 +6,6 @@ FMU without state support."""
 from __future__ import annotations
 
 import csv as csv_module
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -23,14 +22,6 @@ from fuzzycosim.orchestrator.plots import read_results_csv
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
-
-
-@pytest.fixture(scope="module")
-def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    spec = importlib.util.spec_from_file_location("typed_fmu", HERE.parent / "fmus" / "typed" / "__init__.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.build_typed(tmp_path_factory.mktemp("typed"))
 
 
 def _system(folder: Path, typed: Path, extra: str = "", stop: float = 1.0) -> Path:
