@@ -393,6 +393,21 @@ def source_digest(src: FmuSource, runtime: str = "fuzzycosim", fmi_version: str 
 
 
 # ---------------------------------------------------------------------- model description
+def _categories_and_experiment(root: ET.Element, src: FmuSource, slave: FuzzySlave, api: str) -> None:
+    """``LogCategories`` (descriptions naming the ``api``'s functions, ``fmi2`` or ``fmi3``)
+    and ``DefaultExperiment``, the same in both FMI versions' model descriptions."""
+    cats = ET.SubElement(root, "LogCategories")
+    for name, desc in slave.log_categories.items():
+        ET.SubElement(cats, "Category", name=name, description=desc.replace("fmi2", api))
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime="0.0",
+        stopTime=repr(float(src.cls.default_stop)),
+        stepSize=repr(float(src.cls.default_step)),
+    )
+
+
 def _indent(el: ET.Element) -> None:
     ET.indent(el, space="  ")
 
@@ -459,16 +474,7 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
     if missing:
         raise BuildError(f"{src.name}: Real variables without a unit: {missing}")
     root.append(unit_definitions(units))
-    cats = ET.SubElement(root, "LogCategories")
-    for name, desc in slave.log_categories.items():
-        ET.SubElement(cats, "Category", name=name, description=desc)
-    ET.SubElement(
-        root,
-        "DefaultExperiment",
-        startTime="0.0",
-        stopTime=repr(float(src.cls.default_stop)),
-        stepSize=repr(float(src.cls.default_step)),
-    )
+    _categories_and_experiment(root, src, slave, "fmi2")
     mv = ET.SubElement(root, "ModelVariables")
     index = {}
     for i, m in enumerate(meta):
@@ -597,16 +603,7 @@ def model_description_xml3(src: FmuSource, digest: str) -> bytes:
         raise BuildError(f"{src.name}: variable kinds without an FMI 3.0 type: {unknown}")
     units = {m.unit for m in meta if m.kind == "Real" and m.unit} | {"s"}
     root.append(unit_definitions(units))
-    cats = ET.SubElement(root, "LogCategories")
-    for name, desc in slave.log_categories.items():
-        ET.SubElement(cats, "Category", name=name, description=desc.replace("fmi2", "fmi3"))
-    ET.SubElement(
-        root,
-        "DefaultExperiment",
-        startTime="0.0",
-        stopTime=repr(float(src.cls.default_stop)),
-        stepSize=repr(float(src.cls.default_step)),
-    )
+    _categories_and_experiment(root, src, slave, "fmi3")
     mv = ET.SubElement(root, "ModelVariables")
     time_vr = len(meta)
     ET.SubElement(mv, "Float64", name="time", valueReference=str(time_vr), description="Simulation time",
