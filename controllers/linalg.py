@@ -21,7 +21,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["dot", "max_abs", "pairwise_sum", "solve", "solve2", "sym_min_eig"]
+__all__ = ["dot", "max_abs", "normal_solve", "pairwise_sum", "solve", "solve2", "sym_min_eig"]
 
 
 @kernel
@@ -195,6 +195,33 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
             acc -= M[k, j] * x[j]
         x[k] = acc / M[k, k]
     return x
+
+
+@kernel
+def normal_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve the normal equations ``(A^T A) y = b``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (m, n)
+        Full column rank (not modified).
+    b : ndarray, shape (n,)
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``y = (A^T A)^-1 b``, e.g. the weights of the least-squares or minimum-norm parts
+        ``A y`` (``(A^T)^+ = A (A^T A)^-1``).
+    """
+    n = A.shape[1]
+    N = np.empty((n, n))
+    for a in range(n):
+        for c in range(n):
+            acc = 0.0
+            for i in range(A.shape[0]):
+                acc += A[i, a] * A[i, c]
+            N[a, c] = acc
+    return solve(N, b)
 
 
 @kernel

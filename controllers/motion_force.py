@@ -33,7 +33,7 @@ import numpy as np
 
 from .errors import ControllerError, ParameterError
 from .jit import kernel
-from .linalg import pairwise_sum, solve
+from .linalg import normal_solve, pairwise_sum, solve
 from .projection import projected_euler_flat
 
 __all__ = ["constraint_jacobians", "MotionForceConfig", "MotionForceController", "MotionForceOutput",
@@ -110,15 +110,7 @@ def constraint_jacobians_into(q1: np.ndarray, theta: np.ndarray, half: float, a1
 @kernel
 def torque_distribution_into(tau_g: np.ndarray, a1: np.ndarray, a2: np.ndarray, tau: np.ndarray) -> None:
     """Joint torques ``tau = tau_g2 - A2^T (A1^T)^+ tau_g1`` (6,) of ``tau_g`` (9,), ``(A1^T)^+ = A1 (A1^T A1)^-1``."""
-    N, b = np.empty((3, 3)), np.empty(3)
-    for a in range(3):
-        for c in range(3):
-            acc = 0.0
-            for i in range(6):
-                acc += a1[i, a] * a1[i, c]
-            N[a, c] = acc
-        b[a] = tau_g[a]
-    y = solve(N, b)
+    y = normal_solve(a1, tau_g[:3])
     lam_m = np.empty(6)
     for i in range(6):
         lam_m[i] = a1[i, 0] * y[0] + a1[i, 1] * y[1] + a1[i, 2] * y[2]

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fuzzycosim.controllers.jit import kernel
-from fuzzycosim.controllers.linalg import solve
+from fuzzycosim.controllers.linalg import normal_solve, solve
 from fuzzycosim.fmus.common.integrate import rk4_stage, rk4_update
 
 __all__ = [
@@ -560,18 +560,13 @@ def constraint_force_into(J: np.ndarray, jdq: np.ndarray, M: np.ndarray, C: np.n
 @kernel
 def internal_force_into(lam: np.ndarray, a1: np.ndarray, out: np.ndarray) -> None:
     """Internal part ``(I - A1 (A1^T A1)^-1 A1^T) lambda`` (6,) of ``lambda`` (6,), ``A1`` (6, 3), into ``out``."""
-    N, b = np.empty((3, 3)), np.empty(3)
+    b = np.empty(3)
     for a in range(3):
-        for c in range(3):
-            acc = 0.0
-            for i in range(6):
-                acc += a1[i, a] * a1[i, c]
-            N[a, c] = acc
         acc = 0.0
         for i in range(6):
             acc += a1[i, a] * lam[i]
         b[a] = acc
-    y = solve(N, b)
+    y = normal_solve(a1, b)
     for i in range(6):
         out[i] = lam[i] - (a1[i, 0] * y[0] + a1[i, 1] * y[1] + a1[i, 2] * y[2])
 

@@ -19,7 +19,7 @@ from fuzzycosim.controllers.adaptive_fuzzy import (
     pack_parameters,
 )
 from fuzzycosim.controllers.fuzzy import DiagonalRuleBase, GaussianPartition, ProductRuleBase, fuzzy_basis
-from fuzzycosim.controllers.linalg import max_abs, pairwise_sum, solve, sym_min_eig
+from fuzzycosim.controllers.linalg import max_abs, normal_solve, pairwise_sum, solve, sym_min_eig
 from fuzzycosim.controllers.projection import (
     clip_to_ball_flat,
     project_min_eigenvalue_sym,
@@ -83,6 +83,9 @@ def test_small_linear_algebra() -> None:
             _both(max_abs, B)
             assert max_abs(B) == np.max(np.abs(B))
             assert abs(sym_min_eig(A) - np.linalg.eigvalsh(A)[0]) < 1e-12 * max(1.0, abs(A).max())
+            T = rng.standard_normal((2 * m, m))  # tall, full column rank
+            _both(normal_solve, T, b)
+            np.testing.assert_allclose(normal_solve(T, b), np.linalg.solve(T.T @ T, b), rtol=1e-10, atol=1e-12)
 
 
 def test_max_abs_propagates_nan() -> None:
