@@ -19,10 +19,22 @@ component reads the outputs of components already stepped in this base step (val
 at ``t + h``) and of the others (values at ``t``). A cycle of feedthrough edges is an algebraic loop and an error.
 
 Jacobi: every component reads the outputs as they were at ``t``.
+
+Stepping loop
+-------------
+:meth:`Execution.step_until` runs stretches of base steps in C (``_stepper.c``, built with
+the package) when every component is an FMI 2.0 FMU connected by Real variables only; the C
+loop makes the FMI calls the Python loop makes, in the same order and with the same
+arguments, so the results are the same bit for bit. A stretch ends where an observer or a
+manipulator asks to be called (see :class:`Observer`), after at most
+:data:`MAX_STRETCH` steps, or at the first call above ``fmi2Warning``, which the Python side
+then handles as its own loop does. ``Execution(..., stepping="python")`` forces the Python
+loop; without the compiled module (a build without a C compiler) it is used throughout.
 """
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 import time as _time
@@ -41,7 +53,13 @@ from .fmu3 import new_instance
 from .structure import SystemStructure
 from .views import ExecutionView, InputModifier
 
-__all__ = ["Execution", "Manipulator", "Observer", "RunResult", "SystemState", "NS", "to_ns", "schedule_order"]
+try:  # the master's loop in C (an optional extension module; the Python loop otherwise)
+    from . import _stepper
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _stepper = None
+
+__all__ = ["Execution", "Manipulator", "Observer", "RunResult", "SystemState", "NS", "MAX_STRETCH", "to_ns",
+           "schedule_order"]
 
 logger = logging.getLogger(__name__)
 
@@ -54,6 +72,10 @@ _DISCRETE_KINDS = ("Integer", "Boolean", "String")
 #: largest per-step schedule table kept (steps of the period x components)
 _MAX_SCHEDULE_ENTRIES = 1_000_000
 NS = 1_000_000_000
+#: most base steps the C loop makes in one call (Python then looks at interrupts and progress)
+MAX_STRETCH = 1000
+#: the C loop's call codes, as the Python loop names them
+_CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
 
 def to_ns(seconds: float, what: str) -> int:
@@ -68,7 +90,15 @@ def to_ns(seconds: float, what: str) -> int:
 
 class Observer(Protocol):
     """Receives the values after initialization and after every base step, through a
-    read-only :class:`~.views.ExecutionView`."""
+    read-only :class:`~.views.ExecutionView`.
+
+    An observer that needs only some steps may say so with a method
+    ``next_step(step_index) -> int``: the first step index after ``step_index`` whose
+    values it must see (a recorder: the next multiple of its decimation). :meth:`observe`
+    is then called at least at those steps, possibly at others, and the steps between run
+    without Python in between (see the module's "Stepping loop"). Without the method it is
+    called after every step.
+    """
 
     def start(self, execution: ExecutionView) -> None: ...
 
@@ -78,7 +108,12 @@ class Observer(Protocol):
 
 
 class Manipulator(Protocol):
-    """Changes inputs between steps (a scenario), through an :class:`~.views.InputModifier`."""
+    """Changes inputs between steps (a scenario), through an :class:`~.views.InputModifier`.
+
+    As for :class:`Observer`, an optional ``next_step(step_index) -> int`` names the first
+    step after ``step_index`` before which :meth:`before_step` must be called (a scenario:
+    its next event's step); without it, it is called before every step.
+    """
 
     def start(self, execution: InputModifier) -> None: ...
 
@@ -109,6 +144,7 @@ class _Comp:
     has_cold: bool = False
     discrete_in: list[tuple[DiscretePort, np.ndarray]] = field(default_factory=list)  # (port, source slots)
     discrete_out: list[tuple[DiscretePort, np.ndarray]] = field(default_factory=list)  # (port, own slots)
+    cold_discrete: list[tuple[DiscretePort, np.ndarray]] = field(default_factory=list)  # not connected
     handle: Any = None  # fmi2Component, fixed from instantiation on
     do_step_fn: Any = None
     h_comm: float = 0.0  # communication step, s
@@ -179,6 +215,10 @@ class Execution:
         Override the system's algorithm.
     parameter_overrides : dict, optional
         ``{"instance.variable": value}`` applied after the system's parameter sets.
+    stepping : {"auto", "c", "python"}, optional
+        The loop of :meth:`step_until` (see the module's "Stepping loop"): "auto" takes the
+        C loop wherever it applies, "c" requires it (ConfigurationError if the system has a
+        component it cannot step), "python" the Python loop.
     """
 
     def __init__(
@@ -192,7 +232,19 @@ class Execution:
         parameter_overrides: dict[str, float] | None = None,
         init_tolerance: float | None = None,
         max_init_iterations: int = 100,
+        stepping: str = "auto",
     ) -> None:
+        if stepping not in ("auto", "c", "python"):
+            raise ConfigurationError(f"stepping {stepping!r} is not 'auto', 'c' or 'python'")
+        if stepping == "c" and _stepper is None:
+            raise ConfigurationError("stepping 'c': the compiled stepping loop is not installed "
+                                     "(the package was built without a C compiler)")
+        self._stepping_wanted = stepping
+        #: the loop :meth:`step_until` uses, set by :meth:`initialize`: "c" or "python"
+        self.stepping = "python"
+        self._plan: Any = None
+        self._plan_keep: list[Any] = []
+        self._snapshot = np.zeros(0)
         self._given = system
         self.bound: BoundSystem | None = system if isinstance(system, BoundSystem) else None
         system = system.system if isinstance(system, BoundSystem) else system
@@ -316,19 +368,22 @@ class Execution:
         for name, c in self._comps.items():
             variables = c.inst.image.variables
             outs = [o for o in outs_of[name] if variables[o].type == "Real"]
-            # Integer, Enumeration, Boolean and String outputs: read after every step of the component
+            # Integer, Enumeration, Boolean and String outputs: those feeding a connection read
+            # after every step of the component, the others when someone looks (as Real ones)
             for kind in _DISCRETE_KINDS:
-                names = [o for o in outs_of[name] if _PORT_KIND[variables[o].type] == kind]
-                if names:
-                    c.discrete_out.append((c.inst.make_discrete_port(names, kind, f"component {name}", self.strings),
-                                           np.array([self._slot_index[f"{name}.{o}"] for o in names], dtype=int)))
+                for used, ports in ((True, c.discrete_out), (False, c.cold_discrete)):
+                    names = [o for o in outs_of[name] if _PORT_KIND[variables[o].type] == kind
+                             and (f"{name}.{o}" in sources) == used]
+                    if names:
+                        ports.append((c.inst.make_discrete_port(names, kind, f"component {name}", self.strings),
+                                      np.array([self._slot_index[f"{name}.{o}"] for o in names], dtype=int)))
             hot = [o for o in outs if f"{name}.{o}" in sources]
             cold = [o for o in outs if f"{name}.{o}" not in sources]
             c.outputs = c.inst.make_real_port(hot, f"component {name}")
             c.out_slots = np.array([self._slot_index[f"{name}.{o}"] for o in hot], dtype=int)
             c.cold = c.inst.make_real_port(cold, f"component {name}")
             c.cold_slots = np.array([self._slot_index[f"{name}.{o}"] for o in cold], dtype=int)
-            c.has_cold = bool(cold)
+            c.has_cold = bool(cold or c.cold_discrete)
             links = [x for x in links_of[name] if variables[x.target_variable].type == "Real"]
             for kind in _DISCRETE_KINDS:
                 typed = [x for x in links_of[name] if _PORT_KIND.get(variables[x.target_variable].type) == kind]
@@ -403,6 +458,7 @@ class Execution:
             c.do_step_fn = c.inst.do_step_fn
             c.h_comm = c.decimation * self.h_ns / NS
         self._started = True
+        self.stepping = self._choose_stepping()
         for m in self.manipulators:
             m.start(self.modifier)
         for obs in self.observers:
@@ -450,7 +506,15 @@ class Execution:
             names = c.inputs.names
         return c, names.index(var)
 
+    def _ports_changed(self) -> None:
+        """A port or a manipulation changed: the C loop's plan is rebuilt (and its use
+        decided again) before the next stretch."""
+        self._plan = None
+        if self._started:
+            self.stepping = self._choose_stepping()
+
     def _extend_inputs(self, c: _Comp, var: str, start: float) -> None:
+        self._ports_changed()
         names = [*(c.inputs.names if c.inputs else []), var]
         c.inputs = c.inst.make_real_port(names, f"component {c.name}")
         # a constant source: slot -1 of an extended value vector is not available, so the
@@ -482,6 +546,7 @@ class Execution:
         port.fixed_value[0] = 1.0 if start == "true" else 0.0 if start == "false" else float(start)
         port.manipulation()
         c.discrete_in.append((port, np.zeros(1, dtype=int)))
+        self._ports_changed()
         return port, 0
 
     def _manipulate_discrete(self, c: _Comp, ref: str, action: str, value: float) -> None:
@@ -510,6 +575,7 @@ class Execution:
                 c.override_mask = np.zeros(n, dtype=bool)
             _apply_manipulation(action, j, value, c.override, c.bias, c.override_mask)
             c.manipulated = bool(np.any(c.override_mask) or np.any(c.bias))
+            self._ports_changed()
         logger.info("t = %.9g s: %s %s %g", self.time, action, ref, value)
 
     def _read_outputs(self, c: _Comp) -> None:
@@ -520,7 +586,10 @@ class Execution:
         c.stale = c.has_cold
 
     def _read_cold(self, c: _Comp) -> None:
-        self._values[c.cold_slots] = c.cold.read()
+        if c.cold is not None and c.cold.n:
+            self._values[c.cold_slots] = c.cold.read()
+        for port, slots in c.cold_discrete:
+            self._values[slots] = port.read()
         c.stale = False
 
     def sync(self) -> None:
@@ -579,6 +648,137 @@ class Execution:
                 inst.access_violation(function, exc)
             c.stale = c.has_cold
 
+    # ------------------------------------------------------------------ the C loop
+    def _c_obstacle(self) -> str | None:
+        """Why the C loop cannot step this system (None: it can)."""
+        if self._schedule is None:
+            return "the schedule's period is too long to tabulate"
+        for c in self._ordered:
+            if type(c.inst) is not FmuInstance:
+                return f"{c.name} is not an FMI 2.0 co-simulation instance"
+            if c.discrete_in or c.discrete_out:
+                return f"{c.name} has Integer, Boolean or String connections"
+        return None
+
+    def _choose_stepping(self) -> str:
+        if self._stepping_wanted == "python":
+            return "python"
+        obstacle = "the compiled stepping loop is not installed" if _stepper is None else self._c_obstacle()
+        if obstacle is None:
+            return "c"
+        if self._stepping_wanted == "c":
+            raise ConfigurationError(f"stepping 'c': {obstacle}")
+        logger.debug("stepping in Python: %s", obstacle)
+        return "python"
+
+    def _make_plan(self) -> Any:
+        """The C loop's plan: per component its handle, FMI functions and port arrays (the
+        arrays are kept in :attr:`_plan_keep` while the plan lives)."""
+        keep: list[Any] = []
+
+        def address(arr: np.ndarray, dtype: Any) -> int:
+            a = np.ascontiguousarray(arr, dtype=dtype)
+            keep.append(a)
+            return a.ctypes.data
+
+        def fn(f: Any) -> int:
+            return ctypes.cast(f, ctypes.c_void_p).value
+
+        rows = []
+        for c in self._ordered:
+            ip, op = c.inputs, c.outputs
+            n_in = ip.n if ip is not None else 0
+            n_out = op.n if op is not None else 0
+            handle = c.handle.value if isinstance(c.handle, ctypes.c_void_p) else int(c.handle)
+            manipulated = bool(n_in and c.manipulated)
+            rows.append((
+                handle, fn(ip.set_fn) if n_in else None, fn(op.get_fn) if n_out else None, fn(c.do_step_fn),
+                float(c.h_comm), n_in,
+                ctypes.addressof(ip.vr) if n_in else None, ctypes.addressof(ip.buf) if n_in else None,
+                address(c.src_idx, np.int64) if n_in else None,
+                address(c.factors, np.float64) if n_in and not c.plain else None,
+                address(c.offsets, np.float64) if n_in and not c.plain else None,
+                bool(c.plain), manipulated,
+                address(c.override, np.float64) if manipulated else None,
+                address(c.override_mask, np.uint8) if manipulated else None,
+                address(c.bias, np.float64) if manipulated else None,
+                n_out, ctypes.addressof(op.vr) if n_out else None, ctypes.addressof(op.buf) if n_out else None,
+                address(c.out_slots, np.int64) if n_out else None,
+            ))
+        index = {c.name: i for i, c in enumerate(self._ordered)}
+        schedule = [[index[c.name] for c in due] for due in self._schedule]
+        plan = _stepper.make_plan(rows, schedule)
+        self._plan_keep = keep
+        if self.algorithm == "jacobi":
+            self._snapshot = np.zeros_like(self._values)
+        return plan
+
+    def _stretch_end(self, n: int, target: int) -> int:
+        """The step index the C loop may run to from step ``n``: no observer or manipulator
+        needs Python before it."""
+        end = min(target, n + MAX_STRETCH)
+        for hook in (*self.manipulators, *self.observers):
+            nxt = getattr(hook, "next_step", None)
+            end = min(end, nxt(n) if nxt is not None else n + 1)
+        return max(end, n + 1)
+
+    def _step_stretch(self, target: int) -> None:
+        """Base steps from :attr:`step_index` up to at most ``target``, in C (see the module's
+        "Stepping loop"); observers see the last one."""
+        for m in self.manipulators:
+            m.before_step(self.modifier)
+        n = self.step_index
+        end = self._stretch_end(n, target)
+        for c in self._ordered:
+            if c.inst.fatal:
+                c.inst.check_usable("fmi2DoStep")
+        if self._plan is None:
+            self._plan = self._make_plan()
+        jacobi = self.algorithm == "jacobi"
+        done, pos, call, status = _stepper.run(
+            self._plan, self._values.ctypes.data, self._snapshot.ctypes.data if jacobi else None,
+            self.start_ns, self.h_ns, n, end - n, jacobi)
+        last = n + done if pos >= 0 else n + done - 1  # the last step begun
+        period = len(self._schedule)
+        for k in range(max(n, last - period + 1), last + 1):
+            t_k = (self.start_ns + k * self.h_ns) / NS
+            for c in self._schedule[k % period]:
+                c.inst.time = t_k
+                c.stale = c.has_cold
+        if pos >= 0:
+            self.step_index = n + done
+            self.t_ns = self.start_ns + self.step_index * self.h_ns
+            self._finish_refused(pos, call, status)
+        self.step_index = n + done if pos < 0 else self.step_index + 1
+        self.t_ns = self.start_ns + self.step_index * self.h_ns
+        for obs in self.observers:
+            obs.observe(self.t_ns, self.step_index, self.view)
+
+    def _finish_refused(self, pos: int, call: int, status: int) -> None:
+        """A call of the C loop above ``fmi2Warning`` at position ``pos`` of the current
+        step's due list: raise as the Python loop would, or, when a step was refused because
+        its FMU asks to end the simulation, make the rest of the step in Python."""
+        t = self.t_ns / NS
+        due = self._schedule[self.step_index % len(self._schedule)]
+        c = due[pos]
+        if call != 1:
+            c.inst.status_error(_CALLS[call], status)
+        self._refused_step(c, status, t)
+        if self.algorithm == "jacobi":
+            for other in due[pos + 1:]:
+                other.inst.check_usable("fmi2DoStep")
+                try:
+                    st = other.do_step_fn(other.handle, t, other.h_comm, 1)
+                except OSError as exc:  # an access violation inside the FMU
+                    other.inst.access_violation("fmi2DoStep", exc)
+                if st > 1:
+                    self._refused_step(other, st, t)
+            for other in due:
+                self._read_outputs(other)
+        else:
+            self._read_outputs(c)
+            self._step_gauss_seidel(due[pos + 1:], t)
+
     def _refused_step(self, c: _Comp, status: int, t: float) -> None:
         """A ``fmi2DoStep`` above warning: the end of the simulation if the FMU asks for it
         (``fmi2Discard`` and ``fmi2GetBooleanStatus(fmi2Terminated)`` true, FMI 2.0
@@ -634,7 +834,10 @@ class Execution:
         """Step until the simulation time reaches ``t_end`` (rounded to whole base steps)."""
         target = min(self.n_steps, (to_ns(t_end, "end time") - self.start_ns) // self.h_ns)
         while self.step_index < target and self.terminated_by is None:
-            self.step()
+            if self.stepping == "c":
+                self._step_stretch(target)
+            else:
+                self.step()
             if progress is not None:
                 progress(self.step_index)
 

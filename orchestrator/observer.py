@@ -151,6 +151,10 @@ class Recorder:
             raise
         self._csv_size = start + len(raw)
 
+    def next_step(self, step_index: int) -> int:
+        """The next step recorded after ``step_index`` (see :class:`~.execution.Observer`)."""
+        return (step_index // self.decimation + 1) * self.decimation
+
     def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         if step_index % self.decimation:
             return
@@ -288,6 +292,10 @@ class ProgressObserver:
         self._bar = tqdm(total=execution.n_steps, desc=self.label, unit="step",
                          unit_scale=True, leave=False, mininterval=0.2)
         self._every = max(1, execution.n_steps // 100)
+
+    def next_step(self, step_index: int) -> int:
+        """The step after ``step_index`` at which the bar moves (see :class:`~.execution.Observer`)."""
+        return max(step_index + 1, self._last + self._every) if self._bar is not None else 2**62
 
     def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
         if self._bar is not None and (step_index - self._last >= self._every):

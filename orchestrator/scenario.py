@@ -137,6 +137,7 @@ class ScenarioRunner:
         self.scenario = scenario
         self._next = 0
         self._ns: list[int] = []
+        self._grid = (0, 1)  # the execution's (start_ns, h_ns)
 
     def start(self, execution: InputModifier) -> None:
         h, t0 = execution.h_ns, execution.start_ns
@@ -145,6 +146,14 @@ class ScenarioRunner:
         for e in self.scenario.events:
             execution.check_manipulable(e.target)
         self._next = 0
+        self._grid = (t0, h)
+
+    def next_step(self, step_index: int) -> int:
+        """The step of the next event after ``step_index`` (see :class:`~.execution.Manipulator`)."""
+        if self._next >= len(self._ns):
+            return 2**62
+        t0, h = self._grid
+        return max(step_index + 1, (self._ns[self._next] - t0) // h)
 
     def before_step(self, execution: InputModifier) -> None:
         while self._next < len(self._ns) and self._ns[self._next] <= execution.t_ns:

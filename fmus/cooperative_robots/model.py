@@ -60,6 +60,12 @@ class CooperativeRobotsSlave(FuzzySlave):
                        "rejected before the arm reaches the singular configuration", check=positive)
         self.input("tau", np.zeros(6), "N.m", "joint torques tau_11..tau_23", bound=1e5)
         self.input("disturbance", np.zeros(9), "1", "generalised disturbance tau_d (N, N, N.m, N.m...)")
+        # both inputs are views of one row [tau; tau_d]: one bound check per step (see
+        # FuzzySlave._bad_inputs), and that row is the integrator's input u as it is
+        self._ub = np.zeros((1, 15))
+        self._ub[0, :6], self._ub[0, 6:] = self.tau, self.disturbance
+        self.tau, self.disturbance = self._ub[0, :6], self._ub[0, 6:]
+        self._input_block = self._ub
         self.output("q1", np.zeros(3), "1", "object pose x (m), y (m), phi (rad)",
                     init_depends_on=("q1_0[1]", "q1_0[2]", "q1_0[3]"))
         self.output("q1_dot", np.zeros(3), "1/s", "object velocity")
@@ -87,7 +93,7 @@ class CooperativeRobotsSlave(FuzzySlave):
         self.params = self._params()
         self._P = packed(self.params)
         self.x = np.concatenate([np.array(self.q1_0, dtype=float), np.array(self.q1_dot0, dtype=float)])
-        self._u = np.zeros(15)
+        self._u = self._ub[0]
         self._x_next = np.empty(6)
         self._scal = np.zeros(2)
 
@@ -112,8 +118,6 @@ class CooperativeRobotsSlave(FuzzySlave):
 
     def compute_outputs(self) -> None:
         u = self._u
-        u[:6] = self.tau
-        u[6:] = self.disturbance
         scal = self._scal
         if coop_outputs(self.x, u, self._P, self.q1, self.q1_dot, self.theta, self.theta_dot, self.lambda_c,
                         self.lambda_I, scal):
@@ -141,8 +145,6 @@ class CooperativeRobotsSlave(FuzzySlave):
 
     def step(self, t: float, h: float) -> None:
         u = self._u
-        u[:6] = self.tau
-        u[6:] = self.disturbance
         x = self._x_next
         if coop_integrate(self.x, u, h, int(self.n_substeps), self._P, self.min_sigma, x):
             x = self._substeps(t, h, u)  # raises with the cause

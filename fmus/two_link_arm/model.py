@@ -64,6 +64,12 @@ class TwoLinkArmSlave(FuzzySlave):
                        kind="Integer", check=integer_range(0, 1))
         self.input("tau", np.zeros(2), "N.m", "joint torque tau_i", bound=1e5)
         self.input("disturbance", np.zeros(2), "N.m", "external disturbance torque d_i")
+        # both inputs are views of one row [tau1, tau2, d1, d2]: one bound check per step
+        # (see FuzzySlave._bad_inputs), and that row is the integrator's input u as it is
+        self._ub = np.zeros((1, 4))
+        self._ub[0, :2], self._ub[0, 2:] = self.tau, self.disturbance
+        self.tau, self.disturbance = self._ub[0, :2], self._ub[0, 2:]
+        self._input_block = self._ub
         self.output("q", np.zeros(2), "rad", "measured joint angle (with noise if enabled)",
                     init_depends_on=("q0[1]", "q0[2]"))
         self.output("q_dot", np.zeros(2), "rad/s", "measured joint velocity (with noise if enabled)",
@@ -107,8 +113,7 @@ class TwoLinkArmSlave(FuzzySlave):
                                   self.q_dot_true, self.friction_torque)
 
     def step(self, t: float, h: float) -> None:
-        u = np.concatenate([self.tau, self.disturbance])
-        x = arm_integrate(self.x, u, h, int(self.n_substeps), self._A, int(self.friction_events) == 1)
+        x = arm_integrate(self.x, self._ub[0], h, int(self.n_substeps), self._A, int(self.friction_events) == 1)
         _, _, w1, w2 = x.tolist()
         if not all(math.isfinite(v) for v in x.tolist()) or max(abs(w1), abs(w2)) > self.max_speed:
             raise FmuStepError(
