@@ -4,10 +4,13 @@
 directly, sets its parameters, and steps the system with the orchestrator's own
 schedule (Gauss-Seidel order from :func:`orchestrator.execution.schedule_order`,
 decimation, connection factors and offsets), calling the slaves' Python methods the
-way pythonfmu's C wrapper would, but without the C wrapper, the FMI calls and the
-master's ctypes buffers. What remains is the cost of the models themselves; the
-co-simulation's distance to it is the cost of FMI and orchestration. The trajectories
-equal the co-simulation's bit for bit (tested), so the comparison is like for like.
+way the FMU runtime does, but without the runtime, the FMI calls and the master's
+buffers: while stepping, inputs are written into and outputs read from the slaves'
+attributes directly (the places :meth:`FuzzySlave.fmi_fast_access` names, which the
+runtime also writes and reads directly), ``do_step`` is called as the runtime calls it.
+What remains is the cost of the models themselves; the co-simulation's distance to it is
+the cost of FMI and orchestration. The trajectories equal the co-simulation's bit for bit
+(tested), so the comparison is like for like.
 """
 
 from __future__ import annotations
@@ -64,16 +67,52 @@ class DirectRun:
                                    x.factor, x.offset) for x in links])
         self.decimation = {n: c.decimation for n, c in system.components.items()}
         self.outputs: dict[str, list[float]] = {}
+        # while stepping: per component, its outputs' and inputs' (attribute, flat index)
+        self.out_at = {n: [self._place(n, vr) for vr in self.out_vrs[n]] for n in system.components}
+        self.in_at = {n: [self._place(n, vr) for vr in self.inputs[n][0]] for n in system.components}
+        self.stepping = False
+
+    def _place(self, name: str, vr: int) -> tuple[str, int]:
+        table = self.slaves[name].fmi_fast_access()
+        attr, flat, _ = table[vr] if table is not None else ("", -2, False)
+        return attr, flat
+
+    @staticmethod
+    def _get(sl: Any, attr: str, flat: int) -> float:
+        return float(getattr(sl, attr)) if flat < 0 else getattr(sl, attr).item(flat)
+
+    @staticmethod
+    def _set(sl: Any, attr: str, flat: int, v: float) -> None:
+        if flat < 0:
+            setattr(sl, attr, v)
+        else:
+            a = getattr(sl, attr)
+            if a.ndim == 1:
+                a[flat] = v
+            else:
+                a.flat[flat] = v
 
     def _feed(self, name: str) -> None:
         vrs, links = self.inputs[name]
         if vrs:
             out = self.outputs
-            self.slaves[name].set_real(vrs, [out[s][i] * f + o for s, i, f, o in links])
+            values = [out[s][i] * f + o for s, i, f, o in links]
+            sl = self.slaves[name]
+            places = self.in_at[name]
+            if self.stepping and all(flat >= -1 for _, flat in places):
+                for (attr, flat), v in zip(places, values, strict=True):
+                    self._set(sl, attr, flat, v)
+            else:
+                sl.set_real(vrs, values)
 
     def _read(self, name: str) -> None:
         if self.out_vrs[name]:
-            self.outputs[name] = self.slaves[name].get_real(self.out_vrs[name])
+            sl = self.slaves[name]
+            places = self.out_at[name]
+            if self.stepping and all(flat >= -1 for _, flat in places):
+                self.outputs[name] = [self._get(sl, attr, flat) for attr, flat in places]
+            else:
+                self.outputs[name] = sl.get_real(self.out_vrs[name])
 
     def run(self) -> float:
         """Initialize (in schedule order) and step to the stop time; return the wall time, s."""
@@ -85,6 +124,7 @@ class DirectRun:
             self._read(name)
         for name in self.order:
             self.slaves[name].exit_initialization_mode()
+        self.stepping = True
         for name in self.order:
             self._read(name)
         period = int(np.lcm.reduce(list(self.decimation.values())))

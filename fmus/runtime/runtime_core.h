@@ -617,7 +617,29 @@ static void update_stepping(Instance *in) {
 }
 
 /* One direct read (write when `value_in`): 1 done, 0 leave it to Python (GIL held, no error pending). */
-static int fast_value(Instance *in, fcs_vr vr, double *value_out, const double *value_in) {
+/* The float64 array behind the last attribute a run of fast accesses touched: the values
+ * of one get or set call that lie in one array export its buffer once (no Python code runs
+ * between them, so the attribute cannot change). fast_done releases it. */
+typedef struct {
+    PyObject *name; /* the attribute name the view is of (NULL: none) */
+    PyObject *arr;
+    fcs_Py_buffer view;
+    int ok; /* the view is a float64 buffer */
+} FastCursor;
+
+static void fast_done(FastCursor *cur) {
+    if (cur->name) {
+        if (cur->ok) py.BufferRelease(&cur->view);
+        py.DecRef(cur->arr);
+        cur->name = NULL;
+        cur->arr = NULL;
+        cur->ok = 0;
+    }
+}
+
+/* Read (value_out) or write (value_in) one Real directly; 0 when the runtime must leave it
+ * to the slave's get_real/set_real. */
+static int fast_value(Instance *in, FastCursor *cur, fcs_vr vr, double *value_out, const double *value_in) {
     if (vr >= in->n_fast || !in->fast_attr[vr] || (value_in && !in->fast_settable[vr])) return 0;
     long flat = in->fast_flat[vr];
     if (flat < 0) {
@@ -643,27 +665,34 @@ static int fast_value(Instance *in, fcs_vr vr, double *value_out, const double *
         return 1;
     }
     if (!py.GetBuffer) return 0;
-    PyObject *arr = py.GetAttr(in->slave, in->fast_attr[vr]);
-    if (!arr) {
-        py.ErrClear();
-        return 0;
-    }
-    fcs_Py_buffer view;
-    int ok = 0;
-    if (py.GetBuffer(arr, &view, FCS_PyBUF_FORMAT | (value_in ? FCS_PyBUF_WRITABLE : 0)) == 0) {
-        const char *fmt = view.format ? view.format : "B";
-        if (fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') fmt++;
-        if (view.itemsize == (fcs_ssize_t)sizeof(double) && fmt[0] == 'd' && fmt[1] == '\0' &&
-            (flat + 1) * (fcs_ssize_t)sizeof(double) <= view.len) {
-            if (value_in) ((double *)view.buf)[flat] = *value_in;
-            else *value_out = ((double *)view.buf)[flat];
-            ok = 1;
+    if (cur->name != in->fast_attr[vr]) {
+        fast_done(cur);
+        PyObject *arr = py.GetAttr(in->slave, in->fast_attr[vr]);
+        if (!arr) {
+            py.ErrClear();
+            return 0;
         }
-        py.BufferRelease(&view);
+        cur->name = in->fast_attr[vr];
+        cur->arr = arr;
+        if (py.GetBuffer(arr, &cur->view, FCS_PyBUF_FORMAT | (value_in ? FCS_PyBUF_WRITABLE : 0)) == 0) {
+            const char *fmt = cur->view.format ? cur->view.format : "B";
+            if (fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') fmt++;
+            cur->ok = 1;
+            if (!(cur->view.itemsize == (fcs_ssize_t)sizeof(double) && fmt[0] == 'd' && fmt[1] == '\0')) {
+                fast_done(cur);
+                py.ErrClear();
+                return 0;
+            }
+        } else {
+            fast_done(cur);
+            py.ErrClear();
+            return 0;
+        }
     }
-    py.DecRef(arr);
-    py.ErrClear();
-    return ok;
+    if ((flat + 1) * (fcs_ssize_t)sizeof(double) > cur->view.len) return 0;
+    if (value_in) ((double *)cur->view.buf)[flat] = *value_in;
+    else *value_out = ((double *)cur->view.buf)[flat];
+    return 1;
 }
 
 static void drop_slave(Instance *in) {
@@ -1034,7 +1063,9 @@ static fcs_Status get_values(void *c, const char *fn, const char *method, VType 
     if (nvr == 0) LEAVE(FCS_OK);
     if (type == T_REAL && in->stepping) {
         size_t i = 0;
-        while (i < nvr && fast_value(in, vr[i], &((double *)value)[i], NULL)) ++i;
+        FastCursor cur = {0};
+        while (i < nvr && fast_value(in, &cur, vr[i], &((double *)value)[i], NULL)) ++i;
+        fast_done(&cur);
         if (i == nvr) LEAVE(FCS_OK);
     }
     PyObject *m = type == T_REAL ? in->m_get_real : type == T_INTEGER ? in->m_get_integer : NULL;
@@ -1105,7 +1136,9 @@ static fcs_Status set_values(void *c, const char *fn, const char *method, VType 
         for (size_t i = 0; all && i < nvr; ++i)
             all = vr[i] < in->n_fast && in->fast_attr[vr[i]] && in->fast_settable[vr[i]];
         size_t i = 0;
-        while (all && i < nvr && fast_value(in, vr[i], NULL, &((const double *)value)[i])) ++i;
+        FastCursor cur = {0};
+        while (all && i < nvr && fast_value(in, &cur, vr[i], NULL, &((const double *)value)[i])) ++i;
+        fast_done(&cur);
         if (all && i == nvr) LEAVE(FCS_OK);
     }
     PyObject *m = type == T_REAL ? in->m_set_real : type == T_INTEGER ? in->m_set_integer : NULL;
