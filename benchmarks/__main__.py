@@ -5,7 +5,8 @@
    (``setReal``/``doStep``/``getReal`` with Python lists), our orchestrator, libcosim
    and the same models without FMI. Overhead = ours - raw FMI, per FMU step.
 2. Every paper scenario: the monolithic limit (:mod:`benchmarks.direct`: the same model
-   classes in one process, no FMI), our orchestrator with the FMUs, and libcosim on the
+   classes stepped in one process, the time inside their ``do_step`` alone: no FMI, no
+   master, no data exchange), our orchestrator with the FMUs, and libcosim on the
    same ``.ssp`` (in this process, ``simulate_until``): wall time, steps per second,
    real-time factor, microseconds per FMU step, ours / monolithic, ours / libcosim.
 3. Memory: peak RSS of a fresh process after 10^5 and 10^6 base steps of the no-op
@@ -74,8 +75,8 @@ def _direct(system, fmu_dir: Path, overrides: dict[str, float], stop: float,  # 
             classes: dict[str, type] | None = None) -> float:
     from benchmarks.direct import run_direct
 
-    wall, _ = run_direct(system, fmu_dir, overrides, stop, classes)
-    return wall
+    _, run = run_direct(system, fmu_dir, overrides, stop, classes)
+    return run.model_time
 
 
 def _libcosim(ssp: Path, stop: float) -> float:
@@ -334,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
               f"pythonfmu's wrapper {wrapper:.2f} us, ratio {own / wrapper:.2f} (target <= 0.5)")
     names = a.systems or list(SCENARIOS)
     ssps = {s.stem: s for s in pack_systems(build, names)}
-    print("\n2. scenarios (mono = same model classes, no FMI)")
+    print("\n2. scenarios (mono = time inside the same model classes' do_step, no FMI, no master)")
     print(f"   {'system':20s} {'sim s':>5s} {'ours s':>7s} {'steps/s':>8s} {'RTF':>6s} {'us/FMU step':>11s} "
           f"{'mono s':>7s} {'libcosim s':>10s} {'ours/mono':>9s} {'ours/libcosim':>13s} "
           f"{'RTF mono':>8s} {'RTF libcosim':>12s}")

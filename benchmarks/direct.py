@@ -8,9 +8,11 @@ way the FMU runtime does, but without the runtime, the FMI calls and the master'
 buffers: while stepping, inputs are written into and outputs read from the slaves'
 attributes directly (the places :meth:`FuzzySlave.fmi_fast_access` names, which the
 runtime also writes and reads directly), ``do_step`` is called as the runtime calls it.
-What remains is the cost of the models themselves; the co-simulation's distance to it is
-the cost of FMI and orchestration. The trajectories equal the co-simulation's bit for bit
-(tested), so the comparison is like for like.
+What remains is the cost of the models themselves: :attr:`DirectRun.model_time` sums the
+time spent inside the slaves' ``do_step`` alone (the limit no master can beat: no FMI, no
+data exchange); the co-simulation's distance to it is the cost of FMI and orchestration.
+The trajectories equal the co-simulation's bit for bit (tested), so the comparison is like
+for like.
 """
 
 from __future__ import annotations
@@ -71,6 +73,8 @@ class DirectRun:
         self.out_at = {n: [self._place(n, vr) for vr in self.out_vrs[n]] for n in system.components}
         self.in_at = {n: [self._place(n, vr) for vr in self.inputs[n][0]] for n in system.components}
         self.stepping = False
+        #: seconds spent inside the slaves' ``do_step`` during the last :meth:`run`
+        self.model_time = 0.0
 
     def _place(self, name: str, vr: int) -> tuple[str, int]:
         table = self.slaves[name].fmi_fast_access()
@@ -131,17 +135,23 @@ class DirectRun:
         schedule = [[c for c in self.order if k % self.decimation[c] == 0] for k in range(period)]
         h = self.h
         h_ns = round(h * 1e9)  # time as the orchestrator computes it: integer nanoseconds
+        clock = time.perf_counter
+        inside = 0.0
         for n in range(self.n_steps):
             t = n * h_ns / 1e9
             for name in schedule[n % period]:
                 self._feed(name)
                 sl = self.slaves[name]
-                if not sl.do_step(t, self.decimation[name] * h_ns / 1e9):
+                t_in = clock()
+                ok = sl.do_step(t, self.decimation[name] * h_ns / 1e9)
+                inside += clock() - t_in
+                if not ok:
                     raise RuntimeError(f"{name}: doStep failed at t = {t:g} s: "
                                        f"{[m.msg for m in sl.log_queue[-3:]]}")
                 self._read(name)
                 if sl.log_queue:
                     sl.log_queue.clear()
+        self.model_time = inside
         return time.perf_counter() - t0
 
     def get(self, ref: str) -> float:

@@ -52,6 +52,10 @@ typedef struct {
     const unsigned int *vr_out;
     double *buf_out;
     const int64_t *out_slot;
+    Py_ssize_t n_cold; /* the Real outputs no connection uses: read when someone looks */
+    const unsigned int *vr_cold;
+    double *buf_cold;
+    const int64_t *cold_slot;
 } Comp;
 
 typedef struct {
@@ -76,10 +80,10 @@ static void capsule_destructor(PyObject *capsule) { plan_free((Plan *)PyCapsule_
 
 static void *as_pointer(PyObject *o) { return o == Py_None ? NULL : PyLong_AsVoidPtr(o); }
 
-/* one component: a tuple of 20 items, see make_plan's docstring */
+/* one component: a tuple of 24 items, see make_plan's docstring */
 static int read_comp(PyObject *t, Comp *c) {
-    if (!PyTuple_Check(t) || PyTuple_GET_SIZE(t) != 20) {
-        PyErr_SetString(PyExc_TypeError, "a component is a tuple of 20 items");
+    if (!PyTuple_Check(t) || PyTuple_GET_SIZE(t) != 24) {
+        PyErr_SetString(PyExc_TypeError, "a component is a tuple of 24 items");
         return -1;
     }
 #define ITEM(k) PyTuple_GET_ITEM(t, k)
@@ -103,13 +107,18 @@ static int read_comp(PyObject *t, Comp *c) {
     c->vr_out = as_pointer(ITEM(17));
     c->buf_out = as_pointer(ITEM(18));
     c->out_slot = as_pointer(ITEM(19));
+    c->n_cold = PyLong_AsSsize_t(ITEM(20));
+    c->vr_cold = as_pointer(ITEM(21));
+    c->buf_cold = as_pointer(ITEM(22));
+    c->cold_slot = as_pointer(ITEM(23));
 #undef ITEM
     if (PyErr_Occurred()) return -1;
     if (!c->handle || !c->do_step || (c->n_in > 0 && (!c->set_real || !c->vr_in || !c->buf_in || !c->src)) ||
         (c->n_in > 0 && !c->plain && (!c->factor || !c->offset)) ||
         (c->n_in > 0 && c->manipulated && (!c->override_value || !c->mask || !c->bias)) ||
-        (c->n_out > 0 && (!c->get_real || !c->vr_out || !c->buf_out || !c->out_slot)) || c->n_in < 0 ||
-        c->n_out < 0) {
+        (c->n_out > 0 && (!c->get_real || !c->vr_out || !c->buf_out || !c->out_slot)) ||
+        (c->n_cold > 0 && (!c->get_real || !c->vr_cold || !c->buf_cold || !c->cold_slot)) || c->n_in < 0 ||
+        c->n_out < 0 || c->n_cold < 0) {
         PyErr_SetString(PyExc_ValueError, "a component lacks a pointer its ports need");
         return -1;
     }
@@ -275,11 +284,39 @@ static PyObject *run(PyObject *self, PyObject *args) {
     return Py_BuildValue("(nnii)", done, (Py_ssize_t)-1, 0, 0);
 }
 
+static PyObject *read_cold(PyObject *self, PyObject *args) {
+    PyObject *capsule, *values_o, *indices;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OOO!", &capsule, &values_o, &PyList_Type, &indices)) return NULL;
+    Plan *p = PyCapsule_GetPointer(capsule, CAPSULE);
+    if (!p) return NULL;
+    double *v = as_pointer(values_o);
+    if (PyErr_Occurred()) return NULL;
+    if (!v) {
+        PyErr_SetString(PyExc_ValueError, "null value vector");
+        return NULL;
+    }
+    for (Py_ssize_t m = 0; m < PyList_GET_SIZE(indices); ++m) {
+        Py_ssize_t i = PyLong_AsSsize_t(PyList_GET_ITEM(indices, m));
+        if (i < 0 || i >= p->n_comps) {
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_IndexError, "unknown component");
+            return NULL;
+        }
+        const Comp *c = &p->comps[i];
+        if (c->n_cold <= 0) continue;
+        int st = c->get_real(c->handle, c->vr_cold, (size_t)c->n_cold, c->buf_cold);
+        if (st > 1) return Py_BuildValue("(ni)", m, st);
+        for (Py_ssize_t j = 0; j < c->n_cold; ++j) v[c->cold_slot[j]] = c->buf_cold[j];
+    }
+    return Py_BuildValue("(ni)", (Py_ssize_t)-1, 0);
+}
+
 static PyMethodDef methods[] = {
     {"make_plan", make_plan, METH_VARARGS,
      "make_plan(components, schedule) -> plan\n\n"
      "components: list of tuples (handle, fmi2SetReal, fmi2GetReal, fmi2DoStep, h, n_in, vr_in, buf_in, "
-     "src, factor, offset, plain, manipulated, override, mask, bias, n_out, vr_out, buf_out, out_slot), "
+     "src, factor, offset, plain, manipulated, override, mask, bias, n_out, vr_out, buf_out, out_slot, "
+     "n_cold, vr_cold, buf_cold, cold_slot), "
      "pointers as integers (None for an unused one); schedule: per step of the period, the indices of the "
      "due components in stepping order."},
     {"run", run, METH_VARARGS,
@@ -287,6 +324,11 @@ static PyMethodDef methods[] = {
      "Steps n0 .. n0 + n_steps - 1; done is the number of whole steps made. position is -1 when all were "
      "made, else the index in the failing step's due list of the component whose call (0 fmi2SetReal, "
      "1 fmi2DoStep, 2 fmi2GetReal) returned status."},
+    {"read_cold", read_cold, METH_VARARGS,
+     "read_cold(plan, values, indices) -> (position, status)\n\n"
+     "fmi2GetReal of the outputs no connection uses, of the listed components, into the value vector; "
+     "position is -1 when all were read, else the position in indices of the component whose call "
+     "returned status."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -597,6 +597,14 @@ class Execution:
         stepped since the last look; :attr:`values` and :meth:`get` call it."""
         if self._closed:
             return  # the instances are gone; close() synced what it could
+        if self.stepping == "c" and self._plan is not None:
+            stale = [i for i, c in enumerate(self._ordered) if c.stale and not c.cold_discrete]
+            if stale:  # in one call of the C loop's module, as _read_cold would
+                pos, status = _stepper.read_cold(self._plan, self._values.ctypes.data, stale)
+                for i in stale[:pos if pos >= 0 else len(stale)]:
+                    self._ordered[i].stale = False
+                if pos >= 0:
+                    self._ordered[stale[pos]].inst.status_error("fmi2GetReal", status)
         for c in self._comps.values():
             if c.stale:
                 self._read_cold(c)
@@ -686,13 +694,15 @@ class Execution:
 
         rows = []
         for c in self._ordered:
-            ip, op = c.inputs, c.outputs
+            ip, op, cp = c.inputs, c.outputs, c.cold
             n_in = ip.n if ip is not None else 0
             n_out = op.n if op is not None else 0
+            n_cold = cp.n if cp is not None else 0
             handle = c.handle.value if isinstance(c.handle, ctypes.c_void_p) else int(c.handle)
             manipulated = bool(n_in and c.manipulated)
             rows.append((
-                handle, fn(ip.set_fn) if n_in else None, fn(op.get_fn) if n_out else None, fn(c.do_step_fn),
+                handle, fn(ip.set_fn) if n_in else None,
+                fn((op if n_out else cp).get_fn) if n_out or n_cold else None, fn(c.do_step_fn),
                 float(c.h_comm), n_in,
                 ctypes.addressof(ip.vr) if n_in else None, ctypes.addressof(ip.buf) if n_in else None,
                 address(c.src_idx, np.int64) if n_in else None,
@@ -704,6 +714,8 @@ class Execution:
                 address(c.bias, np.float64) if manipulated else None,
                 n_out, ctypes.addressof(op.vr) if n_out else None, ctypes.addressof(op.buf) if n_out else None,
                 address(c.out_slots, np.int64) if n_out else None,
+                n_cold, ctypes.addressof(cp.vr) if n_cold else None, ctypes.addressof(cp.buf) if n_cold else None,
+                address(c.cold_slots, np.int64) if n_cold else None,
             ))
         index = {c.name: i for i, c in enumerate(self._ordered)}
         schedule = [[index[c.name] for c in due] for due in self._schedule]

@@ -171,7 +171,7 @@ class Recorder:
         self._n += 1
         if self._fh is not None:
             if self._kinds is None:
-                cells = ",".join(repr(float(v)) for v in vals)
+                cells = ",".join(map(repr, vals.tolist()))  # Python floats: the shortest round-trip text
             else:
                 cells = ",".join(self._cell(v, k) for v, k in zip(vals, self._kinds, strict=True))
             self._write_line(repr(t) + "," + cells + "\n")

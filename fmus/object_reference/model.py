@@ -2,11 +2,55 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from fuzzycosim.controllers.jit import kernel
 from fuzzycosim.fmus.common.slave import FuzzySlave, nonnegative
 
-__all__ = ["ObjectReferenceSlave"]
+__all__ = ["ObjectReferenceSlave", "object_reference_into"]
+
+
+@kernel
+def object_reference_into(t: float, center: np.ndarray, r: float, w: float, phi_d: float, squeeze: float,
+                          q1d: np.ndarray, q1d_dot: np.ndarray, q1d_ddot: np.ndarray,
+                          lambda_gd: np.ndarray) -> None:
+    """The desired object motion and internal force of seed 000 §4 at time ``t``, in place.
+
+    ``q1d = [cx + r cos wt, cy + r sin wt, phi_d]`` with its first and second derivatives,
+    and ``lambda_gd = squeeze [cos phi_d, sin phi_d, 0, -cos phi_d, -sin phi_d, 0]``.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    center : ndarray, shape (2,)
+        Centre of the circle (cx, cy), m.
+    r, w, phi_d, squeeze : float
+        Radius (m), angular frequency (rad/s), object angle (rad), squeeze force (N).
+    q1d, q1d_dot, q1d_ddot : ndarray, shape (3,)
+        Output: desired pose, velocity, acceleration.
+    lambda_gd : ndarray, shape (6,)
+        Output: desired internal force, N.
+    """
+    c, s = math.cos(w * t), math.sin(w * t)
+    q1d[0] = center[0] + r * c
+    q1d[1] = center[1] + r * s
+    q1d[2] = phi_d
+    q1d_dot[0] = -r * w * s
+    q1d_dot[1] = r * w * c
+    q1d_dot[2] = 0.0
+    q1d_ddot[0] = -r * w * w * c
+    q1d_ddot[1] = -r * w * w * s
+    q1d_ddot[2] = 0.0
+    cp, sp = math.cos(phi_d), math.sin(phi_d)
+    lambda_gd[0] = squeeze * cp
+    lambda_gd[1] = squeeze * sp
+    lambda_gd[2] = squeeze * 0.0
+    lambda_gd[3] = squeeze * -cp
+    lambda_gd[4] = squeeze * -sp
+    lambda_gd[5] = squeeze * 0.0
 
 
 class ObjectReferenceSlave(FuzzySlave):
@@ -19,6 +63,7 @@ class ObjectReferenceSlave(FuzzySlave):
     )
     default_stop = 10.0
     default_step = 1e-3
+    uses_kernels = True
 
     def declare(self) -> None:
         self.parameter("center", np.array([1.0, 1.0]), "m", "centre of the circle (cx, cy)")
@@ -37,14 +82,9 @@ class ObjectReferenceSlave(FuzzySlave):
         self.time = self.start_time
 
     def compute_outputs(self) -> None:
-        t, w, r = self.time, self.omega, self.radius
-        c, s = np.cos(w * t), np.sin(w * t)
-        self.q1d[:] = [self.center[0] + r * c, self.center[1] + r * s, self.phi_d]
-        self.q1d_dot[:] = [-r * w * s, r * w * c, 0.0]
-        self.q1d_ddot[:] = [-r * w * w * c, -r * w * w * s, 0.0]
+        object_reference_into(self.time, self.center, self.radius, self.omega, self.phi_d, self.squeeze,
+                              self.q1d, self.q1d_dot, self.q1d_ddot, self.lambda_gd)
         self.squeeze_force = self.squeeze
-        cp, sp = np.cos(self.phi_d), np.sin(self.phi_d)
-        self.lambda_gd[:] = self.squeeze * np.array([cp, sp, 0.0, -cp, -sp, 0.0])
 
     def step(self, t: float, h: float) -> None:
         self.time = t + h

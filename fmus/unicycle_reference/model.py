@@ -7,9 +7,40 @@ from typing import Any
 
 import numpy as np
 
+from fuzzycosim.controllers.jit import kernel
 from fuzzycosim.fmus.common.slave import FuzzySlave
 
-__all__ = ["UnicycleReferenceSlave"]
+__all__ = ["UnicycleReferenceSlave", "unicycle_pose_into"]
+
+
+@kernel
+def unicycle_pose_into(pose0: np.ndarray, t: float, u: float, w: float, qr: np.ndarray) -> None:
+    """Exact solution of the reference unicycle (22) at time ``t`` into ``qr`` (3,).
+
+    ``x = x0 + (u / w) (sin(phi0 + w t) - sin phi0)``, ``y = y0 - (u / w) (cos(phi0 + w t)
+    - cos phi0)``, ``phi = phi0 + w t``; for ``|w| <= 1e-12`` the straight line
+    ``x = x0 + u t cos phi0``, ``y = y0 + u t sin phi0``, ``phi = phi0``.
+
+    Parameters
+    ----------
+    pose0 : ndarray, shape (3,)
+        Initial pose x (m), y (m), phi (rad).
+    t : float
+        Time since the start, s.
+    u, w : float
+        Linear (m/s) and angular (rad/s) speed.
+    qr : ndarray, shape (3,)
+        Output: the pose.
+    """
+    x0, y0, p0 = pose0[0], pose0[1], pose0[2]
+    if abs(w) > 1e-12:
+        qr[0] = x0 + u / w * (math.sin(p0 + w * t) - math.sin(p0))
+        qr[1] = y0 - u / w * (math.cos(p0 + w * t) - math.cos(p0))
+        qr[2] = p0 + w * t
+    else:
+        qr[0] = x0 + u * t * math.cos(p0)
+        qr[1] = y0 + u * t * math.sin(p0)
+        qr[2] = p0
 
 
 class UnicycleReferenceSlave(FuzzySlave):
@@ -19,6 +50,7 @@ class UnicycleReferenceSlave(FuzzySlave):
     fmu_description = "Reference unicycle of seed 002 (22): constant ur, vr from an initial pose, exact solution"
     default_stop = 20.0
     default_step = 1e-4
+    uses_kernels = True
 
     def declare(self) -> None:
         self.parameter("ur", 1.0, "m/s", "reference linear speed ur (GUESS, > 0)")
@@ -32,14 +64,8 @@ class UnicycleReferenceSlave(FuzzySlave):
         self.time = self.start_time
 
     def compute_outputs(self) -> None:
-        x0, y0, p0 = (float(v) for v in self.pose0)
-        t, u, w = self.time, self.ur, self.vr
-        if abs(w) > 1e-12:
-            qr = (x0 + u / w * (math.sin(p0 + w * t) - math.sin(p0)),
-                  y0 - u / w * (math.cos(p0 + w * t) - math.cos(p0)), p0 + w * t)
-        else:
-            qr = (x0 + u * t * math.cos(p0), y0 + u * t * math.sin(p0), p0)
-        self.qr[:] = qr
+        u, w = self.ur, self.vr
+        unicycle_pose_into(self.pose0, self.time, u, w, self.qr)
         self.u_ref, self.v_ref = u, w
 
     def step(self, t: float, h: float) -> None:

@@ -53,8 +53,8 @@ def _run(fmu_dir: Path, name: str, stop: float, no_jit: bool, record: str) -> di
 @pytest.mark.parametrize("name,stop,step,kernels", [
     ("pendulum-ffb", 0.1, 1e-3, "plant,controller,reference"),
     ("twolink-ffb", 0.05, 1e-3, "plant,controller,reference"),
-    ("car-fuzzy-ekf", 0.02, 1e-4, "plant,sensors,ekf,kinematic,torque"),
-    ("coop-robots", 0.02, 1e-3, "plant,controller"),
+    ("car-fuzzy-ekf", 0.02, 1e-4, "plant,reference,sensors,ekf,kinematic,torque"),
+    ("coop-robots", 0.02, 1e-3, "plant,controller,reference"),
 ])
 def test_pure_python_fmus_equal_compiled_ones(fmu_dir: Path, name: str, stop: float, step: float,
                                               kernels: str) -> None:
