@@ -9,9 +9,12 @@ commands (48): ``eta_c = [[a, b], [a, -b]] [uc, vc]`` (a ~ 1/r, b ~ b/r).
 Torque law (56), signs as seed-models §3.5 derives from ``V2``.
 
 The scheduler's inference (:func:`scheduler_firing`, :func:`scheduler_gains`, the bell
-sets :func:`bell` and the centroid :func:`centroid`) and the torque law with its
-adaptation (:func:`backstepping_torque`, :func:`backstepping_adapt`) are compiled kernels
-(:mod:`controllers.jit`); the classes below hold their parameters and state and call them.
+sets :func:`bell` and the centroid :func:`centroid`), the kinematic law
+(:func:`tracking_error_into`, :func:`kinematic_speeds`, :func:`wheel_commands_into`,
+:func:`adapt_kinematics`, composed per controller step by :func:`kinematic_controller_step`)
+and the torque law with its adaptation (:func:`backstepping_torque`,
+:func:`backstepping_adapt`) are compiled kernels (:mod:`controllers.jit`); the functions and
+classes below hold their parameters and state and call them.
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ from .linalg import pairwise_sum
 
 __all__ = ["centroid", "gbell", "bell", "FuzzyGainScheduler", "constant_gains", "linear_gains", "tracking_error",
            "kinematic_commands", "AdaptiveKinematics", "BacksteppingTorque", "RULES", "scheduler_firing",
-           "scheduler_gains", "backstepping_torque", "backstepping_adapt"]
+           "scheduler_gains", "backstepping_torque", "backstepping_adapt", "tracking_error_into", "kinematic_speeds",
+           "wheel_commands_into", "adapt_kinematics", "kinematic_controller_step"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -263,6 +267,11 @@ class FuzzyGainScheduler:
         out_mf = np.array([gbell(z, self.a_out, self.b, _OUT[lab]) for lab in labels])
         return c_e, c_phi, ix, iy, ip, label, out_mf, z
 
+    def kernel_arguments(self) -> tuple:
+        """``(a_e, a_phi, b, c_e, c_phi, ix, iy, ip, label, out_mf, z)``: what
+        :func:`scheduler_gains` and :func:`kinematic_controller_step` take after the errors."""
+        return (self.a_e, self.a_phi, self.b, *self._tables)
+
     def firing(self, ex: float, ey: float, ephi: float) -> np.ndarray:
         """Rule strengths (45,) with AND = min (:func:`scheduler_firing`)."""
         c_e, c_phi, ix, iy, ip = self._tables[:5]
@@ -281,6 +290,114 @@ class FuzzyGainScheduler:
         return out
 
 
+@kernel
+def tracking_error_into(qr: np.ndarray, q: np.ndarray, e: np.ndarray) -> None:
+    """``e = R(phi)(qr - q)`` into ``e`` (3,), ``R = [[c, s, 0], [-s, c, 0], [0, 0, 1]]``; e_phi not wrapped.
+
+    Parameters
+    ----------
+    qr, q : ndarray, shape (3,)
+        Reference and fed-back pose x (m), y (m), phi (rad).
+    e : ndarray, shape (3,)
+        Output: ``[ex, ey, e_phi]``.
+    """
+    c, s = math.cos(q[2]), math.sin(q[2])
+    d0, d1, d2 = qr[0] - q[0], qr[1] - q[1], qr[2] - q[2]
+    e[0] = c * d0 + s * d1
+    e[1] = -s * d0 + c * d1
+    e[2] = d2
+
+
+@kernel
+def kinematic_speeds(e: np.ndarray, ur: float, vr: float, kx: float, ky: float, kf: float) -> tuple[float, float]:
+    """Kinematic law (24): ``uc = ur cos e_phi + kx ex``, ``vc = vr + ur (ky ey + kf sin e_phi)``."""
+    return ur * math.cos(e[2]) + kx * e[0], vr + ur * (ky * e[1] + kf * math.sin(e[2]))
+
+
+@kernel
+def wheel_commands_into(a: float, b: float, uc: float, vc: float, eta_c: np.ndarray) -> None:
+    """Wheel-speed commands (48) ``eta_c = [a uc + b vc, a uc - b vc]`` into ``eta_c`` (2,)."""
+    eta_c[0] = a * uc + b * vc
+    eta_c[1] = a * uc - b * vc
+
+
+@kernel
+def adapt_kinematics(a: float, b: float, gamma: float, delta: float, e: np.ndarray, uc: float, vc: float,
+                     ky: float, h: float) -> tuple[float, float]:
+    """One Euler step of (41): ``a' = gamma ex uc``, ``b' = delta vc sin(e_phi) / ky`` (b held
+    while ``ky <= 1e-9``); returns the new ``(a, b)``."""
+    a = a + h * gamma * e[0] * uc
+    if ky > 1e-9:
+        b = b + h * delta * vc * math.sin(e[2]) / ky
+    return a, b
+
+
+@kernel
+def kinematic_controller_step(
+    q: np.ndarray, qr: np.ndarray, ur: float, vr: float, mode: int, k: float,
+    a_e: float, a_phi: float, b_set: float, c_e: np.ndarray, c_phi: np.ndarray, ix: np.ndarray, iy: np.ndarray,
+    ip: np.ndarray, label: np.ndarray, out_mf: np.ndarray, z: np.ndarray,
+    ab: np.ndarray, gamma: float, delta: float, last: np.ndarray, h: float,
+    e: np.ndarray, gains: np.ndarray, eta_c: np.ndarray, uv: np.ndarray,
+) -> bool:
+    """One step of the kinematic controller: (41) over ``h`` with the last control, then
+    (24) with the gains of ``mode`` and (48).
+
+    Parameters
+    ----------
+    q, qr : ndarray, shape (3,)
+        Fed-back and reference pose.
+    ur, vr : float
+        Reference linear (m/s) and angular (rad/s) speed.
+    mode : int
+        0: the fuzzy scheduler (:func:`scheduler_gains`, tables ``c_e .. z`` and set
+        parameters ``a_e, a_phi, b_set``); 1: constant gains ``k`` (65); 2: linear gains
+        ``k |e_i|`` (66).
+    ab : ndarray, shape (2,)
+        Estimates ``[a, b]`` (updated in place).
+    gamma, delta : float
+        Adaptation gains of (41).
+    last : ndarray, shape (6,)
+        ``[ex, ey, e_phi, uc, vc, ky]`` of the last control (updated in place).
+    h : float
+        Step since the last control, s; 0: no adaptation (the first control).
+    e, gains, eta_c, uv : ndarray, shapes (3,), (3,), (2,), (2,)
+        Output: tracking error, gains in use, wheel commands, ``[uc, vc]``; written only
+        when the commands are finite.
+
+    Returns
+    -------
+    bool
+        The commands are finite (else nothing but ``ab`` changed).
+    """
+    if h > 0.0:
+        ab[0], ab[1] = adapt_kinematics(ab[0], ab[1], gamma, delta, last[0:3], last[3], last[4], last[5], h)
+    e_new = np.empty(3)
+    tracking_error_into(qr, q, e_new)
+    g = np.empty(3)
+    if mode == 0:
+        scheduler_gains(e_new[0], e_new[1], e_new[2], a_e, a_phi, b_set, c_e, c_phi, ix, iy, ip, label, out_mf, z,
+                        g)
+    elif mode == 1:
+        g[0], g[1], g[2] = k, k, k
+    else:
+        for i in range(3):
+            g[i] = k * abs(e_new[i])
+    uc, vc = kinematic_speeds(e_new, ur, vr, g[0], g[1], g[2])
+    cmd = np.empty(2)
+    wheel_commands_into(ab[0], ab[1], uc, vc, cmd)
+    if not (math.isfinite(cmd[0]) and math.isfinite(cmd[1])):
+        return False
+    for i in range(3):
+        e[i] = e_new[i]
+        gains[i] = g[i]
+        last[i] = e_new[i]
+    eta_c[0], eta_c[1] = cmd[0], cmd[1]
+    uv[0], uv[1] = uc, vc
+    last[3], last[4], last[5] = uc, vc, g[1]
+    return True
+
+
 def constant_gains(ex: float, ey: float, ephi: float, k: float = 5.0) -> np.ndarray:
     """Constant gains (65)."""
     return np.array([k, k, k])
@@ -292,16 +409,17 @@ def linear_gains(ex: float, ey: float, ephi: float, k: float = 5.0) -> np.ndarra
 
 
 def tracking_error(qr: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """``e = R(phi)(qr - q)`` (3,), ``R = [[c, s, 0], [-s, c, 0], [0, 0, 1]]``; e_phi not wrapped."""
-    c, s = math.cos(q[2]), math.sin(q[2])
-    d = np.asarray(qr) - np.asarray(q)
-    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    """``e = R(phi)(qr - q)`` (3,) (:func:`tracking_error_into`)."""
+    e = np.empty(3)
+    tracking_error_into(np.ascontiguousarray(qr, dtype=float), np.ascontiguousarray(q, dtype=float), e)
+    return e
 
 
 def kinematic_commands(e: np.ndarray, ur: float, vr: float, k: np.ndarray) -> tuple[float, float]:
-    """Kinematic law (24): ``uc, vc``."""
-    kx, ky, kf = k
-    return ur * math.cos(e[2]) + kx * e[0], vr + ur * (ky * e[1] + kf * math.sin(e[2]))
+    """Kinematic law (24): ``uc, vc`` (:func:`kinematic_speeds`)."""
+    kx, ky, kf = (float(v) for v in k)
+    uc, vc = kinematic_speeds(np.ascontiguousarray(e, dtype=float), float(ur), float(vr), kx, ky, kf)
+    return float(uc), float(vc)
 
 
 class AdaptiveKinematics:
@@ -313,14 +431,16 @@ class AdaptiveKinematics:
         self.a, self.b, self.gamma, self.delta = float(a0), float(b0), float(gamma), float(delta)
 
     def commands(self, uc: float, vc: float) -> np.ndarray:
-        """``eta_c = [a uc + b vc, a uc - b vc]`` (48)."""
-        return np.array([self.a * uc + self.b * vc, self.a * uc - self.b * vc])
+        """``eta_c = [a uc + b vc, a uc - b vc]`` (48) (:func:`wheel_commands_into`)."""
+        eta_c = np.empty(2)
+        wheel_commands_into(self.a, self.b, float(uc), float(vc), eta_c)
+        return eta_c
 
     def adapt(self, e: np.ndarray, uc: float, vc: float, ky: float, h: float) -> None:
-        """Euler step of (41)."""
-        self.a += h * self.gamma * e[0] * uc
-        if ky > 1e-9:
-            self.b += h * self.delta * vc * math.sin(e[2]) / ky
+        """Euler step of (41) (:func:`adapt_kinematics`)."""
+        a, b = adapt_kinematics(self.a, self.b, self.gamma, self.delta, np.ascontiguousarray(e, dtype=float),
+                                float(uc), float(vc), float(ky), float(h))
+        self.a, self.b = float(a), float(b)
 
 
 class BacksteppingTorque:

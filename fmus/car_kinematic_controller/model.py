@@ -6,14 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from fuzzycosim.controllers.car import (
-    AdaptiveKinematics,
-    FuzzyGainScheduler,
-    constant_gains,
-    kinematic_commands,
-    linear_gains,
-    tracking_error,
-)
+from fuzzycosim.controllers.car import FuzzyGainScheduler, kinematic_controller_step
 from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave, integer_range, nonnegative, positive
 
 __all__ = ["CarKinematicControllerSlave"]
@@ -63,38 +56,37 @@ class CarKinematicControllerSlave(FuzzySlave):
 
     def setup(self) -> None:
         self.sched = FuzzyGainScheduler()
-        self.adaptive = AdaptiveKinematics(self.a0, self.b0, self.gamma, self.delta)
-        self._last: tuple[np.ndarray, float, float, float] | None = None
+        self._sched_args = self.sched.kernel_arguments()
+        self._ab = np.array([float(self.a0), float(self.b0)])  # estimates of a = 1/r, beta = b/r (41)
+        self._last = np.zeros(6)  # [ex, ey, e_phi, uc, vc, ky] of the last control
+        self._have_last = False
+        self._uv = np.zeros(2)
+
+    def _control(self, h: float) -> None:
+        """(41) over ``h`` with the last control (none when ``h`` is 0), then (24) and (48)."""
+        ok = kinematic_controller_step(self.q, self.qr, float(self.ur), float(self.vr), int(self.gain_mode),
+                                       float(self.k), *self._sched_args, self._ab, float(self.gamma),
+                                       float(self.delta), self._last, h, self.e, self.gains, self.eta_c, self._uv)
+        if not ok:
+            raise FmuStepError(f"commands are not finite (q = {self.q}, qr = {self.qr}, "
+                               f"a = {self._ab[0]:g}, b = {self._ab[1]:g})")
+        self.uc, self.vc = float(self._uv[0]), float(self._uv[1])
+        self.a_hat, self.b_hat = float(self._ab[0]), float(self._ab[1])
+        self._have_last = True
 
     def compute_outputs(self) -> None:
-        q, qr = np.array(self.q), np.array(self.qr)
-        e = tracking_error(qr, q)
-        mode = int(self.gain_mode)
-        k = (self.sched.gains(*e) if mode == 0 else constant_gains(*e, k=self.k) if mode == 1
-             else linear_gains(*e, k=self.k))
-        uc, vc = kinematic_commands(e, float(self.ur), float(self.vr), k)
-        eta_c = self.adaptive.commands(uc, vc)
-        if not np.all(np.isfinite(eta_c)):
-            raise FmuStepError(f"commands are not finite: {eta_c}")
-        self.eta_c[:] = eta_c
-        self.e[:] = e
-        self.gains[:] = k
-        self.uc, self.vc = uc, vc
-        self.a_hat, self.b_hat = self.adaptive.a, self.adaptive.b
-        self._last = (e, uc, vc, float(k[1]))
+        self._control(0.0)
 
     def step(self, t: float, h: float) -> None:
-        if self._last is not None:
-            e, uc, vc, ky = self._last
-            self.adaptive.adapt(e, uc, vc, ky, h)
-        self.compute_outputs()
+        self._control(h if self._have_last else 0.0)
 
     def internal_state(self) -> dict[str, Any]:
-        last = None if self._last is None else [self._last[0], *self._last[1:]]
-        return {"ab": np.array([self.adaptive.a, self.adaptive.b]), "last": last}
+        return {"ab": self._ab.copy(), "last": self._last.copy() if self._have_last else None}
 
     def set_internal_state(self, state: dict[str, Any]) -> None:
         self.setup()
-        self.adaptive.a, self.adaptive.b = (float(v) for v in state["ab"])
+        self._ab[:] = np.asarray(state["ab"], dtype=float)
         last = state["last"]
-        self._last = None if last is None else (np.array(last[0]), float(last[1]), float(last[2]), float(last[3]))
+        self._have_last = last is not None
+        if last is not None:
+            self._last[:] = np.asarray(last, dtype=float)
