@@ -751,11 +751,10 @@ class Execution:
             self._plan, self._values.ctypes.data, self._snapshot.ctypes.data if jacobi else None,
             self.start_ns, self.h_ns, n, end - n, jacobi)
         last = n + done if pos >= 0 else n + done - 1  # the last step begun
-        period = len(self._schedule)
-        for k in range(max(n, last - period + 1), last + 1):
-            t_k = (self.start_ns + k * self.h_ns) / NS
-            for c in self._schedule[k % period]:
-                c.inst.time = t_k
+        for c in self._ordered:  # a component steps at the multiples of its decimation
+            k = last - last % c.decimation
+            if k >= n:
+                c.inst.time = (self.start_ns + k * self.h_ns) / NS
                 c.stale = c.has_cold
         if pos >= 0:
             self.step_index = n + done
