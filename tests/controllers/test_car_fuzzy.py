@@ -80,3 +80,51 @@ def test_kinematic_law_and_baselines() -> None:
     np.testing.assert_allclose(linear_gains(0.1, -0.2, 0.3), [0.5, 1.0, 1.5])
     uc, vc = kinematic_commands(np.array([0.1, 0.2, 0.0]), 1.0, 0.0, np.array([5.0, 5.0, 5.0]))
     assert uc == pytest.approx(1.5) and vc == pytest.approx(1.0)
+
+
+def _kinematic_by_hand(q, qr, ur, vr, k, a, b, gamma, delta, last, h):  # noqa: ANN001, ANN202
+    """(41) then (24) and (48) written out as seed 002 prints them (independent of the kernels)."""
+    if last is not None:
+        e0, uc0, vc0, ky0 = last
+        a = a + h * gamma * e0[0] * uc0
+        if ky0 > 1e-9:
+            b = b + h * delta * vc0 * math.sin(e0[2]) / ky0
+    c, s = math.cos(q[2]), math.sin(q[2])
+    d = [qr[i] - q[i] for i in range(3)]
+    e = [c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]]
+    kx, ky, kf = k(e)
+    uc = ur * math.cos(e[2]) + kx * e[0]
+    vc = vr + ur * (ky * e[1] + kf * math.sin(e[2]))
+    return e, [kx, ky, kf], [a * uc + b * vc, a * uc - b * vc], uc, vc, a, b
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])
+def test_kinematic_controller_step_is_the_papers_law(mode: int) -> None:
+    """Ten steps of the compiled controller step equal (41), (24) and (48) written out, for
+    the fuzzy (0), constant (1) and linear (2) gains; a non-finite command changes nothing
+    but the adapted estimates."""
+    from fuzzycosim.controllers.car import kinematic_controller_step
+
+    sched = FuzzyGainScheduler()
+    gains_of = {0: lambda e: list(sched.gains(*e)), 1: lambda e: [5.0, 5.0, 5.0],
+                2: lambda e: [5.0 * abs(v) for v in e]}[mode]
+    rng = np.random.default_rng(11)
+    ab, last = np.array([5.3, 4.0]), np.zeros(6)
+    e, g, eta_c, uv = np.empty(3), np.empty(3), np.empty(2), np.empty(2)
+    a, b, prev = 5.3, 4.0, None
+    for n in range(10):
+        q, qr = rng.standard_normal(3), rng.standard_normal(3)
+        h = 1e-3 if n else 0.0
+        assert kinematic_controller_step(q, qr, 1.0, 0.05, mode, 5.0, *sched.kernel_arguments(), ab, 0.005, 20.75,
+                                         last, h, e, g, eta_c, uv)
+        e_r, g_r, eta_r, uc, vc, a, b = _kinematic_by_hand(q, qr, 1.0, 0.05, gains_of, a, b, 0.005, 20.75, prev, h)
+        np.testing.assert_allclose(e, e_r, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(g, g_r, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(eta_c, eta_r, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose([*uv, *ab], [uc, vc, a, b], rtol=1e-12, atol=1e-12)
+        prev = (e_r, uc, vc, g_r[1])
+    before = (e.copy(), g.copy(), eta_c.copy(), uv.copy(), last.copy())
+    assert not kinematic_controller_step(np.array([0.0, 0.0, np.nan]), qr, 1.0, 0.05, mode, 5.0,
+                                         *sched.kernel_arguments(), ab, 0.005, 20.75, last, 1e-3, e, g, eta_c, uv)
+    for x, y in zip(before, (e, g, eta_c, uv, last), strict=True):
+        np.testing.assert_array_equal(x, y)

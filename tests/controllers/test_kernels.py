@@ -172,6 +172,16 @@ def test_plant_and_signal_kernels() -> None:
               np.empty(2), np.empty(2))
     par = rng.random((4, 3))
     _both(sinusoid_into, 0.37, *par, np.empty(3), np.empty(3), np.empty(3))
+    from fuzzycosim.fmus.object_reference.model import object_reference_into
+    from fuzzycosim.fmus.unicycle_reference.model import unicycle_pose_into
+
+    for k in range(10):
+        t = float(rng.uniform(0.0, 20.0))
+        _both(unicycle_pose_into, rng.standard_normal(3), t, float(rng.uniform(0, 2)),
+              0.0 if k % 2 else float(rng.standard_normal()), np.empty(3))
+        _both(object_reference_into, t, rng.standard_normal(2), float(rng.uniform(0, 1)),
+              float(rng.standard_normal()), float(rng.standard_normal()), float(rng.uniform(0, 50)),
+              np.empty(3), np.empty(3), np.empty(3), np.empty(6))
 
 
 @pytest.mark.parametrize("theorem,phi", [(1, 0.0), (2, 0.0), (3, 0.0), (3, 0.05)])
@@ -198,12 +208,17 @@ def test_car_kernels() -> None:
     """Seed 002: the plant, the scheduler, the torque law and the EKF, and the FMUs' step kernels."""
     from fuzzycosim.controllers.car import (
         FuzzyGainScheduler,
+        adapt_kinematics,
         backstepping_adapt,
         backstepping_torque,
         bell,
         centroid,
+        kinematic_controller_step,
+        kinematic_speeds,
         scheduler_firing,
         scheduler_gains,
+        tracking_error_into,
+        wheel_commands_into,
     )
     from fuzzycosim.controllers.car_ekf import ekf_step, measurement_jacobian_into, transition_into, wrap_angle
     from fuzzycosim.fmus.car_ekf.model import ekf_slave_step
@@ -243,6 +258,15 @@ def test_car_kernels() -> None:
         _both(wrap_angle, float(rng.standard_normal() * 10))
         _both(ekf_step, xi, P, Q, R, u, w, 1e-4, z)
         _both(ekf_slave_step, xi, P, Q, R, u, w, 1e-4, z, np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3))
+        q, qr = rng.standard_normal(3) * [3, 3, 3], rng.standard_normal(3) * [3, 3, 3]
+        _both(tracking_error_into, qr, q, np.empty(3))
+        _both(kinematic_speeds, e, 1.0, 0.1, *rng.uniform(0, 10, 3))
+        _both(wheel_commands_into, 5.3, 4.0, float(rng.standard_normal()), float(rng.standard_normal()), np.empty(2))
+        _both(adapt_kinematics, 5.3, 4.0, 0.005, 20.75, e, 1.0, 0.2, 1e-10 if k == 3 else 2.0, 1e-3)
+        for mode in (0, 1, 2):
+            _both(kinematic_controller_step, q, qr, 1.0, 0.05, mode, 5.0, *sched.kernel_arguments(),
+                  np.array([5.3, 4.0]), 0.005, 20.75, rng.standard_normal(6), 1e-3 if k % 2 else 0.0,
+                  np.empty(3), np.empty(3), np.empty(2), np.empty(2))
 
 
 def test_cooperative_robots_kernels() -> None:
