@@ -75,6 +75,8 @@ class DirectRun:
         self.stepping = False
         #: seconds spent inside the slaves' ``do_step`` during the last :meth:`run`
         self.model_time = 0.0
+        #: the same per component
+        self.model_times: dict[str, float] = {}
 
     def _place(self, name: str, vr: int) -> tuple[str, int]:
         table = self.slaves[name].fmi_fast_access()
@@ -137,6 +139,7 @@ class DirectRun:
         h_ns = round(h * 1e9)  # time as the orchestrator computes it: integer nanoseconds
         clock = time.perf_counter
         inside = 0.0
+        per = dict.fromkeys(self.slaves, 0.0)
         for n in range(self.n_steps):
             t = n * h_ns / 1e9
             for name in schedule[n % period]:
@@ -144,7 +147,9 @@ class DirectRun:
                 sl = self.slaves[name]
                 t_in = clock()
                 ok = sl.do_step(t, self.decimation[name] * h_ns / 1e9)
-                inside += clock() - t_in
+                dt = clock() - t_in
+                inside += dt
+                per[name] += dt
                 if not ok:
                     raise RuntimeError(f"{name}: doStep failed at t = {t:g} s: "
                                        f"{[m.msg for m in sl.log_queue[-3:]]}")
@@ -152,6 +157,7 @@ class DirectRun:
                 if sl.log_queue:
                     sl.log_queue.clear()
         self.model_time = inside
+        self.model_times = per
         return time.perf_counter() - t0
 
     def get(self, ref: str) -> float:

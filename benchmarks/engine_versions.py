@@ -8,7 +8,9 @@ times, in a fresh process per run, the stepping of each scenario with the FMUs a
 in ``build/fmus`` (so the models cost the same under both engines; only the master
 differs). Runs alternate between the two revisions; the table gives the median stepping
 time of each and their ratio (candidate / baseline: 1.00 is no change). Initialization and
-the first 50 base steps (the models' compiled kernels loading) are outside the timing.
+the first 50 base steps (the models' compiled kernels loading) are outside the timing. A
+revision with the C stepping loop (``orchestrator/_stepper.c``) has it compiled into its
+extracted package first; the table says which loop each revision ran.
 Not a test: absolute times depend on the machine and its load, the paired ratio much less.
 """
 
@@ -56,7 +58,7 @@ wall = time.perf_counter() - t0
 steps = ex.step_index - n0
 ex.close()
 import fuzzycosim.orchestrator.execution as e
-print(json.dumps({"wall": wall, "steps": steps, "engine": e.__file__}))
+print(json.dumps({"wall": wall, "steps": steps, "engine": e.__file__, "loop": getattr(ex, "stepping", "python")}))
 """
 
 
@@ -75,7 +77,23 @@ def extract_revision(rev: str, dest: Path) -> Path:
     for top in TREES[1:]:
         if (raw / top).exists():
             (raw / top).rename(pkg / top)
+    if (pkg / "orchestrator" / "_stepper.c").exists():
+        _build_stepper(pkg / "orchestrator" / "_stepper.c", dest / "site", dest / "tmp")
     return dest / "site"
+
+
+def _build_stepper(source: Path, site: Path, tmp: Path) -> None:
+    """Compile a revision's C stepping loop into its extracted package, as ``pip install``
+    does (the flags of ``setup.py``), so that the revision runs with it."""
+    from setuptools import Distribution, Extension
+    from setuptools.command.build_ext import build_ext
+
+    ext = Extension("fuzzycosim.orchestrator._stepper", [str(source)],
+                    extra_compile_args=["-O2", "-ffp-contract=off"] if os.name != "nt" else ["/fp:precise"])
+    cmd = build_ext(Distribution({"ext_modules": [ext]}))
+    cmd.build_lib, cmd.build_temp = str(site), str(tmp)
+    cmd.ensure_finalized()
+    cmd.run()
 
 
 def time_scenario(site: Path, name: str, stop: float, fmu_dir: Path, build: Path) -> dict[str, float]:
@@ -113,21 +131,23 @@ def main(argv: list[str] | None = None) -> int:
         for name, default_stop in scenarios.items():
             stop = a.stop or default_stop
             walls: dict[str, list[float]] = {rev: [] for rev in sites}
+            loops: dict[str, str] = {}
             steps = 0
             for k in range(a.repeat):
                 for rev in (sites if k % 2 == 0 else list(sites)[::-1]):  # alternate the order
                     r = time_scenario(sites[rev], name, stop, a.fmus, build)
                     walls[rev].append(r["wall"])
+                    loops[rev] = str(r.get("loop", "python"))
                     steps = int(r["steps"])
             base, cand = (statistics.median(walls[rev]) for rev in (a.baseline, a.candidate))
-            rows.append((name, steps, base, cand))
+            rows.append((name, steps, base, cand, loops[a.baseline], loops[a.candidate]))
             logger.info("%s: baseline %.3f s, candidate %.3f s", name, base, cand)
     print(f"engine {a.candidate} against {a.baseline}, same FMUs ({a.fmus}), medians of {a.repeat} paired runs")
     print(f"{'scenario':<16} {'steps':>7} {'baseline s':>11} {'candidate s':>12} {'us/step b':>10} "
-          f"{'us/step c':>10} {'c / b':>6}")
-    for name, steps, base, cand in rows:
+          f"{'us/step c':>10} {'c / b':>6} {'loops b, c':>12}")
+    for name, steps, base, cand, loop_b, loop_c in rows:
         print(f"{name:<16} {steps:>7} {base:>11.3f} {cand:>12.3f} {1e6 * base / steps:>10.1f} "
-              f"{1e6 * cand / steps:>10.1f} {cand / base:>6.3f}")
+              f"{1e6 * cand / steps:>10.1f} {cand / base:>6.3f} {loop_b + ', ' + loop_c:>12}")
     return 0
 
 
