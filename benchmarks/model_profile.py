@@ -54,6 +54,7 @@ def profile_scenario(name: str, stop: float, build: Path) -> dict[str, object]:
 
     system = load_system(name)
     ov = design_overrides(ensure_design(system, build)) if system.study.design else {}
+    DirectRun(system, build / "fmus", ov, 50 * system.step_size).run()  # the kernels loaded, untimed
     run = DirectRun(system, build / "fmus", ov, stop)
     spent = _timed_steps(run)
     run.run()
@@ -117,12 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     ensure_built(build / "fmus")
     for name in a.systems:
         stop = a.stop or DEFAULT.get(name, 1.0)
-        runs = sorted((profile_scenario(name, stop, build) for _ in range(a.repeat)), key=lambda r: r["ours_us"])
-        r = runs[len(runs) // 2]
-        models = statistics.median(x["models_us"] for x in runs)
-        print(f"{name}: {r['base_steps']} base steps; per base step: ours {r['ours_us']:.1f} us "
-              f"({r['loop']} loop), models {models:.1f} us, FMI crossing and master "
-              f"{r['ours_us'] - models:.1f} us")
+        runs = [profile_scenario(name, stop, build) for _ in range(a.repeat)]
+        ratio = statistics.median(x["ours_us"] / x["models_us"] for x in runs)
+        r = sorted(runs, key=lambda x: x["models_us"])[len(runs) // 2]  # the components of the median run
+        print(f"{name}: {r['base_steps']} base steps; per base step (median run): models {r['models_us']:.1f} us, "
+              f"ours {r['ours_us']:.1f} us ({r['loop']} loop); ours / models {ratio:.2f} (median of the runs' "
+              f"ratios; above 1: the FMI crossing and the master)")
         print(f"   {'component':<12} {'FMU':<24} {'steps':>7} {'do_step us':>10} {'step us':>8} {'shell us':>8}")
         for comp, c in r["components"].items():
             print(f"   {comp:<12} {c['fmu']:<24} {c['steps']:>7} {c['do_step_us']:>10.2f} {c['step_us']:>8.2f} "
