@@ -17,6 +17,7 @@ for like.
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -72,6 +73,7 @@ class DirectRun:
         # while stepping: per component, its outputs' and inputs' (attribute, flat index)
         self.out_at = {n: [self._place(n, vr) for vr in self.out_vrs[n]] for n in system.components}
         self.in_at = {n: [self._place(n, vr) for vr in self.inputs[n][0]] for n in system.components}
+        self.in_bound = {n: [self._bound(n, vr) for vr in self.inputs[n][0]] for n in system.components}
         self.stepping = False
         #: seconds spent inside the slaves' ``do_step`` during the last :meth:`run`
         self.model_time = 0.0
@@ -80,8 +82,12 @@ class DirectRun:
 
     def _place(self, name: str, vr: int) -> tuple[str, int]:
         table = self.slaves[name].fmi_fast_access()
-        attr, flat, _ = table[vr] if table is not None else ("", -2, False)
+        attr, flat = table[vr][:2] if table is not None else ("", -2)
         return attr, flat
+
+    def _bound(self, name: str, vr: int) -> float:
+        table = self.slaves[name].fmi_fast_access()
+        return float(table[vr][3]) if table is not None else -1.0
 
     @staticmethod
     def _get(sl: Any, attr: str, flat: int) -> float:
@@ -106,8 +112,12 @@ class DirectRun:
             sl = self.slaves[name]
             places = self.in_at[name]
             if self.stepping and all(flat >= -1 for _, flat in places):
-                for (attr, flat), v in zip(places, values, strict=True):
+                # as the FMU runtime writes directly: each value checked, a bad one makes
+                # the next step check the inputs (FuzzySlave.fmi_fast_access)
+                for (attr, flat), v, bound in zip(places, values, self.in_bound[name], strict=True):
                     self._set(sl, attr, flat, v)
+                    if not (math.isfinite(v) and abs(v) <= bound):
+                        sl._inputs_ok = False
             else:
                 sl.set_real(vrs, values)
 

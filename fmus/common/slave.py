@@ -270,6 +270,10 @@ class FuzzySlave(Fmi2Slave):
         #: set to True in :meth:`step` to ask the master to end the simulation there
         #: (``fmi2GetBooleanStatus(fmi2Terminated)`` reports it)
         self.stop_requested = False
+        #: the inputs passed the check of :meth:`_bad_inputs` and have not been set through
+        #: the Python path since (a setter clears it; the FMU runtime checks each value it
+        #: writes directly and clears it when one fails, see :meth:`fmi_fast_access`)
+        self._inputs_ok = False
         self.declare()
         if self.uses_kernels and not jit.ENABLED:
             self.log(f"{self.fmu_name} '{self.instance_name}': {jit.status()}", Fmi2Status.warning)
@@ -314,6 +318,7 @@ class FuzzySlave(Fmi2Slave):
             def setter(v: Any, a: str = attr) -> None:
                 setattr(self, a, int(v) if kind == "Integer" else float(v))
                 self._dirty = True
+                self._inputs_ok = False
 
             return [(name, getter, setter, -1)]
         arr = np.array(value, dtype=float)
@@ -327,6 +332,7 @@ class FuzzySlave(Fmi2Slave):
             def setter_i(v: float, a: str = attr, i: tuple[int, ...] = index) -> None:
                 getattr(self, a)[i] = v
                 self._dirty = True
+                self._inputs_ok = False
 
             entries.append((_structured(name, index), getter_i, setter_i, flat))
         return entries
@@ -616,10 +622,12 @@ class FuzzySlave(Fmi2Slave):
         if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
             self._error(f"invalid step: t = {current_time!r}, h = {step_size!r} (need h > 0)")
             return False
-        bad = self._bad_inputs()
-        if bad:
-            self._error(f"at t = {current_time:.9g} s: {bad}; step rejected")
-            return False
+        if not self._inputs_ok:
+            bad = self._bad_inputs()
+            if bad:
+                self._error(f"at t = {current_time:.9g} s: {bad}; step rejected")
+                return False
+            self._inputs_ok = True
         try:
             self.step(current_time, step_size)
         except FmuStepError as exc:
@@ -678,11 +686,14 @@ class FuzzySlave(Fmi2Slave):
 
         Returns
         -------
-        list of (attribute, flat index, settable) or None
+        list of (attribute, flat index, settable, bound) or None
             One entry per value reference: the attribute holding the value, the index into
             its C-ordered float64 array (-1 for a float attribute, -2 for a variable the
-            runtime must leave to :meth:`get_real`/:meth:`set_real`, e.g. an Integer), and
-            whether the runtime may write it between steps (inputs only). None when a
+            runtime must leave to :meth:`get_real`/:meth:`set_real`, e.g. an Integer),
+            whether the runtime may write it between steps (inputs only), and the largest
+            magnitude the input accepts: the runtime checks every value it writes (finite
+            and within the bound) and clears ``_inputs_ok`` when one is not, so that the
+            next :meth:`do_step` checks the inputs and rejects the step. None when a
             subclass overrides ``get_real`` or ``set_real``: every call then goes through
             them. Between ``fmi2ExitInitializationMode`` and ``fmi2Terminate`` (see
             :meth:`fmi_fast_ready`) a direct read equals ``get_real`` and a direct write
@@ -691,8 +702,8 @@ class FuzzySlave(Fmi2Slave):
         cls = type(self)
         if cls.get_real is not FuzzySlave.get_real or cls.set_real is not FuzzySlave.set_real:
             return None
-        return [(m.attr, m.flat, m.causality == "input") if m.kind == "Real" and m.attr else ("", -2, False)
-                for m in self.meta]
+        return [(m.attr, m.flat, m.causality == "input", float(getattr(m, "bound", math.inf)))
+                if m.kind == "Real" and m.attr else ("", -2, False, math.inf) for m in self.meta]
 
     def fmi_fast_ready(self) -> bool:
         """True while stepping (initialized, not terminated): the runtime's fast path applies."""

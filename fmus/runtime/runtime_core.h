@@ -44,6 +44,7 @@
 #define FUZZYCOSIM_RUNTIME_CORE_H
 
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -404,6 +405,7 @@ typedef struct fcs_Instance {
     PyObject **fast_attr; /* attribute name per value reference (NULL: not direct) */
     long *fast_flat;      /* -1 float attribute, >= 0 index into a float64 array */
     char *fast_settable;
+    double *fast_bound; /* largest magnitude a directly written input accepts */
     int stepping; /* slave.fmi_fast_ready() after the last lifecycle call */
     /* FMI 3.0 layer (slave.fmi3_layout()): per scalar value reference, the size of the
      * variable starting there (0 inside an array) and its type character */
@@ -553,6 +555,8 @@ static void drop_fast(Instance *in) {
     free(in->fast_attr);
     free(in->fast_flat);
     free(in->fast_settable);
+    free(in->fast_bound);
+    in->fast_bound = NULL;
     in->fast_attr = NULL;
     in->fast_flat = NULL;
     in->fast_settable = NULL;
@@ -575,8 +579,9 @@ static void load_fast(Instance *in) {
         in->fast_attr = (PyObject **)calloc((size_t)n, sizeof(PyObject *));
         in->fast_flat = (long *)calloc((size_t)n, sizeof(long));
         in->fast_settable = (char *)calloc((size_t)n, 1);
+        in->fast_bound = (double *)calloc((size_t)n, sizeof(double));
     }
-    if (n <= 0 || !in->fast_attr || !in->fast_flat || !in->fast_settable) {
+    if (n <= 0 || !in->fast_attr || !in->fast_flat || !in->fast_settable || !in->fast_bound) {
         py.DecRef(table);
         py.ErrClear();
         drop_fast(in);
@@ -588,13 +593,19 @@ static void load_fast(Instance *in) {
         PyObject *name = e ? py.SequenceGetItem(e, 0) : NULL;
         PyObject *flat = e ? py.SequenceGetItem(e, 1) : NULL;
         PyObject *set = e ? py.SequenceGetItem(e, 2) : NULL;
+        /* the bound (4th item): without one, a directly written input is never writable */
+        PyObject *bound = e && py.SequenceSize(e) > 3 ? py.SequenceGetItem(e, 3) : NULL;
+        py.ErrClear();
+        double b = bound ? py.FloatAsDouble(bound) : -1.0;
         long f = flat ? py.LongAsLong(flat) : -2;
         if (name && f >= -1) {
             in->fast_attr[i] = name;
             name = NULL;
             in->fast_flat[i] = f;
-            in->fast_settable[i] = set && py.ObjectIsTrue(set) > 0;
+            in->fast_settable[i] = set && py.ObjectIsTrue(set) > 0 && b >= 0.0;
+            in->fast_bound[i] = b;
         }
+        if (bound) py.DecRef(bound);
         if (name) py.DecRef(name);
         if (flat) py.DecRef(flat);
         if (set) py.DecRef(set);
@@ -1137,8 +1148,22 @@ static fcs_Status set_values(void *c, const char *fn, const char *method, VType 
             all = vr[i] < in->n_fast && in->fast_attr[vr[i]] && in->fast_settable[vr[i]];
         size_t i = 0;
         FastCursor cur = {0};
-        while (all && i < nvr && fast_value(in, &cur, vr[i], NULL, &((const double *)value)[i])) ++i;
+        int rejected = 0; /* a value the input does not accept: not finite or above its bound */
+        while (all && i < nvr && fast_value(in, &cur, vr[i], NULL, &((const double *)value)[i])) {
+            double v = ((const double *)value)[i];
+            if (!(isfinite(v) && fabs(v) <= in->fast_bound[vr[i]])) rejected = 1;
+            ++i;
+        }
         fast_done(&cur);
+        if (rejected && all && i == nvr) {
+            /* the next step checks the inputs and rejects itself (FuzzySlave.do_step) */
+            PyObject *no = py.BoolFromLong(0);
+            PyObject *key = py.UnicodeFromString("_inputs_ok");
+            if (!(no && key && py.SetAttr(in->slave, key, no) == 0)) all = 0; /* then the slave's set_real */
+            if (no) py.DecRef(no);
+            if (key) py.DecRef(key);
+            py.ErrClear();
+        }
         if (all && i == nvr) LEAVE(FCS_OK);
     }
     PyObject *m = type == T_REAL ? in->m_set_real : type == T_INTEGER ? in->m_set_integer : NULL;
