@@ -70,24 +70,23 @@ class DirectRun:
                                    x.factor, x.offset) for x in links])
         self.decimation = {n: c.decimation for n, c in system.components.items()}
         self.outputs: dict[str, list[float]] = {}
-        # while stepping: per component, its outputs' and inputs' (attribute, flat index)
-        self.out_at = {n: [self._place(n, vr) for vr in self.out_vrs[n]] for n in system.components}
-        self.in_at = {n: [self._place(n, vr) for vr in self.inputs[n][0]] for n in system.components}
-        self.in_bound = {n: [self._bound(n, vr) for vr in self.inputs[n][0]] for n in system.components}
+        # while stepping: per component, its outputs' and inputs' (attribute, flat index) and
+        # the inputs' bounds, from each slave's fast-access table
+        tables = {n: sl.fmi_fast_access() for n, sl in self.slaves.items()}
+        self.out_at = {n: [self._place(tables[n], vr) for vr in self.out_vrs[n]] for n in system.components}
+        self.in_at = {n: [self._place(tables[n], vr) for vr in self.inputs[n][0]] for n in system.components}
+        self.in_bound = {n: [float(tables[n][vr][3]) if tables[n] is not None else -1.0
+                             for vr in self.inputs[n][0]] for n in system.components}
         self.stepping = False
         #: seconds spent inside the slaves' ``do_step`` during the last :meth:`run`
         self.model_time = 0.0
         #: the same per component
         self.model_times: dict[str, float] = {}
 
-    def _place(self, name: str, vr: int) -> tuple[str, int]:
-        table = self.slaves[name].fmi_fast_access()
+    @staticmethod
+    def _place(table: list[tuple[str, int, bool, float]] | None, vr: int) -> tuple[str, int]:
         attr, flat = table[vr][:2] if table is not None else ("", -2)
         return attr, flat
-
-    def _bound(self, name: str, vr: int) -> float:
-        table = self.slaves[name].fmi_fast_access()
-        return float(table[vr][3]) if table is not None else -1.0
 
     @staticmethod
     def _get(sl: Any, attr: str, flat: int) -> float:

@@ -202,11 +202,25 @@ static void gather(const Comp *c, const double *v) {
 
 enum { CALL_SET = 0, CALL_STEP = 1, CALL_GET = 2 };
 
-static int put_outputs(const Comp *c, double *v) {
-    int st = c->get_real(c->handle, c->vr_out, (size_t)c->n_out, c->buf_out);
+/* fmi2SetReal of the component's inputs, gathered from v (fmi2OK when it has none) */
+static int set_inputs(const Comp *c, const double *v) {
+    if (c->n_in <= 0) return 0;
+    gather(c, v);
+    return c->set_real(c->handle, c->vr_in, (size_t)c->n_in, c->buf_in);
+}
+
+/* fmi2GetReal of n values into buf, then v[slot[j]] = buf[j] (fmi2OK when n is 0) */
+static int get_into(const Comp *c, Py_ssize_t n, const unsigned int *vr, double *buf, const int64_t *slot,
+                    double *v) {
+    if (n <= 0) return 0;
+    int st = c->get_real(c->handle, vr, (size_t)n, buf);
     if (st > 1) return st;
-    for (Py_ssize_t j = 0; j < c->n_out; ++j) v[c->out_slot[j]] = c->buf_out[j];
+    for (Py_ssize_t j = 0; j < n; ++j) v[slot[j]] = buf[j];
     return st;
+}
+
+static int put_outputs(const Comp *c, double *v) {
+    return get_into(c, c->n_out, c->vr_out, c->buf_out, c->out_slot, v);
 }
 
 #define FAIL(pos, call, status) return Py_BuildValue("(nnii)", done, (Py_ssize_t)(pos), (int)(call), (int)(status))
@@ -245,27 +259,18 @@ static PyObject *run(PyObject *self, PyObject *args) {
         if (!jacobi) {
             for (Py_ssize_t m = 0; m < nd; ++m) {
                 const Comp *c = &p->comps[due[m]];
-                if (c->n_in > 0) {
-                    gather(c, v);
-                    int st = c->set_real(c->handle, c->vr_in, (size_t)c->n_in, c->buf_in);
-                    if (st > 1) FAIL(m, CALL_SET, st);
-                }
-                int st = c->do_step(c->handle, t, c->h, 1);
+                int st = set_inputs(c, v);
+                if (st > 1) FAIL(m, CALL_SET, st);
+                st = c->do_step(c->handle, t, c->h, 1);
                 if (st > 1) FAIL(m, CALL_STEP, st);
-                if (c->n_out > 0) {
-                    st = put_outputs(c, v);
-                    if (st > 1) FAIL(m, CALL_GET, st);
-                }
+                st = put_outputs(c, v);
+                if (st > 1) FAIL(m, CALL_GET, st);
             }
         } else {
             if (n_values) memcpy(snap, v, n_values * sizeof(double));
             for (Py_ssize_t m = 0; m < nd; ++m) {
-                const Comp *c = &p->comps[due[m]];
-                if (c->n_in > 0) {
-                    gather(c, snap);
-                    int st = c->set_real(c->handle, c->vr_in, (size_t)c->n_in, c->buf_in);
-                    if (st > 1) FAIL(m, CALL_SET, st);
-                }
+                int st = set_inputs(&p->comps[due[m]], snap);
+                if (st > 1) FAIL(m, CALL_SET, st);
             }
             for (Py_ssize_t m = 0; m < nd; ++m) {
                 const Comp *c = &p->comps[due[m]];
@@ -273,11 +278,8 @@ static PyObject *run(PyObject *self, PyObject *args) {
                 if (st > 1) FAIL(m, CALL_STEP, st);
             }
             for (Py_ssize_t m = 0; m < nd; ++m) {
-                const Comp *c = &p->comps[due[m]];
-                if (c->n_out > 0) {
-                    int st = put_outputs(c, v);
-                    if (st > 1) FAIL(m, CALL_GET, st);
-                }
+                int st = put_outputs(&p->comps[due[m]], v);
+                if (st > 1) FAIL(m, CALL_GET, st);
             }
         }
     }
@@ -303,10 +305,8 @@ static PyObject *read_cold(PyObject *self, PyObject *args) {
             return NULL;
         }
         const Comp *c = &p->comps[i];
-        if (c->n_cold <= 0) continue;
-        int st = c->get_real(c->handle, c->vr_cold, (size_t)c->n_cold, c->buf_cold);
+        int st = get_into(c, c->n_cold, c->vr_cold, c->buf_cold, c->cold_slot, v);
         if (st > 1) return Py_BuildValue("(ni)", m, st);
-        for (Py_ssize_t j = 0; j < c->n_cold; ++j) v[c->cold_slot[j]] = c->buf_cold[j];
     }
     return Py_BuildValue("(ni)", (Py_ssize_t)-1, 0);
 }

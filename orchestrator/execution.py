@@ -756,12 +756,12 @@ class Execution:
             if k >= n:
                 c.inst.time = (self.start_ns + k * self.h_ns) / NS
                 c.stale = c.has_cold
-        if pos >= 0:
-            self.step_index = n + done
-            self.t_ns = self.start_ns + self.step_index * self.h_ns
-            self._finish_refused(pos, call, status)
-        self.step_index = n + done if pos < 0 else self.step_index + 1
+        self.step_index = n + done
         self.t_ns = self.start_ns + self.step_index * self.h_ns
+        if pos >= 0:  # the step begun at step_index stopped at a call: Python raises or finishes it
+            self._finish_refused(pos, call, status)
+            self.step_index += 1
+            self.t_ns = self.start_ns + self.step_index * self.h_ns
         for obs in self.observers:
             obs.observe(self.t_ns, self.step_index, self.view)
 
@@ -776,19 +776,25 @@ class Execution:
             c.inst.status_error(_CALLS[call], status)
         self._refused_step(c, status, t)
         if self.algorithm == "jacobi":
-            for other in due[pos + 1:]:
-                other.inst.check_usable("fmi2DoStep")
-                try:
-                    st = other.do_step_fn(other.handle, t, other.h_comm, 1)
-                except OSError as exc:  # an access violation inside the FMU
-                    other.inst.access_violation("fmi2DoStep", exc)
-                if st > 1:
-                    self._refused_step(other, st, t)
+            self._do_steps(due[pos + 1:], t)
             for other in due:
                 self._read_outputs(other)
         else:
             self._read_outputs(c)
             self._step_gauss_seidel(due[pos + 1:], t)
+
+    def _do_steps(self, comps: list[_Comp], t: float) -> None:
+        """``fmi2DoStep`` of each component at ``t`` (Jacobi: no data exchange between them)."""
+        for c in comps:
+            inst = c.inst
+            inst.check_usable("fmi2DoStep")
+            inst.time = t
+            try:
+                status = c.do_step_fn(c.handle, t, c.h_comm, 1)
+            except OSError as exc:  # an access violation inside the FMU
+                inst.access_violation("fmi2DoStep", exc)
+            if status > 1:
+                self._refused_step(c, status, t)
 
     def _refused_step(self, c: _Comp, status: int, t: float) -> None:
         """A ``fmi2DoStep`` above warning: the end of the simulation if the FMU asks for it
@@ -822,16 +828,7 @@ class Execution:
             snapshot = self._values.copy()
             for c in due:
                 self._write_inputs(c, snapshot)
-            for c in due:
-                inst = c.inst
-                inst.check_usable("fmi2DoStep")
-                inst.time = t
-                try:
-                    status = c.do_step_fn(c.handle, t, c.h_comm, 1)
-                except OSError as exc:  # an access violation inside the FMU
-                    inst.access_violation("fmi2DoStep", exc)
-                if status > 1:
-                    self._refused_step(c, status, t)
+            self._do_steps(due, t)
             for c in due:
                 self._read_outputs(c)
         else:

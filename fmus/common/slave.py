@@ -702,7 +702,7 @@ class FuzzySlave(Fmi2Slave):
         cls = type(self)
         if cls.get_real is not FuzzySlave.get_real or cls.set_real is not FuzzySlave.set_real:
             return None
-        return [(m.attr, m.flat, m.causality == "input", float(getattr(m, "bound", math.inf)))
+        return [(m.attr, m.flat, m.causality == "input", float(m.bound))
                 if m.kind == "Real" and m.attr else ("", -2, False, math.inf) for m in self.meta]
 
     def fmi_fast_ready(self) -> bool:
