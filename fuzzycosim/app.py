@@ -520,40 +520,55 @@ def pack_systems(build_dir: Path, names: list[str] | None = None) -> list[Path]:
     """Write ``build/systems/<scenario>.ssp`` for every scenario (with its designed gains)."""
     from fuzzycosim.orchestrator.ssp import write_ssp
 
-    fmu_dir = build_dir / "fmus"
     out = []
     for name in names or available_systems():
         system = load_system(name)
-        extra: dict[str, dict[str, float]] = {}
-        if system.study.design:
-            rec = ensure_design(system, build_dir)
-            extra[rec["component"]] = dict(rec["parameters"])
         path = build_dir / "systems" / f"{safe_name(system.name)}.ssp"
-        write_ssp(bind(system, fmu_dir), path, extra)
+        write_ssp(bind(system, build_dir / "fmus"), path, _designed(system, build_dir))
         out.append(path)
     return out
 
 
-def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] | None = None) -> Path:
-    """Export a scenario as one co-simulation FMU (``fmus.common.system_loop``); return its path."""
+def _designed(system: SystemStructure, build_dir: Path) -> dict[str, dict[str, float]]:
+    """The designed gains of a system with a design, ``{component: {parameter: value}}``."""
+    if not system.study.design:
+        return {}
+    rec = ensure_design(system, build_dir)
+    return {rec["component"]: dict(rec["parameters"])}
+
+
+def export_loop(name: str | Path | SystemStructure, build_dir: Path, out_dir: Path,
+                patterns: list[str] | None = None) -> Path:
+    """Export a system as one co-simulation FMU (``fmus.common.system_loop``); return its path.
+
+    ``name`` is what :func:`~fuzzycosim.orchestrator.loader.load_system` takes (a bundled
+    system's name, a YAML file, an ``.ssd`` or an ``.ssp``) or a loaded system: the FMU
+    carries that system as it is written (its components, FMUs and parameters; designed
+    gains for a system with a design), packed beside the generated source.
+    """
     import importlib.util
 
     from fuzzycosim.fmus.builder import FmuSource, build_fmu
-    from fuzzycosim.orchestrator.fmu import load_image
     from fuzzycosim.orchestrator.observer import select_variables
+    from fuzzycosim.orchestrator.ssp import write_ssp
 
-    system = load_system(name)
+    system = name if isinstance(name, SystemStructure) else load_system(name)
     ensure_built(build_dir / "fmus")
-    (ssp,) = pack_systems(build_dir, [system.name])
+    model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
+    folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"
+    src_dir = build_dir / "export" / folder
+    src_dir.mkdir(parents=True, exist_ok=True)
+    bound = bind(system, build_dir / "fmus")
+    ssp = write_ssp(bound, src_dir / "system.ssp", _designed(system, build_dir)).path
     packed = load_system(ssp)  # parameters as packed: designed gains included
     outputs: list[tuple[str, str, str]] = []
     parameters: list[tuple[str, str, str, str, float, bool]] = []
     available = []
     meta = {}
-    for cname, comp in system.components.items():
-        img = load_image(build_dir / "fmus" / f"{comp.fmu}.fmu")
+    for cname in system.components:
+        img = bound.images[cname]
         values = packed.components[cname].parameters
-        for v in img.md.modelVariables:
+        for v in img.variables.values():
             desc = f"{cname}: {(v.description or v.name)}".replace('"', "'")
             if v.causality == "output" and v.type == "Real":
                 ref = f"{cname}.{v.name}"
@@ -566,10 +581,6 @@ def export_loop(name: str, build_dir: Path, out_dir: Path, patterns: list[str] |
                                    v.variability == "tunable"))
     for ref in select_variables(available, patterns or system.study.record):
         outputs.append((ref, *meta[ref]))
-    model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
-    folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"
-    src_dir = build_dir / "export" / folder
-    src_dir.mkdir(parents=True, exist_ok=True)
     (src_dir / "__init__.py").write_text("")
     desc = " ".join(f"Closed loop {system.name} as one FMU: {system.description}".split())
     (src_dir / "model.py").write_text(

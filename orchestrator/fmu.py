@@ -37,7 +37,7 @@ from .quirks import RuntimeQuirks, quirks_for
 from .structure import safe_name
 
 __all__ = ["FMI3_KIND", "DiscretePort", "Element", "FmuInstance", "FmuImage", "RealPort", "StringTable",
-           "fmi3_elements", "load_image"]
+           "fmi3_elements", "load_image", "release_images"]
 
 logger = logging.getLogger(__name__)
 
@@ -215,6 +215,22 @@ def load_image(path: Path) -> FmuImage:
     img = FmuImage(path, md, unzip, variables, quirks_for(md))
     _IMAGES[key] = img
     return img
+
+
+def release_images(folder: Path) -> None:
+    """Forget the loaded images of the FMUs inside ``folder`` and remove their extracted files.
+
+    For an owner of ``folder`` (an extracted ``.ssp``) whose instances of those FMUs are
+    all freed: a process that extracts many archives in turn (an exported loop FMU
+    instantiated again and again) does not keep every extraction until it exits.
+    """
+    root = Path(folder).resolve()
+    for key, img in list(_IMAGES.items()):
+        if root in Path(key[0]).parents:
+            del _IMAGES[key]
+            made = [d for d in scratch.live_dirs() if d.resolve() == img.unzip_dir]
+            for d in made or [img.unzip_dir]:
+                scratch.remove_dir(d)
 
 
 def _format(status: int, message: bytes | None) -> tuple[str, str]:

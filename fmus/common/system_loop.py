@@ -14,6 +14,11 @@ Every parameter of every component is a parameter of the loop FMU, named
 can be set before the end of initialization, tunable ones also between steps). The
 FMU state (get/set, not serialization) is the whole inner system's state.
 
+Each instance extracts the archive into a temporary folder ``fcs_loop_*``, removed when
+the instance is terminated or freed (``fmi2Terminate``, ``fmi2FreeInstance``) and at the
+latest when the process exits; a folder left by a process that was killed is removed by
+the next process that extracts one.
+
 Limitations: no inputs; the communication step must be a multiple of the system's base
 step; the inner FMUs' log messages go to Python logging, not to the host's logger.
 """
@@ -21,7 +26,6 @@ step; the inner FMUs' log messages go to Python logging, not to the host's logge
 from __future__ import annotations
 
 import math
-import tempfile
 import weakref
 from pathlib import Path
 from typing import Any, ClassVar
@@ -29,6 +33,18 @@ from typing import Any, ClassVar
 from fuzzycosim.fmus.common.slave import FmuStepError, FuzzySlave
 
 __all__ = ["SystemLoopSlave"]
+
+
+def _release(execution: Any, work: Path) -> None:
+    """Close an inner execution and remove its extracted archive and FMUs."""
+    from fuzzycosim.orchestrator import scratch
+    from fuzzycosim.orchestrator.fmu import release_images
+
+    try:
+        execution.close()
+    finally:
+        release_images(work)
+        scratch.remove_dir(work)
 
 
 class SystemLoopSlave(FuzzySlave):
@@ -66,15 +82,26 @@ class SystemLoopSlave(FuzzySlave):
     def setup(self) -> None:
         if self.execution is not None:
             return
+        from fuzzycosim.orchestrator import scratch
         from fuzzycosim.orchestrator.execution import Execution
+        from fuzzycosim.orchestrator.fmu import release_images
         from fuzzycosim.orchestrator.ssp import read_ssp
 
         if self.resources is None:
             raise FmuStepError("the FMU was instantiated without a resource location")
-        work = Path(tempfile.mkdtemp(prefix="fcs_loop_"))
-        system = read_ssp(Path(self.resources) / self.SYSTEM_SSP, work)
-        values = {p[0]: getattr(self, p[0]) for p in self.PARAMETERS}
-        self.execution = Execution(system, work, stop_time=1e9 * system.step_size, parameter_overrides=values)
+        work = scratch.make_dir("fcs_loop_")
+        try:
+            system = read_ssp(Path(self.resources) / self.SYSTEM_SSP, work)
+            values = {p[0]: getattr(self, p[0]) for p in self.PARAMETERS}
+            execution = Execution(system, work, stop_time=1e9 * system.step_size, parameter_overrides=values)
+        except BaseException:
+            release_images(work)
+            scratch.remove_dir(work)
+            raise
+        # released at terminate, else when the slave is collected (fmi2FreeInstance drops
+        # it) or at interpreter exit, whichever comes first; the callback holds no slave
+        self._release = weakref.finalize(self, _release, execution, work)
+        self.execution = execution
         self.execution.initialize()
         self._pushed = {p[0]: values[p[0]] for p in self.PARAMETERS if p[5]}
 
@@ -121,5 +148,11 @@ class SystemLoopSlave(FuzzySlave):
 
     def terminate(self) -> None:
         super().terminate()
-        if self.execution is not None:
-            self.execution.close()
+        self.release()
+
+    def release(self) -> None:
+        """Close the inner system and remove its temporary folder (now; idempotent)."""
+        release = getattr(self, "_release", None)
+        self.execution = None
+        if release is not None:
+            release()
