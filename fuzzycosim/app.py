@@ -35,7 +35,7 @@ from fuzzycosim.orchestrator.observer import ProgressObserver, Recorder
 from fuzzycosim.orchestrator.plots import plot_run, read_results_csv
 from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number, safe_name
 
-from .runfolder import FolderInUseError, RunFolder
+from .runfolder import FolderInUseError, RunFolder, make_folder, read_limited
 
 __all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted", "RunResult", "Workspace",
            "design_overrides", "ensure_built", "ensure_design", "export_loop", "pack_systems", "run",
@@ -440,7 +440,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         for spec in system.study.plots:
             other = spec.compare_with
             if other and other not in compare:
-                other_dir = out_dir / "compare" / safe_name(other)
+                other_dir = make_folder(out_dir / "compare", "comparison folder") / safe_name(other)
                 other_info = _read_json(other_dir / "run.json")
                 if not _same_experiment(other_info, info):
                     logger.info("running %s for the comparison plot", other)
@@ -504,8 +504,8 @@ def run(
 
 def _read_json(path: Path) -> dict[str, Any] | None:
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+        return json.loads(read_limited(path, 64 << 20))
+    except (OrchestratorError, ValueError):
         return None
 
 

@@ -10,14 +10,18 @@ never holds one run's record beside another run's rows.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import stat
 from pathlib import Path
 from typing import Any
 
 from fuzzycosim.orchestrator.errors import OrchestratorError
+from fuzzycosim.orchestrator.safeio import UnsafePathError, make_folder, open_new, read_limited, write_atomic
 
-__all__ = ["FolderInUseError", "RunFolder", "write_json_atomic"]
+__all__ = ["FolderInUseError", "RunFolder", "UnsafePathError", "make_folder", "open_new", "read_limited",
+           "write_json_atomic"]
 
 LOCK_NAME = ".lock"
 
@@ -27,19 +31,33 @@ class FolderInUseError(OrchestratorError):
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and ``os.replace``:
-    a reader sees the old file or the new one, never a part."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps(data, indent=2, default=str) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write ``data`` as JSON to ``path`` through a new temporary file and ``os.replace``:
+    a reader sees the old file or the new one, never a part; a link at ``path`` or at the
+    temporary name is replaced, never followed (:func:`~fuzzycosim.orchestrator.safeio.write_atomic`)."""
+    write_atomic(Path(path), json.dumps(data, indent=2, default=str) + "\n")
+
+
+def _open_lock(path: Path) -> int:
+    """Open (create) the lock file ``path`` without following a link: a link or anything but
+    a regular file of one name planted there is removed and the lock file made anew."""
+    flags = os.O_RDWR | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NONBLOCK", 0)
+    for _ in range(3):
+        try:
+            fd = os.open(path, flags | os.O_CREAT, 0o644)
+        except OSError as exc:
+            if exc.errno not in (errno.ELOOP, errno.ENXIO, errno.EISDIR, errno.ENOTDIR):
+                raise
+            if stat.S_ISDIR(os.lstat(path).st_mode):
+                raise UnsafePathError(f"{path} is a folder, not the run's lock file") from None
+            os.unlink(path)  # a planted symbolic link (or socket): removed, the target untouched
+            continue
+        st = os.fstat(fd)
+        if stat.S_ISREG(st.st_mode) and st.st_nlink == 1:
+            os.set_blocking(fd, True)
+            return fd
+        os.close(fd)  # a FIFO, a device or a hard link to another file: replaced
+        os.unlink(path)
+    raise UnsafePathError(f"{path}: cannot make the run's lock file (something keeps replacing it)")
 
 
 class RunFolder:
@@ -48,7 +66,9 @@ class RunFolder:
     Parameters
     ----------
     path : Path
-        The folder (created if missing).
+        The folder (created if missing; a symbolic link there is refused).
+    what : str
+        Who holds it, for the message of a second one (``run``, ``sweep``).
 
     Raises
     ------
@@ -58,16 +78,12 @@ class RunFolder:
         If the folder cannot be created or written (a file of that name, no permission).
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, what: str = "run") -> None:
         self.path = Path(path)
         self._fd: int | None = None
+        make_folder(self.path, "output folder")
         try:
-            self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
-        except FileExistsError:
-            raise OrchestratorError(f"output folder {self.path} exists and is not a folder") from None
-        except NotADirectoryError:
-            raise OrchestratorError(f"output folder {self.path}: a part of the path is a file") from None
+            fd = _open_lock(self.path / LOCK_NAME)
         except OSError as exc:
             raise OrchestratorError(f"cannot write into the output folder {self.path}: "
                                     f"{exc.strerror or exc}") from None
@@ -82,7 +98,7 @@ class RunFolder:
                 holder = os.read(fd, 64).decode("ascii", "replace").strip() or "?"
                 os.close(fd)
                 raise FolderInUseError(
-                    f"output folder {self.path} is in use by another run (process {holder}); "
+                    f"output folder {self.path} is in use by another {what} (process {holder}); "
                     "choose another --out or wait for it to finish"
                 ) from None
         os.ftruncate(fd, 0)
@@ -94,9 +110,9 @@ class RunFolder:
         old = self.path / "run.json"
         names = {"results.csv", "run.json"}
         try:
-            record = json.loads(old.read_text())
+            record = json.loads(read_limited(old, 64 << 20))
             names.update(str(p) for p in record.get("plots") or [])
-        except (OSError, ValueError, AttributeError):
+        except (OrchestratorError, ValueError, AttributeError):
             pass
         for name in names:
             if Path(name).name == name:  # plain names only: a record read back is not trusted

@@ -45,18 +45,21 @@ import math
 import os
 import re
 import shutil
+import signal
 import socket
 import tempfile
 import threading
 import time
 import zlib
 from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import CancelledError
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from fuzzycosim.app import RunInterrupted
 from fuzzycosim.cluster import (
     SystemBundle,
     bundle_system,
@@ -67,7 +70,8 @@ from fuzzycosim.cluster import (
     installed_version,
     materialize,
 )
-from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError
+from fuzzycosim.orchestrator import scratch
+from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
 from fuzzycosim.orchestrator.fmu import load_image
 from fuzzycosim.orchestrator.loader import load_system
 from fuzzycosim.orchestrator.structure import (
@@ -78,12 +82,22 @@ from fuzzycosim.orchestrator.structure import (
     load_yaml,
     parse_metrics,
     split_variable,
+    whole_number,
+)
+from fuzzycosim.runfolder import (
+    RunFolder,
+    UnsafePathError,
+    make_folder,
+    open_new,
+    read_limited,
+    write_json_atomic,
 )
 
 __all__ = [
     "MAX_RUNS",
     "ParamRange",
     "SweepError",
+    "SweepInterrupted",
     "SweepSpec",
     "check_size",
     "count_runs",
@@ -110,8 +124,31 @@ MAX_RUNS = 100_000
 TRAJECTORY_FILES = ("results.csv", "run.json")
 
 
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _lost_text(scheduler: str | None, exc: BaseException) -> str:
+    where = f"the Dask scheduler at {scheduler}" if scheduler else "the local Dask cluster"
+    return f"{where} was lost ({type(exc).__name__})"
+
+
+def _quietly(call: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+    """Call a Dask clean-up that may fail once the cluster is gone; a failure is logged (debug)."""
+    kwargs = {k: v for k, v in kwargs.items() if v is not None}
+    try:
+        call(*args, **kwargs)
+    except Exception as exc:  # noqa: BLE001 - clean-up of a cluster that may be gone
+        logger.debug("sweep: %s: %s", getattr(call, "__name__", call), exc)
+
+
 class SweepError(OrchestratorError):
     """A sweep specification is invalid, or the sweep cannot be carried out."""
+
+
+class SweepInterrupted(SweepError, RunInterrupted):  # noqa: N818 - an outcome, not an error
+    """A sweep ended by Ctrl-C or a signal; the finished rows are kept (``--resume`` finishes);
+    the command line exits with 130 (143 after ``SIGTERM``) as for an interrupted run."""
 
 
 # ---------------------------------------------------------------------- specification
@@ -286,6 +323,9 @@ class SweepSpec:
             raise SweepError(f"--stop {self.stop}: must be positive")
         if self.record_decimation is not None and self.record_decimation < 1:
             raise SweepError("--decimate must be >= 1")
+        for key, value in self.sets.items():  # refused here, not in every worker
+            if not isinstance(value, (int, float)) or math.isnan(value):
+                raise SweepError(f"set {key}: value {value!r} is not a number")
         overlap = set(keys) & set(self.sets) | set(self.seed_params) & (set(keys) | set(self.sets))
         if overlap:
             raise SweepError(f"{', '.join(sorted(overlap))}: both swept/seeded and fixed")
@@ -314,6 +354,17 @@ class SweepSpec:
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:12]
 
 
+def _names(raw: Any, where: str) -> tuple[str, ...]:
+    """A list of names in a specification, or one name."""
+    if isinstance(raw, str):
+        return (raw,)
+    if raw is None:
+        return ()
+    if not isinstance(raw, (list, tuple)) or not all(isinstance(x, (str, int, float)) for x in raw):
+        raise SweepError(f"{where}: expected a list of names, got {type(raw).__name__}")
+    return tuple(str(x) for x in raw)
+
+
 def load_sweep_spec(path: Path, max_runs: int = MAX_RUNS) -> dict[str, Any]:
     """Read a sweep specification file (YAML) into keyword arguments of :class:`SweepSpec`.
 
@@ -330,21 +381,27 @@ def load_sweep_spec(path: Path, max_runs: int = MAX_RUNS) -> dict[str, Any]:
                       "sets", "metrics", "trajectories", "record_decimation", "plot_metrics", "description"),
                where, error=SweepError)
     out: dict[str, Any] = {}
-    if "systems" in data:
-        out["systems"] = tuple(str(s) for s in data["systems"])
+    for key in ("systems", "seed_params", "plot_metrics"):
+        if key in data:  # a list of names, or one name (not iterated by character)
+            out[key] = _names(data[key], f"{where}: {key}")
+    for key in ("params", "sets"):
+        if data.get(key) is not None and not isinstance(data[key], Mapping):
+            raise SweepError(f"{where}: '{key}' must be a mapping of INSTANCE.VARIABLE to "
+                             f"{'LOW:HIGH[:N]' if key == 'params' else 'a value'}, got {type(data[key]).__name__}")
     if "params" in data:
         out["params"] = tuple(parse_range(f"{k}={v}") for k, v in (data["params"] or {}).items())
     if data.get("seeds") is not None:
         out["seeds"] = parse_seeds(str(data["seeds"]), max_runs)
-    for key in ("seed_params", "plot_metrics"):
-        if key in data:
-            out[key] = tuple(str(s) for s in data[key] or ())
     for key in ("sample",):
         if key in data:
             out[key] = str(data[key])
-    for key in ("samples", "sample_seed", "record_decimation"):
+    for key, low, high in (("samples", 1, max(1, max_runs)), ("sample_seed", 0, 2**32 - 1),
+                           ("record_decimation", 1, 2**31 - 1)):
         if data.get(key) is not None:
-            out[key] = int(data[key])
+            try:
+                out[key] = whole_number(data[key], f"{where}: {key}", low, high)
+            except SystemStructureError as exc:
+                raise SweepError(str(exc)) from None
     if data.get("stop") is not None:
         out["stop"] = evaluate_number(data["stop"], f"{where}: stop")
     if data.get("sets"):
@@ -647,8 +704,9 @@ def write_table(rows: list[dict[str, Any]], spec: SweepSpec, out_dir: Path) -> l
              "status": pa.string(), "error": pa.string(), "worker": pa.string()}
     schema = pa.schema([(c, types.get(c, pa.float64())) for c in cols])
     table = pa.Table.from_pylist([{c: r.get(c) for c in cols} for r in rows], schema=schema)
-    pq.write_table(table, out_dir / "results.parquet")
-    pacsv.write_csv(table, out_dir / "results.csv")
+    for name, write in (("results.parquet", pq.write_table), ("results.csv", pacsv.write_csv)):
+        with open_new(out_dir / name) as fh:  # a link planted at the name is replaced, not followed
+            write(table, fh)
     return [out_dir / "results.parquet", out_dir / "results.csv"]
 
 
@@ -756,7 +814,8 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
     title = f"sweep of {', '.join(systems)}: {len(rows)} runs, {failed} failed"
     fig.suptitle("\n".join(textwrap.wrap(title, int(18 * width))), fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with open_new(path) as fh:
+        fig.savefig(fh, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -776,8 +835,18 @@ def _open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, 
             raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     else:
         n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
+        # the workers' scratch space (Dask's global.lock, purge.lock, spilled data) in a
+        # folder of this process, removed on every exit path; the worker processes start
+        # with Ctrl-C ignored (inherited): the driver alone answers it, and closes them
+        previous = signal.getsignal(signal.SIGINT) if _main_thread() else None
+        if previous is not None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR, local_directory=str(scratch.make_dir("fcs_dask_")))
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         client = Client(cluster)
     threads = client.nthreads()
     if not threads:
@@ -818,10 +887,12 @@ def _submit(client: Any, tasks: list[dict[str, Any]], bundles: Mapping[str, Syst
 
 def _write_trajectory(folder: Path, files: Mapping[str, bytes]) -> None:
     """A run's files as they came back from its worker, under ``OUT/runs/runNNNNN``."""
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder.parent, "trajectory folder")
+    make_folder(folder, "trajectory folder")
     for name, data in files.items():
         if name in TRAJECTORY_FILES:  # plain names of our own list: nothing path-like from a worker
-            (folder / name).write_bytes(zlib.decompress(data))
+            with open_new(folder / name) as fh:
+                fh.write(zlib.decompress(data))
 
 
 def run_sweep(
@@ -869,7 +940,7 @@ def run_sweep(
     VersionMismatch
         A worker has another version of fuzzycosim, or none.
     """
-    from fuzzycosim.app import VERSIONED, design_overrides, ensure_built, ensure_design, versions
+    from fuzzycosim.app import design_overrides, ensure_built, ensure_design
 
     build_dir = Path(build_dir) if build_dir is not None else Path.cwd() / "build"
     out_dir = Path(out_dir)
@@ -887,15 +958,28 @@ def run_sweep(
         blobs.update(fmu_bytes)
         inputs[name] = input_hashes(system, fmu_dir, gains)
     runs = expand_runs(spec, fmu_dir, max_runs)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with RunFolder(out_dir, "sweep"):  # one sweep at a time writes into a folder
+        return _sweep_in_folder(spec, out_dir, runs, inputs, bundles, blobs, t_start, scheduler=scheduler,
+                                workers=workers, build_dir=build_dir, resume=resume, retry_failed=retry_failed,
+                                progress=progress, on_row=on_row)
+
+
+def _sweep_in_folder(spec: SweepSpec, out_dir: Path, runs: list[dict[str, Any]], inputs: dict[str, Any],
+                     bundles: dict[str, SystemBundle], blobs: dict[str, bytes], t_start: float, *,
+                     scheduler: str | None, workers: int | None, build_dir: Path, resume: bool,
+                     retry_failed: bool, progress: bool,
+                     on_row: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
+    """The part of :func:`run_sweep` that writes into the (locked) output folder."""
+    from fuzzycosim.app import VERSIONED, versions
+
     meta_path, rows_path = out_dir / "sweep.json", out_dir / "rows.jsonl"
     digest = hashlib.sha256(json.dumps({"specification": spec.to_dict(), "inputs": inputs},
                                        sort_keys=True).encode()).hexdigest()[:12]
     done: dict[int, dict[str, Any]] = {}
     if resume:
         try:
-            previous = json.loads(meta_path.read_text())
-        except (OSError, ValueError):
+            previous = json.loads(read_limited(meta_path, 64 << 20))
+        except (OrchestratorError, ValueError):
             raise SweepError(f"--resume: {meta_path} is missing or unreadable; nothing to resume") from None
         if previous.get("specification") != json.loads(json.dumps(spec.to_dict())):
             raise SweepError(f"--resume: {out_dir} holds a different sweep (specification {previous.get('digest')}, "
@@ -910,6 +994,8 @@ def run_sweep(
         rows_path.unlink(missing_ok=True)
         for stale in ("results.parquet", "results.csv", "summary.png"):
             (out_dir / stale).unlink(missing_ok=True)
+        if (out_dir / "runs").is_symlink():
+            raise UnsafePathError(f"{out_dir / 'runs'} is a symbolic link; refusing to clear or write through it")
         for stale in (out_dir / "runs").glob("run[0-9][0-9][0-9][0-9][0-9]"):  # trajectories of an earlier sweep
             shutil.rmtree(stale, ignore_errors=True)
     version = installed_version()
@@ -917,7 +1003,7 @@ def run_sweep(
                             "versions": versions((*VERSIONED, "dask", "distributed", "pyarrow")),
                             "runs": len(runs), "status": "running",
                             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "out": str(out_dir)}
-    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    write_json_atomic(meta_path, meta)
     todo = [r for r in runs if r["run"] not in done]
     metrics = [asdict(m) for m in spec.metrics]
     tasks = [dict(r, stop=spec.stop, metrics=metrics, record_decimation=spec.record_decimation, version=version,
@@ -925,6 +1011,7 @@ def run_sweep(
     logger.info("sweep %s: %d runs, %d already done", digest, len(runs), len(done))
     rows = dict(done)
     interrupted = False
+    lost: str | None = None  # why the cluster was lost (an interruption: --resume finishes)
     cluster_info: dict[str, Any] = {}
     t_runs = time.perf_counter()
     if tasks:
@@ -947,13 +1034,16 @@ def run_sweep(
         completed = as_completed(futures)
         del futures  # a finished run's result is released once it is on the driver's disk
         try:
-            with rows_path.open("a") as journal:
+            with open_new(rows_path, "a", encoding="utf-8") as journal:
                 for fut in completed:
                     task = by_key[fut.key]
                     files: dict[str, bytes] = {}
                     try:
                         out = fut.result()
                         row, files = out["row"], out["files"]
+                    except (CancelledError, OSError, TimeoutError) as exc:  # the cluster went away
+                        lost = _lost_text(scheduler, exc)
+                        break
                     except Exception as exc:  # KilledWorker and the like: the run itself never finished
                         row = _failed_row(task, f"{type(exc).__name__}: {exc}")
                     pending.pop(fut.key, None)
@@ -972,12 +1062,15 @@ def run_sweep(
                         on_row(row)
         except KeyboardInterrupt:
             interrupted = True
-            client.cancel(list(pending.values()))
+            _quietly(client.cancel, list(pending.values()))
         finally:
             bar.close()
-            client.close()
+            if lost:  # nothing to say to a scheduler that is gone: close without its complaints
+                logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            _quietly(client.close, timeout=5 if lost else None)
             if cluster is not None:
-                cluster.close()
+                _quietly(cluster.close)
+        interrupted = interrupted or bool(lost)
     wall = time.perf_counter() - t_start
     ordered = [rows[k] for k in sorted(rows)]
     n_ok = sum(r["status"] == "ok" for r in ordered)
@@ -1002,10 +1095,13 @@ def run_sweep(
                           units)
         meta["summary_plot"] = plot.name if plot else None
         meta["summary"] = summarize(ordered, metric_names)
-    meta_path.write_text(json.dumps(meta, indent=2, default=str) + "\n")
-    if interrupted:
-        raise SweepError(f"interrupted: {len(ordered)} of {len(runs)} runs are in {out_dir}; "
+    write_json_atomic(meta_path, meta)
+    if lost:
+        raise SweepError(f"{lost}: {len(ordered)} of {len(runs)} runs are in {out_dir}; "
                          "run the same command with --resume to finish")
+    if interrupted:
+        raise SweepInterrupted(f"interrupted: {len(ordered)} of {len(runs)} runs are in {out_dir}; "
+                               "run the same command with --resume to finish")
     return meta
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from .errors import SystemStructureError
+from .safeio import check_regular
 
 __all__ = ["ArchiveLimits", "safe_extract"]
 
@@ -126,6 +127,7 @@ def safe_extract(archive: Path, target: Path, limits: ArchiveLimits | None = Non
     target = Path(target)
     target.mkdir(parents=True, exist_ok=True)
     target = target.resolve()
+    check_regular(Path(archive), str(archive), SystemStructureError)
     try:
         zf = zipfile.ZipFile(archive)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError) as exc:

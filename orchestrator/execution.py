@@ -72,6 +72,9 @@ _DISCRETE_KINDS = ("Integer", "Boolean", "String")
 #: largest per-step schedule table kept (steps of the period x components)
 _MAX_SCHEDULE_ENTRIES = 1_000_000
 NS = 1_000_000_000
+#: largest start, stop or step time accepted, s (about 285 years: integer nanoseconds stay
+#: exact in a float's 53 bits up to about 9e6 s; beyond that whole steps are still exact)
+MAX_TIME_S = 9e9
 #: most base steps the C loop makes in one call (Python then looks at interrupts and progress)
 MAX_STRETCH = 1000
 #: the C loop's call codes, as the Python loop names them
@@ -82,6 +85,9 @@ def to_ns(seconds: float, what: str) -> int:
     """Seconds to integer nanoseconds, rejecting values that are not whole nanoseconds."""
     if not np.isfinite(seconds):
         raise ConfigurationError(f"{what} = {seconds!r} is not finite")
+    if abs(seconds) > MAX_TIME_S:
+        raise ConfigurationError(f"{what} {seconds:g} s is too long: above the largest accepted time "
+                                 f"{MAX_TIME_S:g} s (time is counted in integer nanoseconds)")
     ns = round(seconds * NS)
     if abs(ns - seconds * NS) > 1e-3:
         raise ConfigurationError(f"{what} = {seconds!r} s is not a whole number of nanoseconds")

@@ -34,6 +34,7 @@ from . import scratch
 from .archive import safe_extract
 from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
+from .safeio import check_regular
 from .structure import safe_name
 
 __all__ = ["FMI3_KIND", "DiscretePort", "Element", "FmuInstance", "FmuImage", "RealPort", "StringTable",
@@ -194,9 +195,9 @@ def load_image(path: Path) -> FmuImage:
     SystemStructureError
         If the file is missing or not a co-simulation FMU 2.0.
     """
-    if not path.exists():
-        raise SystemStructureError(f"FMU {path} does not exist")
-    key = (str(path.resolve()), hashlib.sha256(path.read_bytes()).hexdigest())
+    check_regular(path, f"FMU {path}", SystemStructureError)
+    with open(path, "rb") as fh:  # a regular file: no FIFO to block on
+        key = (str(path.resolve()), hashlib.file_digest(fh, "sha256").hexdigest())
     if key in _IMAGES and _IMAGES[key].unzip_dir.is_dir():
         return _IMAGES[key]
     try:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from . import scratch
 from .errors import SystemStructureError
+from .safeio import check_regular
 from .ssp import read_ssd, read_ssp
 from .structure import SystemStructure, load_yaml_system
 
@@ -37,8 +38,7 @@ def load_system(name_or_path: str | Path) -> SystemStructure:
     """
     p = Path(name_or_path)
     if p.suffix in (".ssp", ".ssd"):
-        if not p.exists():
-            raise SystemStructureError(f"system file {p} does not exist")
+        check_regular(p, f"system file {p}", SystemStructureError)
         if p.suffix == ".ssd":
             return read_ssd(p)
         work = scratch.make_dir("fcs_ssp_")

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import scratch
 from .errors import SystemStructureError
+from .safeio import make_folder, open_new
 
 if TYPE_CHECKING:
     from .views import ExecutionView
@@ -123,8 +124,8 @@ class Recorder:
         self._kinds = kinds if any(k != "real" for k in kinds) else None
         self._text = execution.text if "text" in kinds else None
         if self.csv_path is not None:
-            self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.csv_path, "wb", buffering=0)  # noqa: SIM115 - closed in finish()
+            make_folder(self.csv_path.parent, "output folder")
+            self._fh = open_new(self.csv_path, "wb", buffering=0)  # closed in finish(); a planted link is replaced
             self._csv_size = 0
             self._write_line(",".join(csv_cell(n) for n in ["time", *self.names]) + "\n")
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SystemStructureError
+from .safeio import open_new
 from .structure import PlotSpec
 
 __all__ = ["plot_run", "read_results_csv"]
@@ -118,7 +119,8 @@ def plot_run(
         fig.suptitle(spec.title or system_name, fontsize=11)
         fig.tight_layout()
         path = out_dir / spec.file
-        fig.savefig(path, dpi=110)
+        with open_new(path) as fh:  # a link planted at the figure's name is replaced, not followed
+            fig.savefig(fh, dpi=110, format=path.suffix.lstrip(".").lower() or "png")
         plt.close(fig)
         written.append(path)
         logger.info("wrote %s", path)

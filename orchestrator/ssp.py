@@ -540,7 +540,11 @@ def _units(root: etree._Element, where: str) -> dict[str, tuple[dict[str, int], 
         if b is None:
             raise SystemStructureError(f"{where} line {u.sourceline}: unit {u.get('name')} has no BaseUnit")
         exps = {k: _num(b, k, where, "0", int) for k in keys if _num(b, k, where, "0", int)}
-        out[str(u.get("name"))] = (exps, _num(b, "factor", where, "1"), _num(b, "offset", where, "0"))
+        factor = _num(b, "factor", where, "1")
+        if not (math.isfinite(factor) and factor != 0):  # SI value = factor * value + offset: no inverse
+            raise SystemStructureError(f"{where} line {b.sourceline}: unit {u.get('name')} has BaseUnit factor "
+                                       f"{factor!r} (must be finite and non-zero)")
+        out[str(u.get("name"))] = (exps, factor, _num(b, "offset", where, "0"))
     return out
 
 

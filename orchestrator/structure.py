@@ -33,6 +33,7 @@ from typing import Any
 import yaml
 
 from .errors import SystemStructureError
+from .safeio import read_limited
 
 __all__ = [
     "Study",
@@ -48,6 +49,7 @@ __all__ = [
     "evaluate_number",
     "parse_metrics",
     "split_variable",
+    "whole_number",
 ]
 
 _BINOPS = {
@@ -79,7 +81,11 @@ def evaluate_number(value: Any, where: str) -> float:
     if isinstance(value, bool):
         return float(value)
     if isinstance(value, (int, float)):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise SystemStructureError(f"{where}: {str(value)[:20]}... ({len(str(value))} digits) is too large "
+                                       "a number") from None
     if not isinstance(value, str):
         raise SystemStructureError(f"{where}: expected a number, got {value!r}")
 
@@ -106,7 +112,9 @@ def evaluate_number(value: Any, where: str) -> float:
 
     try:
         return float(ev(ast.parse(value.strip(), mode="eval")))
-    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as exc:
+    except OverflowError:
+        raise SystemStructureError(f"{where}: {value!r} is too large a number") from None
+    except (SyntaxError, ValueError, ZeroDivisionError) as exc:
         raise SystemStructureError(f"{where}: cannot evaluate {value!r} ({exc})") from None
 
 
@@ -328,8 +336,14 @@ def _parameter_value(value: Any, where: str) -> float | bool | str:
         try:
             return evaluate_number(value, where)
         except SystemStructureError:
+            if _ARITHMETIC.fullmatch(value) and any(ch.isdigit() for ch in value):
+                raise  # meant as a number (9**9**9, 1/0): not a String value
             return value
     return evaluate_number(value, where)
+
+
+#: text that can only be meant as an arithmetic expression (digits and operators)
+_ARITHMETIC = re.compile(r"[0-9.eE+\-*/%()\s]+")
 
 
 def _local_path(source: str, where: str) -> str:
@@ -428,12 +442,7 @@ def load_yaml(path: Path, where: str | None = None, error: type[Exception] = Sys
     """
     where = where or str(path)
     try:
-        size = Path(path).stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise error(f"{where}: {size} bytes, more than a system file may hold ({MAX_YAML_BYTES})")
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise error(f"{where}: cannot read ({exc.strerror or exc})") from None
+        text = read_limited(Path(path), MAX_YAML_BYTES, where, error, "a system file").decode("utf-8")
     except UnicodeDecodeError:
         raise error(f"{where}: not UTF-8 text") from None
     try:
@@ -442,6 +451,8 @@ def load_yaml(path: Path, where: str | None = None, error: type[Exception] = Sys
         raise error(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
     except RecursionError:
         raise error(f"{where}: nested too deeply") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (4300)
+        raise error(f"{where}: a value cannot be read ({str(exc).split(';')[0]})") from None
 
 
 def _depth(value: Any, limit: int) -> int:
@@ -477,12 +488,8 @@ def load_data(path: Path, where: str | None = None, error: type[Exception] = Sys
         return out
 
     try:
-        size = Path(path).stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise error(f"{where}: {size} bytes, more than an input file may hold ({MAX_YAML_BYTES})")
-        data = json.loads(Path(path).read_text(encoding="utf-8"), object_pairs_hook=no_duplicates)
-    except OSError as exc:
-        raise error(f"{where}: cannot read ({exc.strerror or exc})") from None
+        raw = read_limited(Path(path), MAX_YAML_BYTES, where, error, "an input file")
+        data = json.loads(raw.decode("utf-8"), object_pairs_hook=no_duplicates)
     except UnicodeDecodeError:
         raise error(f"{where}: not UTF-8 text") from None
     except RecursionError:
@@ -544,6 +551,40 @@ def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     if "connections" in over:
         merged["connections"] = _merge_connections(base.get("connections"), over["connections"])
     return merged
+
+
+def whole_number(value: Any, where: str, low: int = 1, high: int = 2**31 - 1) -> int:
+    """An integer setting (``record_decimation``, ``samples``) in ``[low, high]``: an ``int``,
+    or a number or text that is one (``2.0``, ``"4"``); ``2.7``, a list or ``true`` are refused.
+
+    Raises
+    ------
+    SystemStructureError
+        Not a whole number, or outside the range.
+    """
+    number: Any = value
+    if isinstance(value, str):
+        try:
+            number = float(value.strip()) if value.strip() else value
+        except ValueError:
+            number = value
+    if isinstance(number, bool) or not isinstance(number, (int, float)) or (
+            isinstance(number, float) and not number.is_integer()):
+        raise SystemStructureError(f"{where} must be a whole number, got {value!r}")
+    if not low <= number <= high:
+        raise SystemStructureError(f"{where} = {value!r} is outside [{low}, {high}]")
+    return int(number)
+
+
+def _record_patterns(raw: Any, where: str) -> list[str]:
+    """``record:``: a list of name patterns, or one pattern."""
+    if raw is None or raw == []:
+        return ["*"]
+    if isinstance(raw, str):
+        return [raw]
+    if not isinstance(raw, list) or not all(isinstance(r, str) for r in raw):
+        raise SystemStructureError(f"{where}: 'record' must be a list of variable names or patterns, got {raw!r}"[:300])
+    return list(raw)
 
 
 def _require(d: Mapping[str, Any], key: str, where: str) -> Any:
@@ -614,13 +655,20 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         if not isinstance(craw, Mapping):
             raise SystemStructureError(f"{cw}: must be a mapping with 'fmu'")
         check_keys(craw, COMPONENT_KEYS, cw)
-        params = {str(k): _parameter_value(v, f"{cw} parameter {k}")
-                  for k, v in (craw.get("parameters") or {}).items()}
+        params_raw = craw.get("parameters") or {}
+        if not isinstance(params_raw, Mapping):
+            raise SystemStructureError(f"{cw}: 'parameters' must be a mapping of name to value, "
+                                       f"got {type(params_raw).__name__}")
+        params = {str(k): _parameter_value(v, f"{cw} parameter {k}") for k, v in params_raw.items()}
         dec = craw.get("decimation", 1)
         if not isinstance(dec, int) or isinstance(dec, bool):
             raise SystemStructureError(f"{cw}: decimation must be an integer, got {dec!r}")
         components[str(cname)] = Component(str(cname), str(_require(craw, "fmu", cw)), params, dec)
     connections = []
+    for key, kind in (("connections", list), ("plots", list), ("design", Mapping)):
+        if data.get(key) is not None and not isinstance(data[key], kind):
+            raise SystemStructureError(f"{where}: '{key}' must be a {'list' if kind is list else 'mapping'}, "
+                                       f"got {type(data[key]).__name__}")
     for i, raw in enumerate(data.get("connections") or []):
         cw = f"{where}: connection {i + 1}"
         explicit = False
@@ -661,8 +709,8 @@ def _parse(data: Mapping[str, Any], where: str, source: Path | None) -> SystemSt
         start_time=evaluate_number(data.get("start_time", 0.0), f"{where}: start_time"),
         study=Study(
             algorithm=str(data.get("algorithm", "gauss-seidel")),
-            record=[str(r) for r in (data.get("record") or ["*"])],
-            record_decimation=int(data.get("record_decimation", 1)),
+            record=_record_patterns(data.get("record"), where),
+            record_decimation=whole_number(data.get("record_decimation", 1), f"{where}: record_decimation"),
             metrics=metrics,
             plots=plots,
             design=dict(data["design"]) if data.get("design") else None,
