@@ -403,6 +403,98 @@ def _huge_yaml(s: str) -> str:
     return s + "# " + "x" * (5 * MiB) + "\n"
 
 
+# ---------------------------------------------------------------------- planted links, special files
+VICTIM = "victim.txt"  # a file of the workspace outside the output folder, which must stay as it was
+VICTIM_TEXT = "a file the run must not touch\n"
+
+
+def _planted(name: str, folder: str = "runs/pendulum-ffb", target_dir: bool = False,
+             command: Callable[[Context], list[str]] | None = None) -> Callable[[Path, Context], list[str]]:
+    """A reused output folder with a symbolic link ``name`` pointing at the victim (a file, or
+    with ``target_dir`` a folder ``victim-dir``) outside it."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws / VICTIM).write_text(VICTIM_TEXT)
+        (ws / "victim-dir").mkdir()
+        out = ws / folder
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if name:
+            out.mkdir(exist_ok=True)
+        link = out / name if name else out
+        link.symlink_to(ws / "victim-dir" if target_dir else ws / VICTIM)
+        return command(ctx) if command else _run(ctx, "pendulum-ffb")
+    return make
+
+
+def _victim_intact(ws: Path) -> str | None:
+    if (ws / VICTIM).read_text() != VICTIM_TEXT:
+        return f"the victim file was written: {(ws / VICTIM).read_text()[:60]!r}"
+    left = list((ws / "victim-dir").iterdir())
+    if left:
+        return f"written into the linked folder: {[x.name for x in left][:3]}"
+    return None
+
+
+def _intact_and_ok(folder: str = "runs/pendulum-ffb") -> Callable[[Path], str | None]:
+    def check(ws: Path) -> str | None:
+        problem = _victim_intact(ws)
+        if problem:
+            return problem
+        rec = json.loads((ws / folder / "run.json").read_text()) if (ws / folder / "run.json").exists() else {}
+        if folder.startswith("runs/pendulum") and rec.get("status") != "ok":
+            return f"run.json status {rec.get('status')!r}"
+        return None
+    return check
+
+
+def _sweep_argv(ctx: Context, *extra: str) -> list[str]:
+    return ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.12:2", "--stop", "0.01", "--workers", "1",
+            "--no-progress",
+            "--build-dir", str(ctx.build), "--out", "sweep", *extra]
+
+
+def _special_input(kind: str, option: str) -> Callable[[Path, Context], list[str]]:
+    """``/dev/zero``, a FIFO or a link to ``/dev/zero`` given where a file is read."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        if kind == "fifo":
+            path = ws / ("model.fmu" if option == "fmu" else "input.yaml")
+            os.mkfifo(path)
+        elif kind == "zero-link":
+            path = ws / ("zero.ssp" if option == "system" else "zero.yaml")
+            path.symlink_to("/dev/zero")
+        else:
+            path = Path("/dev/zero")
+        if option == "--scenario":
+            return _run(ctx, "pendulum-ffb", "--scenario", str(path))
+        if option == "--spec":
+            return ["sweep", "--spec", str(path), "--build-dir", str(ctx.build), "--out", "sweep"]
+        if option == "fmu":
+            p = _yaml(ws, ctx, "f.yaml", lambda s: s.replace("fmu: InvertedPendulum", f"fmu: {path.name}"))
+            return _run(ctx, str(p))
+        return _run(ctx, str(path))
+    return make
+
+
+def _yaml_sub(pattern: str, repl: str) -> Callable[[str], str]:
+    return lambda s: re.sub(pattern, repl, s, count=1, flags=re.M)
+
+
+def _spec(text: str) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws / "spec.yaml").write_text(text)
+        return ["sweep", "--spec", str(ws / "spec.yaml"), "--build-dir", str(ctx.build), "--out", "sweep",
+                "--no-progress", "--workers", "1"]
+    return make
+
+
+def _check_no_sweep_rows(ws: Path) -> str | None:
+    return "a run reached the workers" if (ws / "sweep" / "rows.jsonl").exists() else None
+
+
+def _unit_factor_zero(s: str) -> str:
+    return re.sub(r'(<ssc:BaseUnit[^>]*?)factor="[^"]*"', r'\1factor="0"', s, count=1) if 'factor="' in s.split(
+        "<ssc:BaseUnit", 1)[-1][:200] else s.replace("<ssc:BaseUnit ", '<ssc:BaseUnit factor="0" ', 1)
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -424,6 +516,30 @@ CASES: list[Case] = [
          text="refusing archive entry", absent=["/tmp/fcs-evil.txt"]),
     Case("archive entry that is a symbolic link", "confinement", _zip_entry("resources/link", b"/etc/passwd", True),
          text="refusing archive entry 'resources/link'"),
+    # --- planted symbolic links in a reused output folder (issue 27)
+    Case("planted link .lock -> a victim file", "confinement", _planted(".lock"), rc=0, check=_intact_and_ok()),
+    Case("planted link results.csv -> a victim file", "confinement", _planted("results.csv"), rc=0,
+         check=_intact_and_ok()),
+    Case("planted link .run.json.<pid>.tmp guesses and run.json -> a victim file", "confinement",
+         _planted("run.json"), rc=0, check=_intact_and_ok()),
+    Case("planted link fig3_tracking.png -> a victim file (--plot)", "confinement",
+         _planted("fig3_tracking.png", command=lambda ctx: _run(ctx, "pendulum-ffb", "--plot")), rc=0,
+         check=_intact_and_ok()),
+    Case("planted link compare/ -> a victim folder (--plot)", "confinement",
+         _planted("compare", target_dir=True, command=lambda ctx: _run(ctx, "pendulum-ffb", "--plot")),
+         text="comparison folder .*compare is a symbolic link", check=_victim_intact),
+    Case("output folder itself a link -> a victim folder", "confinement", _planted("", target_dir=True),
+         text="output folder .* is a symbolic link", check=_victim_intact),
+    Case("planted link sweep.json -> a victim file", "confinement",
+         _planted("sweep.json", folder="sweep", command=_sweep_argv), rc=0, check=_victim_intact),
+    Case("planted link sweep .lock and results.csv -> a victim file", "confinement",
+         lambda ws, ctx: (_planted("results.csv", folder="sweep")(ws, ctx),
+                          (ws / "sweep" / ".lock").symlink_to(ws / VICTIM), _sweep_argv(ctx))[-1],
+         rc=0, check=_victim_intact),
+    Case("planted link sweep runs/ -> a victim folder (--trajectories)", "confinement",
+         _planted("runs", folder="sweep", target_dir=True,
+                  command=lambda ctx: _sweep_argv(ctx, "--trajectories")),
+         text="is a symbolic link", check=_victim_intact),
     # --- resources
     Case("1 GiB zip bomb in an .ssp", "resources", _zip_bomb, text="compression ratio above 200", max_rss_mb=300),
     Case("200,000-entry archive", "resources", _many_entries, text="2000[0-9][0-9] entries .limit 20000.",
@@ -450,6 +566,16 @@ CASES: list[Case] = [
          lambda ws, ctx: ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.2:100000",
                           "--param", "plant.l=0.4:0.6:100000", "--out", "sweep"],
          text="more than the limit of 100,000", max_rss_mb=300),
+    Case("--scenario /dev/zero", "resources", _special_input("dev", "--scenario"),
+         text="is a device, not a regular file", max_rss_mb=300),
+    Case("--spec /dev/zero", "resources", _special_input("dev", "--spec"), text="is a device, not a regular file",
+         max_rss_mb=300),
+    Case(".ssp that is a link to /dev/zero", "resources", _special_input("zero-link", "system"),
+         text="is a device, not a regular file", max_rss_mb=300),
+    Case("FIFO as --scenario (no writer)", "resources", _special_input("fifo", "--scenario"),
+         text="is a FIFO, not a regular file", max_rss_mb=300),
+    Case("FIFO as fmu: (no writer)", "resources", _special_input("fifo", "fmu"),
+         text="is a FIFO, not a regular file", max_rss_mb=300),
     # --- data mixed or misreported
     Case("second run into an output folder in use", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb"),
          concurrent=True, text="is in use by another run"),
@@ -513,6 +639,49 @@ CASES: list[Case] = [
     Case("YAML that is not UTF-8", "one-line",
          lambda ws, ctx: (((ws / "l1.yaml").write_bytes(b"name: \xff\xfe\n")), _run(ctx, str(ws / "l1.yaml")))[1],
          text="not UTF-8"),
+    Case("parameters: as a list", "one-line",
+         _yaml_case(_yaml_sub(r"^    parameters: \{mc.*$", "    parameters: [1, 2]")),
+         text="'parameters' must be a mapping"),
+    Case("record_decimation: [1]", "one-line", _yaml_case(lambda s: s + "record_decimation: [1]\n"),
+         text="record_decimation must be a whole number"),
+    Case("record_decimation: abc", "one-line", _yaml_case(lambda s: s + "record_decimation: abc\n"),
+         text="record_decimation must be a whole number"),
+    Case("record_decimation: 2.7 (not silently 2)", "one-line", _yaml_case(lambda s: s + "record_decimation: 2.7\n"),
+         text="record_decimation must be a whole number, got 2.7"),
+    Case("design: [1]", "one-line", _yaml_case(_yaml_sub(r"^design:\n(  .*\n)+", "design: [1]\n")),
+         text="'design' must be a mapping"),
+    Case("record: 5", "one-line", _yaml_case(_yaml_sub(r"^record: .*$", "record: 5")),
+         text="'record' must be a list"),
+    Case("integer parameter of 5000 digits", "one-line",
+         _yaml_case(lambda s: s.replace("mc: 1.0", "mc: " + "9" * 5000)),
+         text="a value cannot be read"),
+    Case("integer parameter of 400 digits", "one-line", _yaml_case(lambda s: s.replace("mc: 1.0", "mc: " + "9" * 400)),
+         text="too large a number"),
+    Case("parameter 9**9**9", "one-line", _yaml_case(lambda s: s.replace("mc: 1.0", "mc: 9**9**9")),
+         text="'9\\*\\*9\\*\\*9' is too large a number"),
+    Case("stop_time: 1e300 in YAML", "one-line",
+         lambda ws, ctx: _run(ctx, str(_yaml(ws, ctx, "t.yaml", lambda s: s.replace("stop_time: 20.0",
+                                                                                     "stop_time: 1e300"))))[:-2],
+         text="stop time 1e\\+300 s is too long"),
+    Case("stop_time 1e20 in an SSD", "one-line",
+         lambda ws, ctx: _run(ctx, str(_rewrite_ssp(ctx, ws / "t.ssp", lambda s: re.sub(
+             r'stopTime="[^"]*"', 'stopTime="1e20"', s, count=1))))[:-2],
+         text="stop time 1e\\+20 s is too long"),
+    Case("plan --stop 1e20 (too long, not 'not a multiple')", "one-line",
+         lambda ws, ctx: ["plan", "pendulum-ffb", "--build-dir", str(ctx.build), "--stop", "1e20"],
+         text="stop time 1e\\+20 s is too long"),
+    Case("ssc:BaseUnit factor=\"0\" in an SSD", "one-line", _ssd_text(_unit_factor_zero),
+         text="BaseUnit factor 0.0 .must be finite and non-zero."),
+    Case("sweep spec params: as a list", "one-line", _spec("systems: [pendulum-ffb]\nparams: [1, 2]\n"),
+         text="'params' must be a mapping"),
+    Case("sweep spec samples: a string", "one-line",
+         _spec("systems: [pendulum-ffb]\nparams: {plant.m: '0.1:0.2'}\nsample: lhs\nsamples: many\n"),
+         text="samples must be a whole number"),
+    Case("sweep spec systems: one name as a string", "one-line", _spec("systems: p\nseeds: 1..2\n"),
+         text="unknown system 'p'"),
+    Case("sweep spec sets: NaN, refused before any run", "one-line",
+         _spec("systems: [pendulum-ffb]\nseeds: 1..2\nstop: 0.01\nsets: {plant.m: .nan}\n"),
+         text="set plant.m: value nan is not a number", check=_check_no_sweep_rows),
 ]
 
 

@@ -842,8 +842,12 @@ def _open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, 
         if previous is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                   silence_logs=logging.ERROR, local_directory=str(scratch.make_dir("fcs_dask_")))
+            import dask
+
+            space = str(scratch.make_dir("fcs_dask_"))
+            with dask.config.set({"temporary-directory": space}):  # the scheduler's scratch space too
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                       silence_logs=logging.ERROR, local_directory=space)
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)

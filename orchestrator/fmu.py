@@ -13,6 +13,8 @@ import ctypes
 import hashlib
 import itertools
 import logging
+import math
+import os
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,6 +93,30 @@ FMI3_KIND = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String
              **{f"{u}Int{n}": "Integer" for u in ("", "U") for n in (8, 16, 32, 64)}}
 
 
+#: most scalars (array elements counted one by one) of an FMI 3.0 model the orchestrator
+#: handles, each one a Python object (about 1 KB); ``FUZZYCOSIM_MAX_ARRAY_ELEMENTS``
+#: overrides it (a 7 KB model description declaring a 1e9-element output would otherwise
+#: exhaust the memory before the first call)
+MAX_ARRAY_ELEMENTS = 200_000
+#: log lines kept per instance (the last ones; an FMU logging at every step would
+#: otherwise grow its instance's log without bound) and the longest line kept, characters
+MAX_LOG_LINES = 1000
+MAX_LOG_LINE = 8192
+
+
+def _env_int(name: str, default: int) -> int:
+    raw = os.environ.get(name)
+    if raw is None or raw == "":
+        return default
+    try:
+        value = int(float(raw))
+    except (ValueError, OverflowError):
+        raise SystemStructureError(f"environment variable {name}={raw!r} is not a number") from None
+    if value <= 0:
+        raise SystemStructureError(f"environment variable {name}={raw!r} must be > 0")
+    return value
+
+
 def fmi3_elements(md: ModelDescription) -> dict[str, Element]:
     """Every scalar of an FMI 3.0 model description (arrays element by element), by name.
 
@@ -100,11 +126,18 @@ def fmi3_elements(md: ModelDescription) -> dict[str, Element]:
         An array whose start values do not match its shape.
     """
     out: dict[str, Element] = {}
+    limit = _env_int("FUZZYCOSIM_MAX_ARRAY_ELEMENTS", MAX_ARRAY_ELEMENTS)
+    total = 0
     for v in md.modelVariables:
         if v.causality == "independent":
             continue
-        shape = tuple(v.shape or ())
-        size = int(np.prod(shape)) if shape else 1
+        shape = tuple(int(n) for n in v.shape or ())
+        size = math.prod(shape) if shape else 1  # Python integers: no overflow for absurd shapes
+        total += size
+        if total > limit:  # checked before anything is allocated per element
+            raise SystemStructureError(
+                f"FMU {md.modelName}: {v.name} of shape {list(shape)} brings the array elements to "
+                f"{total:,}, more than the limit of {limit:,} (FUZZYCOSIM_MAX_ARRAY_ELEMENTS to allow more)")
         starts: list[str | None] = [v.start] if not shape else (v.start.split() if v.start is not None else
                                                                 [None] * size)
         if shape and len(starts) == 1 and size > 1:
@@ -244,7 +277,14 @@ def _on_log(environment, instance_name, status, category, message) -> None:  # n
     if target is not None:
         if not target.quirks.printf_messages:
             text = text.replace("%%", "%")  # a complete message with '%' doubled (the project's runtime)
-        target.log.append(f"[{label}] {text}")
+        if len(text) > MAX_LOG_LINE:
+            text = f"{text[:MAX_LOG_LINE]}... ({len(text)} characters)"
+        log = target.log
+        log.append(f"[{label}] {text}")
+        if len(log) > 2 * MAX_LOG_LINES:  # keep the last lines (amortized: trimmed every MAX_LOG_LINES)
+            dropped = len(log) - MAX_LOG_LINES + 1
+            del log[:dropped]
+            log[0] = f"[...] {dropped} earlier log lines dropped (the last {MAX_LOG_LINES - 1} kept)"
     # the messages travel in FMUError to the user; the log shows them with -v
     logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
 
@@ -618,10 +658,15 @@ class StringTable:
     limit : int
         At most this many distinct values (an FMU writing a new text at every step would
         otherwise grow the table without bound).
+    limit_bytes : int
+        At most this many characters in all (3000 distinct 1 MB texts would otherwise take
+        gigabytes before the count limit is reached).
     """
 
-    def __init__(self, limit: int = 100_000) -> None:
+    def __init__(self, limit: int = 100_000, limit_bytes: int = 256 << 20) -> None:
         self.limit = limit
+        self.limit_bytes = limit_bytes
+        self._bytes = 0
         self._texts: list[str] = [""]
         self._index: dict[str, int] = {"": 0}
 
@@ -632,6 +677,12 @@ class StringTable:
             if len(self._texts) >= self.limit:
                 raise SystemStructureError(
                     f"more than {self.limit} distinct String values in one run; record fewer String outputs"
+                )
+            self._bytes += len(text)
+            if self._bytes > self.limit_bytes:
+                raise SystemStructureError(
+                    f"the distinct String values of the run exceed {self.limit_bytes >> 20} MB (the last one "
+                    f"{len(text):,} characters); record fewer String outputs"
                 )
             i = self._index[text] = len(self._texts)
             self._texts.append(text)
