@@ -423,11 +423,22 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         info["status"] = "interrupted" if interrupted else "failed"
         info["error"] = str(error) or type(error).__name__
         if interrupted:
-            info["error"] = "terminated (SIGTERM)" if scratch.terminated() else "interrupted (Ctrl-C)"
+            info["error"] = (f"terminated ({scratch.termination_signal()})" if scratch.terminated()
+                             else "interrupted (Ctrl-C)")
         if isinstance(error, FMUError):
             info["fmu_log"] = error.log[-20:]
         info["metrics"] = {}
-    folder.write_record(info)
+    try:
+        folder.write_record(info)
+    except OSError as exc:  # disk full: a short record rather than one left saying "running"
+        short = {k: info.get(k) for k in ("system", "started", "steps", "simulated_time_s", "status", "error")}
+        if error is None:
+            error = AppError(_os_error_text(exc, out_dir / "run.json"))
+            short.update(status="failed", error=str(error))
+        try:
+            folder.write_record(short)
+        except OSError:
+            logger.warning("%s: cannot write %s", system.name, out_dir / "run.json")
     if error is not None:
         if isinstance(error, KeyboardInterrupt):
             what = "terminated" if scratch.terminated() else "interrupted"

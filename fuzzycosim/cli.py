@@ -35,7 +35,7 @@ from fuzzycosim.app import (
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
 from fuzzycosim.orchestrator.loader import available_systems, load_system
-from fuzzycosim.orchestrator.scratch import install_signal_cleanup, terminated
+from fuzzycosim.orchestrator.scratch import exit_status, install_signal_cleanup, terminated
 from fuzzycosim.orchestrator.structure import evaluate_number
 
 __all__ = ["CliError", "console_main", "fmi_versions", "main"]
@@ -446,8 +446,8 @@ def main(argv: list[str] | None = None) -> int:
 
     Every failure is one line ``fuzzycosim: error: <what>`` and exit status 2 (input or
     environment), with ``--debug`` the traceback as well; Ctrl-C is ``interrupted`` with
-    status 130 and ``SIGTERM`` status 143 (temporary folders are removed at exit either way,
-    :mod:`fuzzycosim.orchestrator.scratch`).
+    status 130 and ``SIGTERM`` status 143 (``SIGHUP`` 129, ``SIGQUIT`` 131, ``SIGUSR1`` 138;
+    temporary folders are removed at exit either way, :mod:`fuzzycosim.orchestrator.scratch`).
     """
     args = _parser().parse_args(argv)
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
@@ -460,12 +460,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except RunInterrupted as exc:
         print(f"fuzzycosim: {exc}", file=sys.stderr)
-        return 143 if terminated() else 130
+        return exit_status()
     except (OrchestratorError, SystemStructureError, ConfigurationError) as exc:
         return _fail(args, exc, str(exc))
     except KeyboardInterrupt:
         print("fuzzycosim: terminated" if terminated() else "fuzzycosim: interrupted", file=sys.stderr)
-        return 143 if terminated() else 130
+        return exit_status()
     except BrokenPipeError:  # output piped into a reader that closed (| head)
         import os
 

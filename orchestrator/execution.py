@@ -45,6 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from . import scratch
 from .algorithm import Schedule, schedule_order
 from .binding import BoundSystem, bind
 from .errors import AlgebraicLoopError, ConfigurationError, FMUError, SystemStructureError
@@ -865,6 +866,11 @@ class Execution:
             self.step_until(self.stop_time, progress)
         except (FMUError, SystemStructureError, ConfigurationError, AlgebraicLoopError) as exc:
             error = exc
+            if isinstance(exc, FMUError) and scratch.terminated():
+                # a signal's KeyboardInterrupt raised inside an FMU's Python code: the runtime
+                # hands it back with PyErr_SetInterrupt, which does nothing while SIGINT is
+                # ignored (nohup, background jobs); the run was terminated, it did not fail
+                error = KeyboardInterrupt(f"terminated ({scratch.termination_signal()})")
         except KeyboardInterrupt as exc:
             error = exc
         finally:

@@ -138,11 +138,13 @@ def write_atomic(path: Path, data: bytes | str) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             _remove(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and not exc.filename:  # disk full: say which file
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
 
 

@@ -22,7 +22,8 @@ from types import FrameType
 
 from . import quirks
 
-__all__ = ["cleanup", "install_signal_cleanup", "live_dirs", "make_dir", "remove_dir", "terminated"]
+__all__ = ["TERMINATING", "cleanup", "exit_status", "install_signal_cleanup", "live_dirs", "make_dir", "remove_dir",
+           "terminated", "termination_signal"]
 
 logger = logging.getLogger(__name__)
 
@@ -127,24 +128,46 @@ atexit.register(cleanup)
 quirks.at_forced_exit(cleanup)
 
 
-_TERMINATED: list[bool] = [False]
+#: the signals that end a run as ``SIGTERM`` does: record written, temporary folders removed
+#: (``SIGHUP``: the terminal closed; ``SIGQUIT``: Ctrl-\\; ``SIGUSR1``: batch systems' warning)
+TERMINATING = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1") if hasattr(signal, n))
+
+_TERMINATED: list[int] = [0]  # the signal number once one of TERMINATING arrived
 
 
 def _on_sigterm(signum: int, frame: FrameType | None) -> None:  # noqa: ARG001
-    _TERMINATED[0] = True
-    # unwind as Ctrl-C does: the FMU runtime hands a KeyboardInterrupt raised inside an
-    # FMU's Python code back to the host, any other exception would become an FMU error
-    raise KeyboardInterrupt("terminated (SIGTERM)")
+    first = not _TERMINATED[0]
+    _TERMINATED[0] = _TERMINATED[0] or signum
+    if first:
+        # unwind as Ctrl-C does: the FMU runtime hands a KeyboardInterrupt raised inside an
+        # FMU's Python code back to the host, any other exception would become an FMU error
+        raise KeyboardInterrupt(f"terminated ({signal.Signals(signum).name})")
 
 
 def terminated() -> bool:
-    """True once the process received ``SIGTERM`` (with :func:`install_signal_cleanup`)."""
-    return _TERMINATED[0]
+    """True once the process received ``SIGTERM`` (or another of :data:`TERMINATING`, with
+    :func:`install_signal_cleanup`)."""
+    return bool(_TERMINATED[0])
+
+
+def termination_signal() -> str | None:
+    """The name of the signal that ended the process (``"SIGTERM"``), or None."""
+    return signal.Signals(_TERMINATED[0]).name if _TERMINATED[0] else None
+
+
+def exit_status(interrupted: int = 130) -> int:
+    """The exit status of an interrupted command: 128 + the signal's number (143 for
+    ``SIGTERM``), ``interrupted`` (130) for Ctrl-C."""
+    return 128 + _TERMINATED[0] if _TERMINATED[0] else interrupted
 
 
 def install_signal_cleanup() -> None:
-    """Turn ``SIGTERM`` into a ``KeyboardInterrupt`` in the main thread (and mark the
-    process :func:`terminated`), so that ``finally`` blocks, the run's record and
-    ``atexit`` run (the default action ends the process without any of them)."""
+    """Turn ``SIGTERM``, ``SIGHUP``, ``SIGQUIT`` and ``SIGUSR1`` into a ``KeyboardInterrupt``
+    in the main thread (and mark the process :func:`terminated`), so that ``finally`` blocks,
+    the run's record and ``atexit`` run (the default action ends the process without any of
+    them). A signal the process inherited as ignored (``nohup``) stays ignored."""
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig in TERMINATING:
+            if sig != signal.SIGTERM and signal.getsignal(sig) == signal.SIG_IGN:
+                continue
+            signal.signal(sig, _on_sigterm)
