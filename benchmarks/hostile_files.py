@@ -93,6 +93,11 @@ class Case:
     then : callable, optional
         ``then(ctx) -> argv``: a command run after the case, before the checks (the
         temporary folder must be empty after it).
+    first, first_marker : callable, str
+        With ``concurrent``: the first command and the file that says it is running.
+    ignore_sigint, group_signal : bool
+        Start the child with ``SIGINT`` ignored; send ``signal_after`` to its whole process
+        group (as a terminal sends Ctrl-C to a command and the processes it started).
     """
 
     name: str
@@ -107,6 +112,10 @@ class Case:
     concurrent: bool = False
     absent: list[str] = field(default_factory=list)  # absolute paths that must not exist afterwards
     then: Callable[[Context], list[str]] | None = None  # a command run afterwards (same workspace)
+    first: Callable[[Context], list[str]] | None = None  # with concurrent: the first command (default a run)
+    first_marker: str = "runs/pendulum-ffb/run.json"  # with concurrent: what says the first one runs
+    ignore_sigint: bool = False  # the child starts with SIGINT ignored (nohup, a script's background job)
+    group_signal: bool = False  # signal_after goes to the child's process group (a terminal's Ctrl-C)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -495,6 +504,25 @@ def _unit_factor_zero(s: str) -> str:
         "<ssc:BaseUnit", 1)[-1][:200] else s.replace("<ssc:BaseUnit ", '<ssc:BaseUnit factor="0" ', 1)
 
 
+def _long_sweep(ctx: Context) -> list[str]:
+    return ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.2:40", "--stop", "3", "--workers", "1",
+            "--no-progress", "--build-dir", str(ctx.build), "--out", "sweep"]
+
+
+def _check_sweep_interrupted(ws: Path) -> str | None:
+    try:
+        meta = json.loads((ws / "sweep" / "sweep.json").read_text())
+    except (OSError, ValueError) as exc:
+        return f"sweep.json unreadable: {exc}"
+    if meta.get("status") != "interrupted":
+        return f"sweep.json status {meta.get('status')!r}"
+    err = (ws.parent / "stderr.txt").read_text(errors="replace").strip().splitlines()
+    if len(err) != 1 or not err[0].startswith("fuzzycosim: interrupted: "):
+        return f"not one line on stderr: {len(err)} lines, {err[:2]!r}"
+    return None
+
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -588,6 +616,19 @@ CASES: list[Case] = [
          signal_after=(signal.SIGINT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("Ctrl-C")),
     Case("disk full while recording", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2"),
          fsize=300_000, text="disk full", check=_check_disk_full),
+    Case("SIGTERM while SIGINT is ignored (nohup, a script's background job)", "data", _long_run, rc=143,
+         text="terminated at t = ", signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), ignore_sigint=True,
+         check=_check_interrupted("SIGTERM")),
+    Case("SIGHUP (terminal closed)", "data", _long_run, rc=129, text="terminated at t = ",
+         signal_after=(signal.SIGHUP, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGHUP")),
+    Case("SIGQUIT", "data", _long_run, rc=131, text="terminated at t = ",
+         signal_after=(signal.SIGQUIT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGQUIT")),
+    Case("SIGUSR1", "data", _long_run, rc=138, text="terminated at t = ",
+         signal_after=(signal.SIGUSR1, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGUSR1")),
+    Case("second sweep into a sweep folder in use", "data", lambda ws, ctx: _sweep_argv(ctx), concurrent=True,
+         first=_long_sweep, first_marker="sweep/sweep.json", text="is in use by another sweep"),
+    Case("Ctrl-C on a sweep (the whole process group)", "data", lambda ws, ctx: _long_sweep(ctx), rc=130,
+         signal_after=(signal.SIGINT, "sweep/sweep.json"), group_signal=True, check=_check_sweep_interrupted),
     Case("--set plant.n_substeps=4294967301", "data",
          lambda ws, ctx: _run(ctx, "pendulum-ffb", "--set", "plant.n_substeps=4294967301"),
          text="outside the FMI Integer range"),
@@ -698,23 +739,29 @@ def make_context(build: Path) -> Context:
     return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text())
 
 
-def _limits(fsize: int | None) -> Callable[[], None] | None:
-    if fsize is None:
+def _limits(fsize: int | None, ignore_sigint: bool = False, group: bool = False) -> Callable[[], None] | None:
+    if fsize is None and not ignore_sigint and not group:
         return None
 
     def pre() -> None:
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes beyond the limit fail with EFBIG
-        resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+        if fsize is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes beyond the limit fail with EFBIG
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+        if ignore_sigint:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if group:
+            os.setpgid(0, 0)
     return pre
 
 
-def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "stderr.txt") -> subprocess.Popen:
+def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "stderr.txt",
+           ignore_sigint: bool = False, group: bool = False) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("FUZZYCOSIM_")}
     env["TMPDIR"] = str(tmp)
     env["PYTHONPATH"] = str(ROOT)
     err = open(ws.parent / log, "ab")  # noqa: SIM115 - closed by the child's exit
     return subprocess.Popen([sys.executable, "-m", "fuzzycosim", "--workspace", str(ws), *argv], cwd=ws, env=env,
-                            stdout=subprocess.DEVNULL, stderr=err, preexec_fn=_limits(fsize))  # noqa: PLW1509
+                            stdout=subprocess.DEVNULL, stderr=err, preexec_fn=_limits(fsize, ignore_sigint, group))  # noqa: PLW1509
 
 
 def _peak_rss_mb(pid: int) -> float:
@@ -748,12 +795,13 @@ def _wait_for_running(ws: Path, marker: str, timeout: float = 120.0) -> bool:
     """Wait until ``marker`` (a ``run.json``) says ``running`` and its ``results.csv`` has rows
     (initialization, which may compile the model kernels on a machine's first run, is over)."""
     t_end = time.monotonic() + timeout
-    rows = ws / Path(marker).parent / "results.csv"
+    sweep = Path(marker).name == "sweep.json"  # a sweep: its journal holds a finished run
+    rows = ws / Path(marker).parent / ("rows.jsonl" if sweep else "results.csv")
     while time.monotonic() < t_end:
         try:
             if json.loads((ws / marker).read_text()).get("status") == "running" and rows.exists():
                 with open(rows, "rb") as fh:
-                    if fh.read().count(b"\n") >= 3:  # header, t = 0 and the first step
+                    if fh.read().count(b"\n") >= (1 if sweep else 3):  # header, t = 0 and the first step
                         time.sleep(0.3)  # a few more steps recorded
                         return True
         except (OSError, ValueError):
@@ -774,14 +822,18 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
     reasons: list[str] = []
     first = None
     if case.concurrent:
-        first = _spawn(_run(ctx, "pendulum-ffb", "--stop", "60"), ws, tmp, None, "first-stderr.txt")
-        if not _wait_for_running(ws, "runs/pendulum-ffb/run.json"):
+        first_argv = case.first(ctx) if case.first else _run(ctx, "pendulum-ffb", "--stop", "60")
+        first = _spawn(first_argv, ws, tmp, None, "first-stderr.txt")
+        if not _wait_for_running(ws, case.first_marker):
             reasons.append("the first run did not start")
-    p = _spawn(argv, ws, tmp, case.fsize)
+    p = _spawn(argv, ws, tmp, case.fsize, ignore_sigint=case.ignore_sigint, group=case.group_signal)
     if case.signal_after is not None:
         sig, marker = case.signal_after
         if _wait_for_running(ws, marker):
-            p.send_signal(sig)
+            if case.group_signal:
+                os.killpg(p.pid, sig)
+            else:
+                p.send_signal(sig)
         else:
             reasons.append("the run did not start")
     rc, rss = _wait(p, timeout)

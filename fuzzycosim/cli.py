@@ -453,6 +453,7 @@ def main(argv: list[str] | None = None) -> int:
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     install_signal_cleanup()
+    _enable_fault_handler()
     try:
         args.ws = Workspace.at(args.workspace)
         if getattr(args, "build_dir", "absent") is None:
@@ -483,6 +484,18 @@ def main(argv: list[str] | None = None) -> int:
         first = (str(exc).splitlines() or [""])[0]
         return _fail(args, exc, f"internal error: {type(exc).__name__}: {first} "
                                 "(please report it; --debug shows the traceback)")
+
+
+def _enable_fault_handler() -> None:
+    """On a crash inside an FMU's binary (segmentation fault, abort), say so on stderr with the
+    Python stack (:mod:`faulthandler`) instead of ending without a word."""
+    import faulthandler
+
+    try:
+        if not faulthandler.is_enabled():
+            faulthandler.enable(file=sys.stderr, all_threads=False)
+    except (AttributeError, OSError, ValueError):  # stderr without a file descriptor (captured)
+        pass
 
 
 def _fail(args: argparse.Namespace, exc: BaseException, text: str) -> int:
