@@ -93,6 +93,11 @@ class Case:
     then : callable, optional
         ``then(ctx) -> argv``: a command run after the case, before the checks (the
         temporary folder must be empty after it).
+    first, first_marker : callable, str
+        With ``concurrent``: the first command and the file that says it is running.
+    ignore_sigint, group_signal : bool
+        Start the child with ``SIGINT`` ignored; send ``signal_after`` to its whole process
+        group (as a terminal sends Ctrl-C to a command and the processes it started).
     """
 
     name: str
@@ -107,6 +112,10 @@ class Case:
     concurrent: bool = False
     absent: list[str] = field(default_factory=list)  # absolute paths that must not exist afterwards
     then: Callable[[Context], list[str]] | None = None  # a command run afterwards (same workspace)
+    first: Callable[[Context], list[str]] | None = None  # with concurrent: the first command (default a run)
+    first_marker: str = "runs/pendulum-ffb/run.json"  # with concurrent: what says the first one runs
+    ignore_sigint: bool = False  # the child starts with SIGINT ignored (nohup, a script's background job)
+    group_signal: bool = False  # signal_after goes to the child's process group (a terminal's Ctrl-C)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -403,6 +412,117 @@ def _huge_yaml(s: str) -> str:
     return s + "# " + "x" * (5 * MiB) + "\n"
 
 
+# ---------------------------------------------------------------------- planted links, special files
+VICTIM = "victim.txt"  # a file of the workspace outside the output folder, which must stay as it was
+VICTIM_TEXT = "a file the run must not touch\n"
+
+
+def _planted(name: str, folder: str = "runs/pendulum-ffb", target_dir: bool = False,
+             command: Callable[[Context], list[str]] | None = None) -> Callable[[Path, Context], list[str]]:
+    """A reused output folder with a symbolic link ``name`` pointing at the victim (a file, or
+    with ``target_dir`` a folder ``victim-dir``) outside it."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws / VICTIM).write_text(VICTIM_TEXT)
+        (ws / "victim-dir").mkdir()
+        out = ws / folder
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if name:
+            out.mkdir(exist_ok=True)
+        link = out / name if name else out
+        link.symlink_to(ws / "victim-dir" if target_dir else ws / VICTIM)
+        return command(ctx) if command else _run(ctx, "pendulum-ffb")
+    return make
+
+
+def _victim_intact(ws: Path) -> str | None:
+    if (ws / VICTIM).read_text() != VICTIM_TEXT:
+        return f"the victim file was written: {(ws / VICTIM).read_text()[:60]!r}"
+    left = list((ws / "victim-dir").iterdir())
+    if left:
+        return f"written into the linked folder: {[x.name for x in left][:3]}"
+    return None
+
+
+def _intact_and_ok(folder: str = "runs/pendulum-ffb") -> Callable[[Path], str | None]:
+    def check(ws: Path) -> str | None:
+        problem = _victim_intact(ws)
+        if problem:
+            return problem
+        rec = json.loads((ws / folder / "run.json").read_text()) if (ws / folder / "run.json").exists() else {}
+        if folder.startswith("runs/pendulum") and rec.get("status") != "ok":
+            return f"run.json status {rec.get('status')!r}"
+        return None
+    return check
+
+
+def _sweep_argv(ctx: Context, *extra: str) -> list[str]:
+    return ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.12:2", "--stop", "0.01", "--workers", "1",
+            "--no-progress",
+            "--build-dir", str(ctx.build), "--out", "sweep", *extra]
+
+
+def _special_input(kind: str, option: str) -> Callable[[Path, Context], list[str]]:
+    """``/dev/zero``, a FIFO or a link to ``/dev/zero`` given where a file is read."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        if kind == "fifo":
+            path = ws / ("model.fmu" if option == "fmu" else "input.yaml")
+            os.mkfifo(path)
+        elif kind == "zero-link":
+            path = ws / ("zero.ssp" if option == "system" else "zero.yaml")
+            path.symlink_to("/dev/zero")
+        else:
+            path = Path("/dev/zero")
+        if option == "--scenario":
+            return _run(ctx, "pendulum-ffb", "--scenario", str(path))
+        if option == "--spec":
+            return ["sweep", "--spec", str(path), "--build-dir", str(ctx.build), "--out", "sweep"]
+        if option == "fmu":
+            p = _yaml(ws, ctx, "f.yaml", lambda s: s.replace("fmu: InvertedPendulum", f"fmu: {path.name}"))
+            return _run(ctx, str(p))
+        return _run(ctx, str(path))
+    return make
+
+
+def _yaml_sub(pattern: str, repl: str) -> Callable[[str], str]:
+    return lambda s: re.sub(pattern, repl, s, count=1, flags=re.M)
+
+
+def _spec(text: str) -> Callable[[Path, Context], list[str]]:
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws / "spec.yaml").write_text(text)
+        return ["sweep", "--spec", str(ws / "spec.yaml"), "--build-dir", str(ctx.build), "--out", "sweep",
+                "--no-progress", "--workers", "1"]
+    return make
+
+
+def _check_no_sweep_rows(ws: Path) -> str | None:
+    return "a run reached the workers" if (ws / "sweep" / "rows.jsonl").exists() else None
+
+
+def _unit_factor_zero(s: str) -> str:
+    return re.sub(r'(<ssc:BaseUnit[^>]*?)factor="[^"]*"', r'\1factor="0"', s, count=1) if 'factor="' in s.split(
+        "<ssc:BaseUnit", 1)[-1][:200] else s.replace("<ssc:BaseUnit ", '<ssc:BaseUnit factor="0" ', 1)
+
+
+def _long_sweep(ctx: Context) -> list[str]:
+    return ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.2:40", "--stop", "3", "--workers", "1",
+            "--no-progress", "--build-dir", str(ctx.build), "--out", "sweep"]
+
+
+def _check_sweep_interrupted(ws: Path) -> str | None:
+    try:
+        meta = json.loads((ws / "sweep" / "sweep.json").read_text())
+    except (OSError, ValueError) as exc:
+        return f"sweep.json unreadable: {exc}"
+    if meta.get("status") != "interrupted":
+        return f"sweep.json status {meta.get('status')!r}"
+    err = (ws.parent / "stderr.txt").read_text(errors="replace").strip().splitlines()
+    if len(err) != 1 or not err[0].startswith("fuzzycosim: interrupted: "):
+        return f"not one line on stderr: {len(err)} lines, {err[:2]!r}"
+    return None
+
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -424,6 +544,30 @@ CASES: list[Case] = [
          text="refusing archive entry", absent=["/tmp/fcs-evil.txt"]),
     Case("archive entry that is a symbolic link", "confinement", _zip_entry("resources/link", b"/etc/passwd", True),
          text="refusing archive entry 'resources/link'"),
+    # --- planted symbolic links in a reused output folder (issue 27)
+    Case("planted link .lock -> a victim file", "confinement", _planted(".lock"), rc=0, check=_intact_and_ok()),
+    Case("planted link results.csv -> a victim file", "confinement", _planted("results.csv"), rc=0,
+         check=_intact_and_ok()),
+    Case("planted link .run.json.<pid>.tmp guesses and run.json -> a victim file", "confinement",
+         _planted("run.json"), rc=0, check=_intact_and_ok()),
+    Case("planted link fig3_tracking.png -> a victim file (--plot)", "confinement",
+         _planted("fig3_tracking.png", command=lambda ctx: _run(ctx, "pendulum-ffb", "--plot")), rc=0,
+         check=_intact_and_ok()),
+    Case("planted link compare/ -> a victim folder (--plot)", "confinement",
+         _planted("compare", target_dir=True, command=lambda ctx: _run(ctx, "pendulum-ffb", "--plot")),
+         text="comparison folder .*compare is a symbolic link", check=_victim_intact),
+    Case("output folder itself a link -> a victim folder", "confinement", _planted("", target_dir=True),
+         text="output folder .* is a symbolic link", check=_victim_intact),
+    Case("planted link sweep.json -> a victim file", "confinement",
+         _planted("sweep.json", folder="sweep", command=_sweep_argv), rc=0, check=_victim_intact),
+    Case("planted link sweep .lock and results.csv -> a victim file", "confinement",
+         lambda ws, ctx: (_planted("results.csv", folder="sweep")(ws, ctx),
+                          (ws / "sweep" / ".lock").symlink_to(ws / VICTIM), _sweep_argv(ctx))[-1],
+         rc=0, check=_victim_intact),
+    Case("planted link sweep runs/ -> a victim folder (--trajectories)", "confinement",
+         _planted("runs", folder="sweep", target_dir=True,
+                  command=lambda ctx: _sweep_argv(ctx, "--trajectories")),
+         text="is a symbolic link", check=_victim_intact),
     # --- resources
     Case("1 GiB zip bomb in an .ssp", "resources", _zip_bomb, text="compression ratio above 200", max_rss_mb=300),
     Case("200,000-entry archive", "resources", _many_entries, text="2000[0-9][0-9] entries .limit 20000.",
@@ -450,6 +594,16 @@ CASES: list[Case] = [
          lambda ws, ctx: ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.2:100000",
                           "--param", "plant.l=0.4:0.6:100000", "--out", "sweep"],
          text="more than the limit of 100,000", max_rss_mb=300),
+    Case("--scenario /dev/zero", "resources", _special_input("dev", "--scenario"),
+         text="is a device, not a regular file", max_rss_mb=300),
+    Case("--spec /dev/zero", "resources", _special_input("dev", "--spec"), text="is a device, not a regular file",
+         max_rss_mb=300),
+    Case(".ssp that is a link to /dev/zero", "resources", _special_input("zero-link", "system"),
+         text="is a device, not a regular file", max_rss_mb=300),
+    Case("FIFO as --scenario (no writer)", "resources", _special_input("fifo", "--scenario"),
+         text="is a FIFO, not a regular file", max_rss_mb=300),
+    Case("FIFO as fmu: (no writer)", "resources", _special_input("fifo", "fmu"),
+         text="is a FIFO, not a regular file", max_rss_mb=300),
     # --- data mixed or misreported
     Case("second run into an output folder in use", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb"),
          concurrent=True, text="is in use by another run"),
@@ -462,6 +616,19 @@ CASES: list[Case] = [
          signal_after=(signal.SIGINT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("Ctrl-C")),
     Case("disk full while recording", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2"),
          fsize=300_000, text="disk full", check=_check_disk_full),
+    Case("SIGTERM while SIGINT is ignored (nohup, a script's background job)", "data", _long_run, rc=143,
+         text="terminated at t = ", signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), ignore_sigint=True,
+         check=_check_interrupted("SIGTERM")),
+    Case("SIGHUP (terminal closed)", "data", _long_run, rc=129, text="terminated at t = ",
+         signal_after=(signal.SIGHUP, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGHUP")),
+    Case("SIGQUIT", "data", _long_run, rc=131, text="terminated at t = ",
+         signal_after=(signal.SIGQUIT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGQUIT")),
+    Case("SIGUSR1", "data", _long_run, rc=138, text="terminated at t = ",
+         signal_after=(signal.SIGUSR1, "runs/pendulum-ffb/run.json"), check=_check_interrupted("SIGUSR1")),
+    Case("second sweep into a sweep folder in use", "data", lambda ws, ctx: _sweep_argv(ctx), concurrent=True,
+         first=_long_sweep, first_marker="sweep/sweep.json", text="is in use by another sweep"),
+    Case("Ctrl-C on a sweep (the whole process group)", "data", lambda ws, ctx: _long_sweep(ctx), rc=130,
+         signal_after=(signal.SIGINT, "sweep/sweep.json"), group_signal=True, check=_check_sweep_interrupted),
     Case("--set plant.n_substeps=4294967301", "data",
          lambda ws, ctx: _run(ctx, "pendulum-ffb", "--set", "plant.n_substeps=4294967301"),
          text="outside the FMI Integer range"),
@@ -513,6 +680,49 @@ CASES: list[Case] = [
     Case("YAML that is not UTF-8", "one-line",
          lambda ws, ctx: (((ws / "l1.yaml").write_bytes(b"name: \xff\xfe\n")), _run(ctx, str(ws / "l1.yaml")))[1],
          text="not UTF-8"),
+    Case("parameters: as a list", "one-line",
+         _yaml_case(_yaml_sub(r"^    parameters: \{mc.*$", "    parameters: [1, 2]")),
+         text="'parameters' must be a mapping"),
+    Case("record_decimation: [1]", "one-line", _yaml_case(lambda s: s + "record_decimation: [1]\n"),
+         text="record_decimation must be a whole number"),
+    Case("record_decimation: abc", "one-line", _yaml_case(lambda s: s + "record_decimation: abc\n"),
+         text="record_decimation must be a whole number"),
+    Case("record_decimation: 2.7 (not silently 2)", "one-line", _yaml_case(lambda s: s + "record_decimation: 2.7\n"),
+         text="record_decimation must be a whole number, got 2.7"),
+    Case("design: [1]", "one-line", _yaml_case(_yaml_sub(r"^design:\n(  .*\n)+", "design: [1]\n")),
+         text="'design' must be a mapping"),
+    Case("record: 5", "one-line", _yaml_case(_yaml_sub(r"^record: .*$", "record: 5")),
+         text="'record' must be a list"),
+    Case("integer parameter of 5000 digits", "one-line",
+         _yaml_case(lambda s: s.replace("mc: 1.0", "mc: " + "9" * 5000)),
+         text="a value cannot be read"),
+    Case("integer parameter of 400 digits", "one-line", _yaml_case(lambda s: s.replace("mc: 1.0", "mc: " + "9" * 400)),
+         text="too large a number"),
+    Case("parameter 9**9**9", "one-line", _yaml_case(lambda s: s.replace("mc: 1.0", "mc: 9**9**9")),
+         text="'9\\*\\*9\\*\\*9' is too large a number"),
+    Case("stop_time: 1e300 in YAML", "one-line",
+         lambda ws, ctx: _run(ctx, str(_yaml(ws, ctx, "t.yaml", lambda s: s.replace("stop_time: 20.0",
+                                                                                     "stop_time: 1e300"))))[:-2],
+         text="stop time 1e\\+300 s is too long"),
+    Case("stop_time 1e20 in an SSD", "one-line",
+         lambda ws, ctx: _run(ctx, str(_rewrite_ssp(ctx, ws / "t.ssp", lambda s: re.sub(
+             r'stopTime="[^"]*"', 'stopTime="1e20"', s, count=1))))[:-2],
+         text="stop time 1e\\+20 s is too long"),
+    Case("plan --stop 1e20 (too long, not 'not a multiple')", "one-line",
+         lambda ws, ctx: ["plan", "pendulum-ffb", "--build-dir", str(ctx.build), "--stop", "1e20"],
+         text="stop time 1e\\+20 s is too long"),
+    Case("ssc:BaseUnit factor=\"0\" in an SSD", "one-line", _ssd_text(_unit_factor_zero),
+         text="BaseUnit factor 0.0 .must be finite and non-zero."),
+    Case("sweep spec params: as a list", "one-line", _spec("systems: [pendulum-ffb]\nparams: [1, 2]\n"),
+         text="'params' must be a mapping"),
+    Case("sweep spec samples: a string", "one-line",
+         _spec("systems: [pendulum-ffb]\nparams: {plant.m: '0.1:0.2'}\nsample: lhs\nsamples: many\n"),
+         text="samples must be a whole number"),
+    Case("sweep spec systems: one name as a string", "one-line", _spec("systems: p\nseeds: 1..2\n"),
+         text="unknown system 'p'"),
+    Case("sweep spec sets: NaN, refused before any run", "one-line",
+         _spec("systems: [pendulum-ffb]\nseeds: 1..2\nstop: 0.01\nsets: {plant.m: .nan}\n"),
+         text="set plant.m: value nan is not a number", check=_check_no_sweep_rows),
 ]
 
 
@@ -529,23 +739,29 @@ def make_context(build: Path) -> Context:
     return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text())
 
 
-def _limits(fsize: int | None) -> Callable[[], None] | None:
-    if fsize is None:
+def _limits(fsize: int | None, ignore_sigint: bool = False, group: bool = False) -> Callable[[], None] | None:
+    if fsize is None and not ignore_sigint and not group:
         return None
 
     def pre() -> None:
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes beyond the limit fail with EFBIG
-        resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+        if fsize is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes beyond the limit fail with EFBIG
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+        if ignore_sigint:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if group:
+            os.setpgid(0, 0)
     return pre
 
 
-def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "stderr.txt") -> subprocess.Popen:
+def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "stderr.txt",
+           ignore_sigint: bool = False, group: bool = False) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("FUZZYCOSIM_")}
     env["TMPDIR"] = str(tmp)
     env["PYTHONPATH"] = str(ROOT)
     err = open(ws.parent / log, "ab")  # noqa: SIM115 - closed by the child's exit
     return subprocess.Popen([sys.executable, "-m", "fuzzycosim", "--workspace", str(ws), *argv], cwd=ws, env=env,
-                            stdout=subprocess.DEVNULL, stderr=err, preexec_fn=_limits(fsize))  # noqa: PLW1509
+                            stdout=subprocess.DEVNULL, stderr=err, preexec_fn=_limits(fsize, ignore_sigint, group))  # noqa: PLW1509
 
 
 def _peak_rss_mb(pid: int) -> float:
@@ -579,12 +795,13 @@ def _wait_for_running(ws: Path, marker: str, timeout: float = 120.0) -> bool:
     """Wait until ``marker`` (a ``run.json``) says ``running`` and its ``results.csv`` has rows
     (initialization, which may compile the model kernels on a machine's first run, is over)."""
     t_end = time.monotonic() + timeout
-    rows = ws / Path(marker).parent / "results.csv"
+    sweep = Path(marker).name == "sweep.json"  # a sweep: its journal holds a finished run
+    rows = ws / Path(marker).parent / ("rows.jsonl" if sweep else "results.csv")
     while time.monotonic() < t_end:
         try:
             if json.loads((ws / marker).read_text()).get("status") == "running" and rows.exists():
                 with open(rows, "rb") as fh:
-                    if fh.read().count(b"\n") >= 3:  # header, t = 0 and the first step
+                    if fh.read().count(b"\n") >= (1 if sweep else 3):  # header, t = 0 and the first step
                         time.sleep(0.3)  # a few more steps recorded
                         return True
         except (OSError, ValueError):
@@ -605,14 +822,18 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
     reasons: list[str] = []
     first = None
     if case.concurrent:
-        first = _spawn(_run(ctx, "pendulum-ffb", "--stop", "60"), ws, tmp, None, "first-stderr.txt")
-        if not _wait_for_running(ws, "runs/pendulum-ffb/run.json"):
+        first_argv = case.first(ctx) if case.first else _run(ctx, "pendulum-ffb", "--stop", "60")
+        first = _spawn(first_argv, ws, tmp, None, "first-stderr.txt")
+        if not _wait_for_running(ws, case.first_marker):
             reasons.append("the first run did not start")
-    p = _spawn(argv, ws, tmp, case.fsize)
+    p = _spawn(argv, ws, tmp, case.fsize, ignore_sigint=case.ignore_sigint, group=case.group_signal)
     if case.signal_after is not None:
         sig, marker = case.signal_after
         if _wait_for_running(ws, marker):
-            p.send_signal(sig)
+            if case.group_signal:
+                os.killpg(p.pid, sig)
+            else:
+                p.send_signal(sig)
         else:
             reasons.append("the run did not start")
     rc, rss = _wait(p, timeout)

@@ -35,7 +35,7 @@ from fuzzycosim.orchestrator.observer import ProgressObserver, Recorder
 from fuzzycosim.orchestrator.plots import plot_run, read_results_csv
 from fuzzycosim.orchestrator.structure import MetricSpec, SystemStructure, evaluate_number, safe_name
 
-from .runfolder import FolderInUseError, RunFolder
+from .runfolder import FolderInUseError, RunFolder, make_folder, read_limited
 
 __all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted", "RunResult", "Workspace",
            "design_overrides", "ensure_built", "ensure_design", "export_loop", "pack_systems", "run",
@@ -423,11 +423,22 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         info["status"] = "interrupted" if interrupted else "failed"
         info["error"] = str(error) or type(error).__name__
         if interrupted:
-            info["error"] = "terminated (SIGTERM)" if scratch.terminated() else "interrupted (Ctrl-C)"
+            info["error"] = (f"terminated ({scratch.termination_signal()})" if scratch.terminated()
+                             else "interrupted (Ctrl-C)")
         if isinstance(error, FMUError):
             info["fmu_log"] = error.log[-20:]
         info["metrics"] = {}
-    folder.write_record(info)
+    try:
+        folder.write_record(info)
+    except OSError as exc:  # disk full: a short record rather than one left saying "running"
+        short = {k: info.get(k) for k in ("system", "started", "steps", "simulated_time_s", "status", "error")}
+        if error is None:
+            error = AppError(_os_error_text(exc, out_dir / "run.json"))
+            short.update(status="failed", error=str(error))
+        try:
+            folder.write_record(short)
+        except OSError:
+            logger.warning("%s: cannot write %s", system.name, out_dir / "run.json")
     if error is not None:
         if isinstance(error, KeyboardInterrupt):
             what = "terminated" if scratch.terminated() else "interrupted"
@@ -440,7 +451,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         for spec in system.study.plots:
             other = spec.compare_with
             if other and other not in compare:
-                other_dir = out_dir / "compare" / safe_name(other)
+                other_dir = make_folder(out_dir / "compare", "comparison folder") / safe_name(other)
                 other_info = _read_json(other_dir / "run.json")
                 if not _same_experiment(other_info, info):
                     logger.info("running %s for the comparison plot", other)
@@ -504,8 +515,8 @@ def run(
 
 def _read_json(path: Path) -> dict[str, Any] | None:
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+        return json.loads(read_limited(path, 64 << 20))
+    except (OrchestratorError, ValueError):
         return None
 
 
