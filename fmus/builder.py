@@ -470,7 +470,7 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
         },
     )
     units = {m.unit for m in meta if m.kind == "Real" and m.unit}
-    missing = [m.name for m in meta if m.kind == "Real" and not m.unit]
+    missing = [m.name for m in meta if m.kind == "Real" and m.unit is None]
     if missing:
         raise BuildError(f"{src.name}: Real variables without a unit: {missing}")
     root.append(unit_definitions(units))
@@ -492,7 +492,7 @@ def model_description_xml(src: FmuSource, digest: str, runtime: str = "fuzzycosi
             attrs["initial"] = m.initial
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
         tattrs: dict[str, str] = {}
-        if m.kind == "Real":
+        if m.kind == "Real" and m.unit:  # NO_UNIT: no unit attribute
             tattrs["unit"] = str(m.unit)
         if m.start is not None:
             tattrs["start"] = repr(float(m.start)) if m.kind == "Real" else str(int(m.start))
@@ -595,7 +595,7 @@ def model_description_xml3(src: FmuSource, digest: str) -> bytes:
             "providesEvaluateDiscreteStates": "false",
         },
     )
-    missing = [m.name for m in meta if m.kind == "Real" and not m.unit]
+    missing = [m.name for m in meta if m.kind == "Real" and m.unit is None]
     if missing:
         raise BuildError(f"{src.name}: Real variables without a unit: {missing}")
     unknown = sorted({m.kind for m in meta} - set(FMI3_TYPES))
@@ -628,7 +628,7 @@ def model_description_xml3(src: FmuSource, digest: str) -> bytes:
         }
         if first.initial is not None:
             attrs["initial"] = first.initial
-        if first.kind == "Real":
+        if first.kind == "Real" and first.unit:  # NO_UNIT: no unit attribute
             attrs["unit"] = str(first.unit)
         if first.start is not None and first.kind != "String":  # String start values are elements
             fmt = {"Real": _fmi3_number, "Boolean": lambda x: "true" if x else "false"}.get(first.kind,

@@ -1,11 +1,20 @@
 """SSP 1.0 both ways: write ``.ssp``/``.ssd``/``.ssv`` for a system, and read them back.
 
-Written archives run unchanged in libcosim (``CosimExecution.from_ssp_file``):
-the base step is the OSP annotation ``osp:FixedStepAlgorithm/@baseStepSize`` of the
-``DefaultExperiment``, a component's decimation its ``osp:StepSizeHint``. What only
-this orchestrator uses (algorithm, recording, metrics, plots) travels in an annotation
-of type ``org.fuzzycosim.study`` that other tools ignore (read also under its former name
-``org.fuzzycosim.scenario``: "scenario" now means a timed-event file only).
+Written archives run unchanged in libcosim (``CosimExecution.from_ssp_file``), in
+OMSimulator and in ecos: the base step is the OSP annotation
+``osp:FixedStepAlgorithm/@baseStepSize`` of the ``DefaultExperiment`` (libcosim) and the
+``oms:FixedStepMaster/@stepSize`` of the system, as OMSimulator's own export writes it; the
+names of the description and its system are identifiers (``pendulum_ffb``: OMSimulator
+refuses others), the system's own name travels in the study annotation; every component's
+parameters form one parameter set named after the system (SSP 1.0 §5.3: sets of one name
+belong together), which ecos applies with ``--parameterSet NAME`` and libcosim by default.
+What only this orchestrator uses (algorithm, decimations, recording, metrics, plots)
+travels in an annotation of type ``org.fuzzycosim.study`` that other tools ignore (read
+also under its former name ``org.fuzzycosim.scenario``: "scenario" now means a timed-event
+file only). Components carry no annotations (OMSimulator refuses ``ssd:Annotations`` in a
+component): a decimated component's rate is the study's, and a host without it steps
+every component at the base step. A component's ``osp:StepSizeHint`` of another tool's
+file is read.
 
 Reading supports: ``ssd:System`` with ``ssd:Elements/ssd:Component`` (FMU sources),
 ``ssd:Connectors`` (kinds and types), ``ssd:ParameterBindings`` (external ``.ssv`` or
@@ -21,6 +30,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +58,7 @@ __all__ = [
     "write_ssd",
     "write_ssp",
     "write_ssv",
+    "ssp_ident",
 ]
 
 logger = logging.getLogger(__name__)
@@ -61,7 +72,7 @@ OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 FCS = "urn:fuzzycosim:study"
 FCS_OLD = "urn:fuzzycosim:scenario"  # archives written before the annotation was renamed
-NSMAP = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "fcs": FCS}
+NSMAP = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "oms": OMS, "fcs": FCS}
 # libcosim's parser (boost property tree) takes a namespace declaration on
 # osp:Algorithm for an algorithm element: every prefix is declared on the root.
 FMU_TYPE = "application/x-fmu-sharedlibrary"
@@ -96,6 +107,32 @@ def validate_xml(root: etree._Element, schema: str, where: str) -> None:
 
 # ---------------------------------------------------------------------- writing
 _BASE_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+_NOT_IDENT = re.compile(r"[^A-Za-z0-9_]")
+
+
+def ssp_ident(name: str) -> str:
+    """``name`` as an identifier (``[A-Za-z_][A-Za-z0-9_]*``): every other character becomes
+    ``_`` and a leading digit gets a ``_`` before it (``pendulum-ffb`` -> ``pendulum_ffb``).
+
+    OMSimulator takes the names of ``ssd:SystemStructureDescription`` and ``ssd:System``
+    as identifiers of its model and system and refuses a file whose names are not.
+    """
+    ident = _NOT_IDENT.sub("_", name)
+    return ident if ident and not ident[0].isdigit() else "_" + ident
+
+
+def _oms_master(sysel: etree._Element, step: float) -> None:
+    """OMSimulator's co-simulation master on a system, as its own SSP export writes it
+    (``ssc:Annotation type="org.openmodelica"`` at the end of ``ssd:System``): a fixed-step
+    master (``oms-ma``) at the base step; the tolerances are OMSimulator's defaults and
+    matter to no fixed-step master."""
+    anns = etree.SubElement(sysel, _q(SSD, "Annotations"))
+    a = etree.SubElement(anns, _q(SSC, "Annotation"), type="org.openmodelica")
+    info = etree.SubElement(etree.SubElement(a, _q(OMS, "Annotations")), _q(OMS, "SimulationInformation"))
+    etree.SubElement(info, _q(OMS, "FixedStepMaster"), description="oms-ma", stepSize=repr(float(step)),
+                     absoluteTolerance="0.0001", relativeTolerance="0.0001")
 
 
 def _unit_element(parent: etree._Element, name: str, unit: Any) -> None:
@@ -152,15 +189,15 @@ def write_ssd(
     ssv_files : dict
         ``{component: path of its .ssv relative to the .ssd}`` (components with parameters).
     """
-    root = etree.Element(_q(SSD, "SystemStructureDescription"), nsmap=NSMAP, version="1.0",
-                         name=system.name)
-    sysel = etree.SubElement(root, _q(SSD, "System"), name=system.name)
+    ident = ssp_ident(system.name)
+    root = etree.Element(_q(SSD, "SystemStructureDescription"), nsmap=NSMAP, version="1.0", name=ident)
+    sysel = etree.SubElement(root, _q(SSD, "System"), name=ident)
     if system.description:
         sysel.set("description", " ".join(system.description.split()))
     elements = etree.SubElement(sysel, _q(SSD, "Elements"))
     units: dict[str, Any] = {}
     enums: dict[str, list[tuple[str, Any]]] = {}
-    for name, comp in system.components.items():
+    for name in system.components:
         md = model_descriptions[name]
         defs = {u.name: u for u in md.unitDefinitions}
         el = etree.SubElement(elements, _q(SSD, "Component"), name=name, type=FMU_TYPE,
@@ -183,11 +220,8 @@ def write_ssd(
         if name in ssv_files:
             pb = etree.SubElement(el, _q(SSD, "ParameterBindings"))
             etree.SubElement(pb, _q(SSD, "ParameterBinding"), source=ssv_files[name])
-        if comp.decimation != 1:
-            ann = etree.SubElement(el, _q(SSD, "Annotations"))
-            a = etree.SubElement(ann, _q(SSC, "Annotation"), type="com.opensimulationplatform")
-            etree.SubElement(a, _q(OSP, "StepSizeHint"),
-                             value=repr(comp.decimation * system.step_size))
+        # no ssd:Annotations here: OMSimulator refuses them in a component (decimations
+        # travel in the study annotation)
     if system.connections:
         cs = etree.SubElement(sysel, _q(SSD, "Connections"))
         for c in system.connections:
@@ -197,6 +231,7 @@ def write_ssd(
             if c.explicit or c.factor != 1.0 or c.offset != 0.0:
                 etree.SubElement(e, _q(SSC, "LinearTransformation"), factor=repr(c.factor),
                                  offset=repr(c.offset))
+    _oms_master(sysel, system.step_size)
     if enums:
         ee = etree.SubElement(root, _q(SSD, "Enumerations"))
         for ename in sorted(enums):
@@ -221,8 +256,11 @@ def write_ssd(
 
 
 def _study_extras(system: SystemStructure) -> dict[str, Any]:
+    """The study annotation's JSON: what only this orchestrator reads back."""
     return {
+        "name": system.name,  # the SSD's names are identifiers (ssp_ident)
         "description": system.description,
+        "decimation": {n: c.decimation for n, c in system.components.items() if c.decimation != 1},
         "record": system.study.record,
         "record_decimation": system.study.record_decimation,
         "metrics": [m.__dict__ for m in system.study.metrics],
@@ -277,8 +315,9 @@ def write_ssp(
                     )
             ssv_arc = f"resources/{name}.ssv"
             ssvs[name] = ssv_arc
-            files[ssv_arc] = write_ssv(f"{name}-parameters",
-                                       {k: (types[k], v) for k, v in values.items()})
+            # one set name across the components: hosts that apply a set by name (ecos's
+            # --parameterSet) apply the whole system's parameters
+            files[ssv_arc] = write_ssv(system.name, {k: (types[k], v) for k, v in values.items()})
     ssd = write_ssd(system, mds, sources, ssvs)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".ssp.part")
@@ -288,6 +327,20 @@ def write_ssp(
             zf.writestr(arc, data)
     tmp.replace(out)
     return SspPackage(out, ssd)
+
+
+def _study_decimations(components: dict[str, Component], extras: dict[str, Any], where: str) -> None:
+    """Apply the study annotation's ``{component: decimation}`` (written by :func:`write_ssd`;
+    a component's own ``osp:StepSizeHint`` of another tool's file was read with it)."""
+    table = extras.get("decimation", {})
+    if not isinstance(table, dict):
+        raise SystemStructureError(f"{where}: invalid org.fuzzycosim.study annotation (decimation is not a table)")
+    for name, n in table.items():
+        if name not in components:
+            raise SystemStructureError(f"{where}: study annotation: decimation of unknown component {name!r}")
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise SystemStructureError(f"{where}: study annotation: decimation of {name} is {n!r}, not an integer >= 1")
+        components[name].decimation = n
 
 
 # ---------------------------------------------------------------------- reading
@@ -596,9 +649,10 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     tree = _Tree()
     _read_system(sysel, (), ctx, tree)
     components, connections = _flatten(tree, ctx)
+    _study_decimations(components, extras, where)
     metrics, plots, record, record_decimation = _study(extras, where)
     system = SystemStructure(
-        name=str(root.get("name") or sysel.get("name")),
+        name=str(extras.get("name") or root.get("name") or sysel.get("name")),
         description=str(extras.get("description") or sysel.get("description") or ""),
         components=components,
         connections=connections,

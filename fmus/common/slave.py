@@ -62,12 +62,19 @@ __all__ = [
     "nonnegative",
     "at_least",
     "integer_range",
+    "NO_UNIT",
 ]
 
 Check = Callable[[float], "str | None"]
 
 #: Largest magnitude any parameter may take; beyond it the value is taken as an error.
 PARAMETER_BOUND = 1e12
+
+#: The unit of a Real that has none of its own: a signal generator's command takes the
+#: unit of whatever it feeds (an angle, a torque, a disturbance). The model description
+#: then declares no unit, which hosts that check units (OMSimulator) connect to any unit;
+#: ``"1"`` would declare a dimensionless quantity and refuse a connection to ``rad``.
+NO_UNIT = ""
 
 
 class FmuParameterError(ValueError):
@@ -357,7 +364,7 @@ class FuzzySlave(Fmi2Slave):
         value : float, int or ndarray
             Default (start) value; arrays become ``name[i]`` / ``name[i,j]`` variables.
         unit : str or None
-            Unit (``None`` for Integer parameters).
+            Unit (``None`` for Integer parameters, :data:`NO_UNIT` for a Real without one).
         description : str
             One-line description (with the paper's symbol).
         check : callable, optional

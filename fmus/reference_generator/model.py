@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fuzzycosim.fmus.common.slave import FuzzySlave, nonnegative
+from fuzzycosim.fmus.common.slave import NO_UNIT, FuzzySlave, nonnegative
 from fuzzycosim.fmus.reference_generator.signals import sinusoid_into
 
 __all__ = ["ReferenceGeneratorSlave", "N_CHANNELS"]
@@ -27,14 +27,16 @@ class ReferenceGeneratorSlave(FuzzySlave):
 
     def declare(self) -> None:
         n = N_CHANNELS
-        self.parameter("offset", np.zeros(n), "1", "offset of channel i (unit of the command)")
-        self.parameter("amplitude", np.zeros(n), "1", "amplitude of channel i", check=nonnegative)
+        # the commands take the unit of what they feed (an angle, a disturbance): no unit
+        self.parameter("offset", np.zeros(n), NO_UNIT, "offset of channel i (unit of the command)")
+        self.parameter("amplitude", np.zeros(n), NO_UNIT, "amplitude of channel i (unit of the command)",
+                       check=nonnegative)
         self.parameter("omega", np.ones(n), "rad/s", "angular frequency of channel i")
         self.parameter("phase", np.zeros(n), "rad", "phase of channel i")
-        self.output("y", np.zeros(n), "1", "command yd of channel i",
+        self.output("y", np.zeros(n), NO_UNIT, "command yd of channel i",
                     init_depends_on=())
-        self.output("dy", np.zeros(n), "1/s", "first derivative of the command")
-        self.output("ddy", np.zeros(n), "1/s2", "second derivative of the command")
+        self.output("dy", np.zeros(n), NO_UNIT, "first derivative of the command (unit of the command per s)")
+        self.output("ddy", np.zeros(n), NO_UNIT, "second derivative of the command (unit of the command per s2)")
         self.time = 0.0
 
     def setup(self) -> None:
