@@ -5,7 +5,11 @@
  * interpreter, instance, logging, values, state; see its header for the interpreter,
  * statuses, threads and logging). A slave whose step asks to end the simulation
  * (stop_requested) makes fmi2DoStep return fmi2Discard and
- * fmi2GetBooleanStatus(fmi2Terminated) report true.
+ * fmi2GetBooleanStatus(fmi2Terminated) report true. A refused step (fmi2Discard,
+ * lastSuccessfulTime = the step's start) that the host tries again unchanged, from the
+ * same state with the same values set, is refused again and fmi2Terminated turns true
+ * (with the reason in the log): a host that retries a discarded step, as fmusim and
+ * fmpy do, ends the simulation instead of retrying forever.
  */
 #include "fmi2Functions.h"
 #include "runtime_core.h"
@@ -201,7 +205,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     int stop = 0;
     /* a slave asks the master to stop by setting stop_requested */
     fmi2Status st = (fmi2Status)core_stop_requested(c, "fmi2GetBooleanStatus", value ? &stop : NULL);
-    if (st == fmi2OK) *value = stop ? fmi2True : fmi2False;
+    if (st == fmi2OK) *value = stop || ((Instance *)c)->cannot_go_on ? fmi2True : fmi2False;
     return st;
 }
 

@@ -18,7 +18,8 @@
  * Co-simulation
  *   No event mode, no intermediate update, no early return: fmi3ExitInitializationMode
  *   enters step mode. A step the slave refuses returns fmi3Discard with the state
- *   untouched (lastSuccessfulTime = currentCommunicationPoint); a step after which the
+ *   untouched (lastSuccessfulTime = currentCommunicationPoint), and with terminateSimulation
+ *   when the host tries it again unchanged (see fmi2_runtime.c); a step after which the
  *   slave asks to end the simulation (stop_requested) returns fmi3OK with
  *   terminateSimulation = fmi3True. Functions of other interface types and features
  *   this FMU does not provide return fmi3Error (NULL for the other instantiations).
@@ -533,6 +534,7 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
             st = FCS_OK;
         }
     }
+    if (st == FCS_DISCARD && in->cannot_go_on && terminateSimulation) *terminateSimulation = fmi3True;
     if (lastSuccessfulTime) *lastSuccessfulTime = st == FCS_OK ? in->last_time : currentCommunicationPoint;
     return (fmi3Status)st;
 }

@@ -415,7 +415,29 @@ typedef struct fcs_Instance {
     fcs_vr *expanded; /* scratch list of scalar value references */
     size_t expanded_cap;
     int stop_reported; /* terminateSimulation was returned (a slave's stop request is reported once) */
+    /* A refused step that the host tries again unchanged (same t and h, same state, the same
+     * values set before it) can only be refused again: the FMU then ends the simulation
+     * (fmi2Terminated, terminateSimulation). set_digest hashes every value set since the
+     * last step; a state change (set state, reset) forgets the refusal. */
+    uint64_t set_digest;
+    uint64_t refused_digest;
+    double refused_t, refused_h;
+    int refused;      /* the last step was refused (refused_*: which one) */
+    int cannot_go_on; /* a step was refused again unchanged: the simulation must end */
 } Instance;
+
+#define FCS_FNV_OFFSET 1469598103934665603ull
+static uint64_t fnv(uint64_t h, const void *data, size_t n) {
+    const unsigned char *p = (const unsigned char *)data;
+    for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+    return h;
+}
+
+/* The state changed other than by a step (set state, reset): no refusal is a repetition. */
+static void forget_refusal(Instance *in) {
+    in->refused = 0;
+    in->cannot_go_on = 0;
+}
 
 typedef struct {
     unsigned magic;
@@ -923,6 +945,7 @@ static Instance *core_instantiate(const char *api, const char *fn, const char *i
         flush_log(in);
         py.GILStateRelease(gil);
     }
+    in->set_digest = FCS_FNV_OFFSET;
     in->magic = FCS_MAGIC;
     return in;
 fail:
@@ -1018,6 +1041,7 @@ static fcs_Status core_call(void *c, const char *fn, const char *method) {
 
 static fcs_Status core_reset(void *c, const char *fn) {
     ENTER(fn);
+    forget_refusal(in);
     drop_slave(in);
     if (!make_slave(in)) {
         fcs_Status s = report_exception(in, fn_);
@@ -1141,6 +1165,20 @@ static fcs_Status set_values(void *c, const char *fn, const char *method, VType 
     ENTER(fn);
     if (!nvr_ok(in, fn_, vr, nvr, value)) LEAVE(FCS_ERROR);
     if (nvr == 0) LEAVE(FCS_OK);
+    {
+        uint64_t d = fnv(in->set_digest, &type, sizeof type);
+        d = fnv(d, vr, nvr * sizeof *vr);
+        if (type == T_STRING) {
+            for (size_t i = 0; i < nvr; ++i) {
+                const char *s = ((const char *const *)value)[i];
+                d = s ? fnv(d, s, strlen(s) + 1) : fnv(d, "\xff", 1);
+            }
+        } else {
+            size_t w = type == T_REAL ? sizeof(double) : type == T_BOOL8 ? sizeof(bool) : sizeof(int);
+            d = fnv(d, value, nvr * w);
+        }
+        in->set_digest = d;
+    }
     if (type == T_REAL && in->stepping) {
         /* all-or-nothing: every reference must be a directly writable input */
         int all = 1;
@@ -1239,6 +1277,7 @@ static fcs_Status core_set_state(void *c, const char *fn, void *FMUstate) {
     ENTER(fn);
     State *st = checked_state(in, fn_, FMUstate);
     if (!st) LEAVE(FCS_ERROR);
+    forget_refusal(in);
     LEAVE(call_method(in, fn_, "_set_fmu_state", st->state, NULL, NULL));
 }
 
@@ -1325,7 +1364,24 @@ static fcs_Status core_do_step(void *c, const char *fn, double t, double h) {
     py.DecRef(r);
     if (ok < 0) LEAVE(report_exception(in, fn_));
     flush_log(in);
-    if (!ok) LEAVE(FCS_DISCARD);
+    uint64_t digest = in->set_digest;
+    in->set_digest = FCS_FNV_OFFSET;
+    if (!ok) {
+        if (in->refused && in->refused_t == t && in->refused_h == h && in->refused_digest == digest &&
+            !in->cannot_go_on) {
+            in->cannot_go_on = 1;
+            emitf(in, FCS_ERROR, "logStatusError",
+                  "%s: the step from t = %.9g s (h = %.9g s) was refused again from the same state with the same "
+                  "inputs, so it cannot succeed: the FMU ends the simulation (%s)", fn_, t, h,
+                  strcmp(in->api, "fmi3") ? "fmi2Terminated = fmi2True" : "terminateSimulation = fmi3True");
+        }
+        in->refused = 1;
+        in->refused_t = t;
+        in->refused_h = h;
+        in->refused_digest = digest;
+        LEAVE(FCS_DISCARD);
+    }
+    in->refused = 0;
     in->last_time = t + h;
     LEAVE(FCS_OK);
 }

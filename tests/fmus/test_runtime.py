@@ -96,6 +96,43 @@ def test_status_queries(faulty: Path) -> None:
     inst.free()
 
 
+def test_a_refused_step_tried_again_unchanged_ends_the_simulation(faulty: Path) -> None:
+    """A discarded step reports fmi2Terminated = false (the host may change something);
+    the same step tried again from the same state with the same values set is refused
+    again and fmi2Terminated turns true, with the reason in the log (fmusim and fmpy retry
+    a discarded step while it is false). Other inputs, or a reset, are a new attempt."""
+    inst = _started(faulty, "retry")
+    fns = inst._fmu._functions
+    flag = ctypes.c_int()
+    do_step, get_bool_status = fns["fmi2DoStep"], fns["fmi2GetBooleanStatus"]
+    x = inst.make_real_port(["x"], "test")
+
+    def terminated() -> int:
+        assert get_bool_status(inst.handle, 3, ctypes.byref(flag)) == 0
+        return flag.value
+
+    x.write([math.nan])
+    assert do_step(inst.handle, 0.0, 1e-3, 1) == 2 and terminated() == 0
+    x.write([math.inf])  # other inputs: a new attempt
+    assert do_step(inst.handle, 0.0, 1e-3, 1) == 2 and terminated() == 0
+    assert do_step(inst.handle, 0.0, 2e-3, 1) == 2 and terminated() == 0  # another step size
+    assert not any("refused again" in m for m in inst.log)
+    assert do_step(inst.handle, 0.0, 2e-3, 1) == 2 and terminated() == 1  # unchanged
+    line = next(m for m in inst.log if "refused again" in m)
+    assert line == ("[ERROR] fmi2DoStep: the step from t = 0 s (h = 0.002 s) was refused again from the same "
+                    "state with the same inputs, so it cannot succeed: the FMU ends the simulation "
+                    "(fmi2Terminated = fmi2True)")
+    inst.reset()
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.exit_initialization_mode()
+    assert terminated() == 0
+    x.write([1.0])
+    assert do_step(inst.handle, 0.0, 1e-3, 1) == 0 and terminated() == 0
+    inst.terminate()
+    inst.free()
+
+
 def test_direct_access_equals_the_slave_methods(faulty: Path) -> None:
     """Reads and writes the runtime makes directly while stepping (fmi_fast_access) give what
     the slave's get_real/set_real give; writing an output or reading an unknown reference
