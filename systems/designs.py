@@ -32,12 +32,26 @@ ROOT = Path(__file__).resolve().parent.parent
 def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, Any]:
     """H-infinity gain of the seed 001 pendulum controllers (LMI of ``controllers.lmi``).
 
-    The mismatch bound ``Psi_e`` is estimated by sampling the nominal plant along the
-    desired trajectory: for each of ``n_samples`` points ``(xd, xd', xd'')`` of
-    ``xd = A sin t`` over one period, the Jacobian of
-    ``Delta = M(x)(xd'' + Lam e') - F(x) - [M(xd) xd'' - F(xd)]`` (M form,
-    ``M = 1/g(x)``, ``F = -f(x)/g(x)``) with respect to ``eo = [e; s]`` is taken by
-    finite differences, and ``Psi_e`` is the smallest-trace bound over the samples.
+    M form of the plant. The pendulum is ``x1'' = f(x) + g(x) u + d`` (seed 001 (1),
+    ``g > 0`` on the operating range). Dividing by ``g``::
+
+        (1/g(x)) x1'' = f(x)/g(x) + u + d/g(x),   i.e.   M(x) x1'' = F(x) + u + w
+
+    with ``M = 1/g``, ``F = +f/g`` and ``w = d/g``. The ideal (feedback-linearising)
+    law that makes ``x1'' = v`` is therefore ``u = M(x) v - F(x) = M(x) v - f/g``, and
+    the feed-forward term evaluated on the reference is ``M(xd) xd'' - F(xd)``.
+
+    Mismatch. With ``v = xd'' + Lam e'`` the part of the ideal law that the
+    feed-forward term does not supply is
+    ``Delta = M(x)(xd'' + Lam e') - F(x) - [M(xd) xd'' - F(xd)]``; it vanishes at
+    ``eo = [e; s] = 0``. ``Psi_e`` is estimated by sampling along the desired
+    trajectory: at each of ``n_samples`` points ``(xd, xd', xd'')`` of ``xd = A sin t``
+    over one period the Jacobian ``dDelta/d eo`` is taken by finite differences, and
+    ``Psi_e`` is the smallest-trace bound over the samples (times 1.1).
+
+    (An earlier version used ``F = -f/g``, a sign error that flips the drift term of
+    ``Delta``: Psi_e [[204.7, -20.6], [-20.6, 2.08]], K = 16.996, P = 81.68, against
+    [[73.19, 12.34], [12.34, 2.08]], K = 17.049, P = 48.92 with ``F = +f/g``.)
 
     Parameters
     ----------
@@ -65,7 +79,7 @@ def pendulum_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[
 
     def m_form(x: np.ndarray, xdot: np.ndarray) -> tuple[float, float]:
         f, g = f_and_g(np.array([x[0], xdot[0]]), p)
-        return 1.0 / g, -f / g  # M, F with M x'' = F + u
+        return 1.0 / g, f / g  # M, F with M x'' = F + u (+ w): x'' = f + g u divided by g
 
     def delta(x, xdot, xd, xd_dot, xd_ddot):  # noqa: ANN001, ANN202
         M, F = m_form(x, xdot)
