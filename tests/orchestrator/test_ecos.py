@@ -17,13 +17,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_omsimulator import compared_signals, jacobi_run, undecimated
+from test_omsimulator import (
+    TOLERANCE,
+    compared_signals,
+    jacobi_run,
+    scaled_differences,
+    steps_for,
+    systems_marked,
+    undecimated,
+)
 
 from fuzzycosim.app import pack_systems
-from fuzzycosim.orchestrator.loader import available_systems, load_system
-
-BASE_STEPS = 40
-TOLERANCE = 1e-9
+from fuzzycosim.orchestrator.loader import load_system
 
 
 @pytest.fixture(scope="module")
@@ -61,20 +66,22 @@ def run_ecos(simulation: type, ssp: Path, step: float, steps: int, signals: list
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(available_systems()))
+@pytest.mark.parametrize("name", systems_marked())
 def test_ecos_runs_packed_system_as_our_jacobi(name: str, ssps: dict[str, Path], fmu_dir: Path,
                                                ecos_simulation: type) -> None:
     """ecos with the packed parameter set (named after the system) equals our Jacobi run of the
-    same file to 1e-9 on every connected output at every base step (40 steps)."""
+    same file to 1e-9 (relative, as in :mod:`test_omsimulator`) on every connected output at
+    every base step."""
     ssp = ssps[name]
     system = load_system(ssp)
     signals = compared_signals(system)
-    ecos = run_ecos(ecos_simulation, ssp, system.step_size, BASE_STEPS, signals, system.name)
+    steps = steps_for(system)
+    ecos = run_ecos(ecos_simulation, ssp, system.step_size, steps, signals, system.name)
     decimated = any(c.decimation != 1 for c in system.components.values())
-    ours = jacobi_run(undecimated(system) if decimated else system, fmu_dir, BASE_STEPS * system.step_size, signals)
-    diffs = {s: float(np.max(np.abs(ecos[s] - ours.series(s)))) for s in signals}
+    ours = jacobi_run(undecimated(system) if decimated else system, fmu_dir, steps * system.step_size, signals)
+    diffs = scaled_differences(ecos, {s: ours.series(s)[1:] for s in signals})  # after each step
     worst = max(diffs, key=diffs.get)
-    print(f"{name}: ecos vs Jacobi max |diff| {diffs[worst]:.3g} ({worst})")
+    print(f"{name}: ecos vs Jacobi max scaled |diff| {diffs[worst]:.3g} ({worst}, {steps} steps)")
     assert all(math.isfinite(d) for d in diffs.values())
     assert diffs[worst] <= TOLERANCE, f"{name}: {worst} differs from ecos by {diffs[worst]:g}"
 
