@@ -34,6 +34,10 @@ from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, rhs
 from fuzzycosim.orchestrator.errors import FMUError
 from fuzzycosim.orchestrator.fmu import FmuInstance, load_image
 
+#: Reals that declare no unit (NO_UNIT): a signal generator's commands take the unit of what
+#: they feed; every other Real declares one
+UNITLESS = {"ReferenceGenerator": ("offset", "amplitude", "y", "dy", "ddy")}
+
 FMU_NAMES = ["InvertedPendulum", "ReferenceGenerator", "FFBController", "FBController",
              "TwoLinkArm", "ArmFFBController", "ArmFBController", "TSFFAController",
              "CooperativeRobots", "ObjectReference", "MotionForceController",
@@ -182,12 +186,13 @@ def test_model_description_metadata(fmu_paths: dict[str, Path], name: str) -> No
         assert sv.get("description"), f"{vname} has no description"
         real = sv.find("Real")
         if real is not None:
-            assert real.get("unit"), f"Real {vname} has no unit"
+            unitless = vname.split("[")[0] in UNITLESS.get(name, ())
+            assert bool(real.get("unit")) != unitless, f"Real {vname}: unit {real.get('unit')!r}"
 
     # units used are defined
     defined = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
-        if v.type == "Real":
+        if v.type == "Real" and v.unit is not None:
             assert v.unit in defined, v.name
 
     outputs = [v for v in md.modelVariables if v.causality == "output"]
