@@ -197,6 +197,10 @@ def write_ssd(
     elements = etree.SubElement(sysel, _q(SSD, "Elements"))
     units: dict[str, Any] = {}
     enums: dict[str, list[tuple[str, Any]]] = {}
+    odd = [n for n in system.components if ssp_ident(n) != n]
+    if odd:  # kept as they are: connections, records and plots name them
+        logger.warning("system %s: component names %s are not identifiers; OMSimulator will refuse the file",
+                       system.name, ", ".join(odd))
     for name in system.components:
         md = model_descriptions[name]
         defs = {u.name: u for u in md.unitDefinitions}
