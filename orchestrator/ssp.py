@@ -6,8 +6,9 @@ OMSimulator and in ecos: the base step is the OSP annotation
 ``oms:FixedStepMaster/@stepSize`` of the system, as OMSimulator's own export writes it; the
 names of the description and its system are identifiers (``pendulum_ffb``: OMSimulator
 refuses others), the system's own name travels in the study annotation; every component's
-parameters form one parameter set named after the system (SSP 1.0 §5.3: sets of one name
-belong together), which ecos applies with ``--parameterSet NAME`` and libcosim by default.
+parameters form one parameter set named after the system (SSP 1.0 puts no condition on a
+set's name, so the ``.ssv`` of every component carries the same), which ecos applies with
+``--parameterSet NAME`` and libcosim by default.
 What only this orchestrator uses (algorithm, decimations, recording, metrics, plots)
 travels in an annotation of type ``org.fuzzycosim.study`` that other tools ignore (read
 also under its former name ``org.fuzzycosim.scenario``: "scenario" now means a timed-event
