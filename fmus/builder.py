@@ -12,7 +12,7 @@ Layout of a built FMU::
     modelDescription.xml              written from the slave's variable metadata
     binaries/linux64/<Name>.so        the runtime, SONAME <Name>.so
     binaries/win64/<Name>.dll         the runtime cross-compiled with MinGW-w64 when it is
-                                      installed, else pythonfmu's win64 wrapper
+                                      installed, else none (one warning per build)
     resources/runtime.cfg             GUID, entry module, the build interpreter (libpython,
                                       home, module search path) for non-Python hosts
     resources/fuzzycosim_runtime.py   Python half of the runtime (fmus/runtime/bootstrap.py)
@@ -354,6 +354,21 @@ def _win64_runtime_available() -> bool:
     return fcs_runtime.find_compiler("win64") is not None
 
 
+#: whether the missing MinGW-w64 compiler was reported (once per ``build_all``)
+_NO_WIN64 = {"warned": False}
+
+
+def _warn_no_win64() -> None:
+    """Say once that the FMUs get no Windows binary: without MinGW-w64 the project's runtime
+    cannot be compiled for win64, and pythonfmu's wrapper DLL would be a different runtime
+    than the one ``generationTool`` names (masters choose their quirks by it)."""
+    if not _NO_WIN64["warned"]:
+        _NO_WIN64["warned"] = True
+        logger.warning("no MinGW-w64 compiler (%s): the FMUs are built without a Windows binary; "
+                       "install it (Debian: apt-get install gcc-mingw-w64-x86-64) to add one",
+                       ", ".join(fcs_runtime.PLATFORMS["win64"][0]))
+
+
 def code_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
     """Content hash of the code the FMU carries: its sources, the builder and the runtime.
 
@@ -368,7 +383,7 @@ def code_digest(src: FmuSource, runtime: str = "fuzzycosim") -> str:
     h.update(Path(__file__).read_bytes())
     if runtime == "fuzzycosim":
         h.update(fcs_runtime.source_digest().encode())
-        h.update(b"win64 runtime" if _win64_runtime_available() else b"win64 pythonfmu")
+        h.update(b"win64 runtime" if _win64_runtime_available() else b"win64 none")
     for f, arc in _code_files(src):
         h.update(arc.encode() + b"\0" + f.read_bytes() + b"\0")
     for arc, f in sorted(src.resource_files.items()):
@@ -703,8 +718,7 @@ _package()
 from {pkg}.fmus.{folder}.model import {cls} as SLAVE_CLASS  # noqa: E402
 '''
 
-#: appended when pythonfmu's wrapper is shipped (``--runtime pythonfmu``, or its win64
-#: binary without MinGW-w64): that wrapper re-executes this file at every
+#: appended when pythonfmu's wrapper is shipped (``--runtime pythonfmu``): that wrapper re-executes this file at every
 #: ``fmi2Instantiate``, releases one reference too many to its globals each time, and
 #: looks the slave class up as a subclass of a module-level ``Fmi2Slave``.
 PYTHONFMU_ENTRY = '''
@@ -743,7 +757,7 @@ def _binaries3(src: FmuSource) -> dict[str, bytes]:
     try:
         for plat, tuple_ in FMI3_PLATFORMS.items():
             if plat == "win64" and not _win64_runtime_available():
-                logger.warning("%s: no MinGW-w64 compiler; the FMI 3.0 FMU has no %s binary", src.name, tuple_)
+                _warn_no_win64()
                 continue
             out[f"binaries/{tuple_}/{src.name}{fcs_runtime.PLATFORMS[plat][1]}"] = fcs_runtime.compile_binary(
                 src.name, plat, "3.0")
@@ -753,8 +767,10 @@ def _binaries3(src: FmuSource) -> dict[str, bytes]:
 
 
 def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
-    """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime, and whether any
-    of them is pythonfmu's wrapper (whose entry-module conventions the archive must then follow)."""
+    """``{archive path: bytes}`` of the FMU's binaries for the chosen runtime, and whether they
+    are pythonfmu's wrapper (whose entry-module conventions the archive must then follow).
+    The project's runtime never ships with pythonfmu's wrapper beside it: without MinGW-w64
+    the FMU has no win64 binary (:func:`_warn_no_win64`)."""
     wrapper = Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries"
     prebuilt = {lib.parent.name: lib for lib in sorted(wrapper.rglob("*")) if lib.suffix in {".so", ".dll", ".dylib"}}
     out: dict[str, bytes] = {}
@@ -762,18 +778,15 @@ def _binaries(src: FmuSource, runtime: str) -> tuple[dict[str, bytes], bool]:
         for plat, lib in prebuilt.items():
             out[f"binaries/{plat}/{src.name}{lib.suffix}"] = lib.read_bytes()
         return out, True
-    wrapper_used = False
     try:
         out[f"binaries/linux64/{src.name}.so"] = fcs_runtime.compile_binary(src.name, "linux64")
         if _win64_runtime_available():
             out[f"binaries/win64/{src.name}.dll"] = fcs_runtime.compile_binary(src.name, "win64")
-        elif "win64" in prebuilt:
-            logger.warning("%s: no MinGW-w64 compiler; win64/%s.dll is pythonfmu's wrapper", src.name, src.name)
-            out[f"binaries/win64/{src.name}.dll"] = prebuilt["win64"].read_bytes()
-            wrapper_used = True
+        else:
+            _warn_no_win64()
     except fcs_runtime.RuntimeBuildError as exc:
         raise BuildError(f"{src.name}: {exc}") from None
-    return out, wrapper_used
+    return out, False
 
 
 def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: str = "fuzzycosim",
@@ -859,6 +872,7 @@ def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = No
     ``out_dir`` is the folder of the FMUs themselves for either FMI version (the command
     line puts the FMI 3.0 ones in ``build/fmus/3.0``, :data:`FMI3_SUBDIR`).
     """
+    _NO_WIN64["warned"] = False
     sources = discover_sources()
     if only:
         unknown = set(only) - {s.name for s in sources}

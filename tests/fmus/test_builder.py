@@ -134,3 +134,45 @@ def test_win64_binary_is_the_runtime(fmu_dir: Path, tmp_path: Path) -> None:
     assert imports == ["KERNEL32.dll", "msvcrt.dll"], imports
     for fn in ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SerializeFMUstate", "fmi2GetBooleanStatus"):
         assert fn in info
+
+
+def test_without_mingw_no_win64_binary_and_one_warning(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                                                       caplog: pytest.LogCaptureFixture) -> None:
+    """Without MinGW-w64 on PATH (only the system C compiler left) an FMI 2.0 or 3.0 build
+    ships no Windows binary, never pythonfmu's wrapper under the project runtime's
+    generationTool, and says so in one warning per build, not one per FMU."""
+    import logging
+    import shutil
+
+    from fuzzycosim.fmus.builder import build_all
+    from fuzzycosim.fmus.runtime import find_compiler
+
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        pytest.skip("no C compiler")
+    only_cc = tmp_path / "bin"
+    only_cc.mkdir()
+    (only_cc / "cc").symlink_to(gcc)
+    for tool in ("as", "ld"):  # what the compiler driver runs
+        if shutil.which(tool):
+            (only_cc / tool).symlink_to(shutil.which(tool))
+    monkeypatch.setenv("PATH", str(only_cc))
+    monkeypatch.delenv("CC", raising=False)
+    assert find_compiler("win64") is None and find_compiler("linux64") == str(only_cc / "cc")
+    names = ["ReferenceGenerator", "ObjectReference"]
+    for version, folder in (("2.0", "win64"), ("3.0", "x86_64-windows")):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="fuzzycosim.fmus.builder"):
+            results = build_all(tmp_path / version, force=True, only=names, fmi_version=version)
+        warnings = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+        assert len(warnings) == 1 and "no MinGW-w64 compiler" in warnings[0], warnings
+        assert "without a Windows binary" in warnings[0]
+        for r in results:
+            with zipfile.ZipFile(r.path) as zf:
+                listed = zf.namelist()
+                md = zf.read("modelDescription.xml").decode()
+                entry = next(n for n in listed if n.endswith("_entry.py"))
+                assert "Py_IncRef" not in zf.read(entry).decode()  # no pythonfmu wrapper conventions
+            assert not any(n.startswith(f"binaries/{folder}/") for n in listed), listed
+            assert any(n.startswith("binaries/linux64/") or n.startswith("binaries/x86_64-linux/") for n in listed)
+            assert "fuzzycosim FMI runtime" in md and "pythonfmu" not in md.split("generationTool=")[1][:80]
