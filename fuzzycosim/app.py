@@ -107,8 +107,8 @@ class RunResult:
         Recording times, s.
     signals : dict of str to ndarray, shape (n,)
         Every recorded variable (``instance.variable``).
-    units : dict of str to str
-        Unit of each recorded variable (from the FMUs' model descriptions).
+    units : dict of str to str or None
+        Unit of each recorded variable (from the FMUs' model descriptions; None: it declares none).
     metrics : dict
         The study's metrics (name -> value).
     status : str
@@ -122,7 +122,7 @@ class RunResult:
     system: str
     time: np.ndarray
     signals: dict[str, np.ndarray]
-    units: dict[str, str]
+    units: dict[str, str | None]
     metrics: dict[str, Any]
     status: str
     info: dict[str, Any]

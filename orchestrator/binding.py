@@ -62,37 +62,30 @@ class BoundSystem:
                                   break_loops=break_loops).schedule(self.system, self.images)
 
 
-def resolve(system: SystemStructure, fmu: str, fmu_dir: Path) -> Path:
-    """The FMU file of a component source, with the build hint for the project's FMUs by name.
-
-    Raises
-    ------
-    SystemStructureError
-        A project FMU (named without ``.fmu``) that is not built.
-    """
-    path = system.resolve_fmu(fmu, fmu_dir)
-    if not path.exists() and Path(fmu).suffix != ".fmu":
-        raise SystemStructureError(f"FMU {fmu!r} is not in {fmu_dir} (run 'fuzzycosim build')")
-    return path
-
-
 def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     """Load every FMU of ``system`` once and check its connections; a bound system is returned as is.
 
     Raises
     ------
     SystemStructureError
-        A missing or unreadable FMU; an FMU that can be instantiated only once per process
-        but is used by several components; a connection
+        Missing FMUs (all named in one message) or an unreadable FMU; an FMU that can be
+        instantiated only once per process but is used by several components; a connection
         whose ends do not exist, do not go from an output to an input, or differ in type
-        (a String connects only to a String).
+        (a String connects only to a String), or connect Binary or Clock variables (not exchanged).
     """
     if isinstance(system, BoundSystem):
         return system
+    paths = {name: system.resolve_fmu(comp.fmu, fmu_dir) for name, comp in system.components.items()}
+    missing = {name: path for name, path in paths.items() if not path.exists()}
+    if missing:  # every one named at once
+        unbuilt = [n for n in missing if Path(system.components[n].fmu).suffix != ".fmu"]
+        hint = f" ({', '.join(unbuilt)}: not built in {fmu_dir}; run 'fuzzycosim build')" if unbuilt else ""
+        raise SystemStructureError(
+            f"system {system.name}: {len(missing)} FMU(s) missing: "
+            + ", ".join(f"{n} ({missing[n]})" for n in missing) + hint)
     cache: dict[Path, FmuImage] = {}
     images: dict[str, FmuImage] = {}
-    for name, comp in system.components.items():
-        path = resolve(system, comp.fmu, fmu_dir)
+    for name, path in paths.items():
         if path not in cache:
             cache[path] = load_image(path)
         images[name] = cache[path]
@@ -118,6 +111,9 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
             raise SystemStructureError(f"{where}: {c.source} is not an output")
         if tv.causality != "input":
             raise SystemStructureError(f"{where}: {c.target} is not an input")
+        if sv.type in ("Binary", "Clock") or tv.type in ("Binary", "Clock"):
+            raise SystemStructureError(f"{where}: {sv.type} variables are not exchanged (connections of Binary "
+                                       "and Clock variables are not supported)")
         widening = sv.type in ("Integer", "Enumeration") and tv.type == "Real"  # exact: any 32-bit integer
         if sv.type != tv.type and not widening:
             raise SystemStructureError(f"{where}: {sv.type} output to {tv.type} input (connected variables must "

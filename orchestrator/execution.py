@@ -260,6 +260,8 @@ class Execution:
         self.step_size = float(system.step_size if step_size is None else step_size)
         self.start_time = float(system.start_time)
         self.stop_time = float(system.stop_time if stop_time is None else stop_time)
+        if step_size is None and self.step_size == 0.0:  # an SSD without a base step (plan says the same)
+            raise ConfigurationError(f"system {system.name} names no base step; give one (--step)")
         if not (self.step_size > 0):
             raise ConfigurationError(f"step size must be > 0, got {self.step_size!r}")
         if not math.isfinite(self.start_time):
@@ -927,18 +929,19 @@ class Execution:
         """Current simulation time, s."""
         return self.t_ns / NS
 
-    def describe(self, refs: Iterable[str]) -> dict[str, dict[str, str]]:
-        """Unit and description of variables ``instance.variable`` (from the model descriptions)."""
-        out = {}
+    def describe(self, refs: Iterable[str]) -> dict[str, dict[str, str | None]]:
+        """Unit and description of variables ``instance.variable`` (from the model descriptions;
+        unit None for a variable that declares none, neither itself nor by its declared type)."""
+        out: dict[str, dict[str, str | None]] = {}
         for ref in refs:
             inst, _, var = ref.partition(".")
             comp = self._comps.get(inst)
             v = comp.inst.image.variables.get(var) if comp is not None else None
             if v is None:
-                out[ref] = {"unit": "", "description": "", "type": ""}
+                out[ref] = {"unit": None, "description": "", "type": ""}
                 continue
             declared = getattr(v, "declaredType", None)
-            unit = v.unit or (declared.unit if declared is not None else None) or ("1" if v.type == "Real" else "")
+            unit = v.unit or (declared.unit if declared is not None else None) or None
             out[ref] = {"unit": unit, "description": v.description or "", "type": v.type}
         return out
 

@@ -551,16 +551,17 @@ class FmuInstance:
 
     @staticmethod
     def _enumeration_value(v: ScalarVariable, value: float | bool | str, where: str) -> float | str:
-        """An Enumeration's value from its item name (or the number itself), checked against the items."""
+        """An Enumeration's value from its item name (or the number itself, an int kept
+        exact), checked against the items."""
         items = getattr(getattr(v, "declaredType", None), "items", None) or []
         by_name = {it.name: int(it.value) for it in items}
         if isinstance(value, str):
             if value not in by_name:
                 raise SystemStructureError(f"{where}: {v.name} has no item {value!r} (items: {sorted(by_name)})")
-            return float(by_name[value])
+            return by_name[value]
         if by_name and int(value) not in by_name.values():
             raise SystemStructureError(f"{where}: {v.name} = {value!r} is not one of its items {by_name}")
-        return float(value)
+        return value if isinstance(value, int) else float(value)
 
     def asks_to_terminate(self) -> bool:
         """``fmi2GetBooleanStatus(fmi2Terminated)``: whether the FMU wants the simulation to

@@ -316,9 +316,23 @@ class Fmu3Instance(FmuInstance):
 
     def _write_start(self, name: str, v: Any, value: float | bool | str) -> None:
         """One start value through a one-element port (an array element: the other elements
-        are written back as they are)."""
+        are written back as they are); an integer of any width exactly as the Python int
+        (a port holds float64, exact to 2**53 only)."""
+        if isinstance(value, int) and not isinstance(value, bool) and v.fmi3_type in _RANGES:
+            self._write_integer(v, value)
+            return
         kind = {"Enumeration": "Integer"}.get(v.type, v.type)
         table = StringTable() if kind == "String" else None
         port = Port3(self, [name], [v], kind, table)
         port.values[0] = table.index(value) if table is not None else float(value)
         port.write()
+
+    def _write_integer(self, v: Any, value: int) -> None:
+        """``fmi3Set{Int8 ... UInt64}`` of one (checked) integer element, exactly."""
+        ctype, fname = _TYPES[v.fmi3_type]
+        vr = (ctypes.c_uint * 1)(v.valueReference)
+        buf = (ctype * v.size)()
+        if v.size > 1:  # an array element: the other elements are written back as they are
+            self._raw_call(f"fmi3Get{fname}", self._raw(f"fmi3Get{fname}"), self.handle, vr, 1, buf, v.size)
+        buf[v.offset] = value
+        self._raw_call(f"fmi3Set{fname}", self._raw(f"fmi3Set{fname}"), self.handle, vr, 1, buf, v.size)

@@ -401,12 +401,43 @@ def _read_version(root: etree._Element, where: str) -> str:
     return version
 
 
+#: the SSP 1.0 schemas' Integer (``xs:int``)
+_XS_INT = (-(2**31), 2**31 - 1)
+
+
+def _validate_read(root: etree._Element, schema: str, where: str, version: str) -> None:
+    """:func:`validate_xml` of a document as read; in an SSP 2.x document, whose 64-bit and
+    unsigned integers were read in place as SSP 1.0 Integers (``xs:int``), an integer value
+    beyond ``xs:int`` is validated as 0 (it is an Int64/UInt64 value; the FMU's type bounds it
+    when it is set)."""
+    wide = []
+    if version.split(".", 1)[0] == "2":
+        for el in root.iter(_q(SSV, "Integer"), _q(SSC, "Integer")):
+            try:
+                number = int(str(el.get("value")).strip())
+            except ValueError:
+                continue
+            if not _XS_INT[0] <= number <= _XS_INT[1]:
+                wide.append(el)
+    if not wide:
+        validate_xml(root, schema, where)
+        return
+    saved = [el.get("value") for el in wide]
+    try:
+        for el in wide:
+            el.set("value", "0")
+        validate_xml(root, schema, where)
+    finally:
+        for el, value in zip(wide, saved, strict=True):
+            el.set("value", str(value))
+
+
 def _read_ssv(path: Path, where: str) -> dict[str, float | str]:
     if not path.exists():
         raise SystemStructureError(f"{where}: parameter set {path.name} does not exist")
     root = _parse_xml(path)
-    _read_version(root, path.name)
-    validate_xml(root, "SystemStructureParameterValues.xsd", path.name)
+    version = _read_version(root, path.name)
+    _validate_read(root, "SystemStructureParameterValues.xsd", path.name, version)
     return _parameter_values(root, path.name)
 
 
@@ -430,14 +461,15 @@ def _read_mapping(pm: etree._Element, ctx: _Reading) -> dict[str, _MappingEntry]
         if not path.exists():
             raise SystemStructureError(f"{where} line {line}: parameter mapping {path.name} does not exist")
         m, mwhere = _parse_xml(path), path.name
-        _read_version(m, mwhere)
+        version = _read_version(m, mwhere)
     else:
         m, mwhere = pm.find(_q(SSM, "ParameterMapping")), where
         if m is None:
             raise SystemStructureError(f"{where} line {line}: ParameterMapping has no source and no "
                                        "ssm:ParameterMapping")
         m = etree.fromstring(etree.tostring(m))  # validated as a document of its own
-    validate_xml(m, "SystemStructureParameterMapping.xsd", mwhere)
+        version = ctx.version
+    _validate_read(m, "SystemStructureParameterMapping.xsd", mwhere, version)
     entries: dict[str, _MappingEntry] = {}
     for e in m.findall(_q(SSM, "MappingEntry")):
         transforms = [c for c in e if isinstance(c.tag, str) and etree.QName(c).namespace == SSC]
@@ -471,8 +503,8 @@ def _transform(value: float | str, t: etree._Element, name: str, where: str) -> 
             out = None if hit is None else float(hit)
         elif kind == "IntegerMappingTransformation":
             integers = {int(str(a)): int(str(b)) for a, b in pairs}
-            found = integers.get(int(float(value)))
-            out = None if found is None else float(found)
+            found = integers.get(value if isinstance(value, int) else int(float(value)))
+            out = found
         elif kind == "EnumerationMappingTransformation":
             out = {str(a): str(b) for a, b in pairs}.get(value if isinstance(value, str) else str(int(value)))
         else:
@@ -494,6 +526,18 @@ def _map_values(values: dict[str, float | str], entries: dict[str, _MappingEntry
         else:
             out[name] = value
     return out
+
+
+def _integer(raw: str | None) -> int:
+    """An integer attribute exactly (``9007199254740993`` stays itself; ``"3.0"`` is 3)."""
+    text = str(raw).strip()
+    try:
+        return int(text)
+    except ValueError:
+        number = float(text)
+        if not number.is_integer():
+            raise
+        return int(number)
 
 
 def _parameter_values(pset: etree._Element, where: str) -> dict[str, float | str]:
@@ -518,7 +562,9 @@ def _parameter_values(pset: etree._Element, where: str) -> dict[str, float | str
                     raise ValueError(raw)
                 value = float(raw in ("true", "1"))
             elif kind == "Enumeration":  # an item's name (SSP) or its value
-                value = float(raw) if raw is not None and raw.lstrip("-").isdigit() else str(raw)
+                value = int(raw) if raw is not None and raw.lstrip("-").isdigit() else str(raw)
+            elif kind == "Integer":  # a Python int: exact at any width (Int64, UInt64 of SSP 2.0)
+                value = _integer(raw)
             else:
                 value = float(raw)
         except (TypeError, ValueError):
@@ -582,8 +628,8 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     root = _parse_xml(path, data)
     if _local(root) != "SystemStructureDescription" or etree.QName(root).namespace != SSD:
         raise SystemStructureError(f"{where}: root element is not ssd:SystemStructureDescription")
-    _read_version(root, where)
-    validate_xml(root, "SystemStructureDescription.xsd", where)
+    version = _read_version(root, where)
+    _validate_read(root, "SystemStructureDescription.xsd", where, version)
     sysel = root.find(_q(SSD, "System"))
     assert sysel is not None  # the schema requires it
     _check_children(root, _SUPPORTED_ROOT_CHILDREN, where)
@@ -592,13 +638,16 @@ def read_ssd(path: Path, base_dir: Path | None = None, data: bytes | None = None
     _note_annotations(root.find(_q(SSD, "DefaultExperiment")), where)
     ex = _default_experiment(root, where)
     extras = ex.extras
-    ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), ex.step)
+    ctx = _Reading(where, base_dir or path.parent, confine, _units(root, where), ex.step, version)
     tree = _Tree()
     _read_system(sysel, (), ctx, tree)
     components, connections = _flatten(tree, ctx)
+    name = str(root.get("name") or sysel.get("name"))
+    if not components:
+        raise SystemStructureError(f"{where}: system {name!r} has no components (nothing to simulate)")
     metrics, plots, record, record_decimation = _study(extras, where)
     system = SystemStructure(
-        name=str(root.get("name") or sysel.get("name")),
+        name=name,
         description=str(extras.get("description") or sysel.get("description") or ""),
         components=components,
         connections=connections,
@@ -626,6 +675,7 @@ class _Reading:
     confine: Path | None  # sources must stay inside (an extracted archive)
     units: dict[str, tuple[dict[str, int], float, float]]
     step: float | None  # the base step, for step size hints
+    version: str = "1.0"  # the SSD's SSP version (inline parameter sets and mappings share it)
 
 
 #: purely graphical SSD elements (positions, icons, routing): they do not change the system
@@ -876,6 +926,12 @@ def _read_link(c: etree._Element, path: tuple[str, ...], tree: _Tree, ctx: _Read
             what = f"component {el_name}" if node in tree.components else f"system {'/'.join(node) or 'root'}"
             raise SystemStructureError(f"{where} line {line}: {what} has no connector {cname!r}")
         ends.append((node, cname))
+    roles = [_role(node, cname, path, tree) for node, cname in ends]
+    if (roles[0] == "sink" or roles[1] == "source") and "source" not in roles[:1] and "sink" not in roles[1:]:
+        # written end to start (the kinds say which end feeds the other): read as it flows
+        logger.debug("%s line %s: connection written from its target to its source; read the other way",
+                     where, line)
+        ends.reverse()
     # suppressUnitConversion: the value passes as it is, whatever the connectors' units
     factor, offset, explicit = 1.0, 0.0, c.get("suppressUnitConversion") in ("true", "1")
     for t in _children(c):
@@ -885,6 +941,20 @@ def _read_link(c: etree._Element, path: tuple[str, ...], tree: _Tree, ctx: _Read
         offset = _num(t, "offset", where, "0")
         explicit = True
     return _Link(ends[0], ends[1], factor, offset, explicit, line)
+
+
+def _role(node: tuple[str, ...], cname: str, level: tuple[str, ...], tree: _Tree) -> str | None:
+    """Whether a connection end at ``level`` feeds (``source``) or is fed (``sink``), from its
+    connector's kind: a component's output feeds; a system's own input feeds the inside of
+    that system, a subsystem's input is fed from outside it (None: kind unknown or inout)."""
+    info = tree.connectors.get(node, {}).get(cname)
+    kind = info[0] if info else None
+    if kind not in ("input", "parameter", "output", "calculatedParameter"):
+        return None
+    inward = kind in ("input", "parameter")
+    if node in tree.components or node != level:  # a component, or a subsystem seen from outside
+        return "sink" if inward else "source"
+    return "source" if inward else "sink"  # the system's own connector, seen from inside
 
 
 def _flatten(tree: _Tree, ctx: _Reading) -> tuple[dict[str, Component], list[Connection]]:

@@ -318,12 +318,18 @@ class SystemStructure:
         }
 
 
-def _parameter_value(value: Any, where: str) -> float | bool | str:
+def _parameter_value(value: Any, where: str) -> float | int | bool | str:
     """A parameter of a system file: a number or an expression of ``pi`` (Real, Integer,
     Enumeration), ``true``/``false`` (Boolean), or other text (String). Whether the value
-    fits the variable's type is checked against the FMU when it is set."""
+    fits the variable's type is checked against the FMU when it is set. An integer beyond
+    the floats' exact range (``|value| > 2**53``: FMI 3.0 Int64, UInt64) stays a Python int."""
     if isinstance(value, bool):
         return value
+    text = value.strip() if isinstance(value, str) else None
+    if isinstance(value, int) or (text and text.lstrip("+-").isdigit()):
+        exact = int(value)
+        if abs(exact) > 2**53:
+            return exact
     if isinstance(value, str):
         try:
             return evaluate_number(value, where)

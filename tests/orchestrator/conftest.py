@@ -29,3 +29,9 @@ def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def typed3(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """``Typed3.fmu`` (FMI 3.0: arrays, Float64/Int32/Int64/Boolean/String, termination)."""
     return _builder("typed3").build_typed3(tmp_path_factory.mktemp("typed3"))
+
+
+@pytest.fixture(scope="module")
+def typed3_wide(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``Typed3Wide.fmu``: Typed3 with Int64 and UInt64 parameters and a Binary output and input."""
+    return _builder("typed3").build_typed3(tmp_path_factory.mktemp("typed3w"), wide=True)

@@ -160,7 +160,7 @@ def test_omsimulator_style_system_equals_its_yaml_form(typed: Path, tmp_path: Pa
 
 @pytest.mark.parametrize("edit, message", [
     (lambda s: s.replace('<ssc:MapEntry source="99" target="0" />', '<ssc:MapEntry source="98" target="0" />'),
-     r"counter.ssm line \d+: mapping of counter.limit: value 99.0 has no MapEntry in its IntegerMappingTransformation"),
+     r"counter.ssm line \d+: mapping of counter.limit: value 99 has no MapEntry in its IntegerMappingTransformation"),
     (lambda s: s.replace('<ssd:ParameterMapping source="resources/counter.ssm" />',
                          '<ssd:ParameterMapping source="resources/missing.ssm" />'),
      "parameter mapping missing.ssm does not exist"),

@@ -1,5 +1,6 @@
 """The Typed3 test FMU (FMI 3.0, C): arrays, Float64/Int32/Int64-enumeration/Boolean/String,
-termination through ``fmi3DoStep``'s flag, no state support."""
+termination through ``fmi3DoStep``'s flag, no state support; its wide variant also has
+Int64 and UInt64 parameters and a Binary output and input."""
 
 from __future__ import annotations
 
@@ -32,8 +33,23 @@ def fmi3_stubs(implemented: set[str]) -> str:
     return "\n".join(out) + "\n"
 
 
-def build_typed3(out_dir: Path) -> Path:
-    """Compile ``typed3.c`` (and the stubs) with gcc and pack ``Typed3.fmu``; return its path."""
+#: the wide variant's extra variables (``typed3.c``, value references 14 to 17)
+WIDE_VARIABLES = """
+    <Int64 name="big" valueReference="14" causality="parameter" variability="fixed" start="0"/>
+    <UInt64 name="ubig" valueReference="15" causality="parameter" variability="fixed" start="0"/>
+    <Binary name="blob" valueReference="16" causality="output" variability="discrete"/>
+    <Binary name="blob_in" valueReference="17" causality="input" variability="discrete">
+      <Start value=""/>
+    </Binary>
+  </ModelVariables>"""
+WIDE_OUTPUTS = ('<Output valueReference="16" dependencies=""/>\n'
+                '    <InitialUnknown valueReference="16" dependencies=""/>\n    <InitialUnknown valueReference="2"')
+
+
+def build_typed3(out_dir: Path, wide: bool = False) -> Path:
+    """Compile ``typed3.c`` (and the stubs) with gcc and pack ``Typed3.fmu`` (``wide``:
+    ``Typed3Wide.fmu``, the same library with the variables of :data:`WIDE_VARIABLES`);
+    return its path."""
     if shutil.which("gcc") is None:
         raise RuntimeError("gcc is not installed")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -44,8 +60,12 @@ def build_typed3(out_dir: Path) -> Path:
     so = out_dir / "Typed3.so"
     subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-Wall", "-Werror", f"-I{INCLUDE}", "-o", str(so),
                     str(HERE / "typed3.c"), str(stubs)], check=True)
-    fmu = out_dir / "Typed3.fmu"
+    fmu = out_dir / ("Typed3Wide.fmu" if wide else "Typed3.fmu")
+    md = (HERE / "modelDescription.xml").read_text()
+    if wide:
+        md = md.replace("\n  </ModelVariables>", WIDE_VARIABLES, 1)
+        md = md.replace('<InitialUnknown valueReference="2"', WIDE_OUTPUTS, 1)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.write(HERE / "modelDescription.xml", "modelDescription.xml")
+        zf.writestr("modelDescription.xml", md)
         zf.write(so, "binaries/x86_64-linux/Typed3.so")
     return fmu

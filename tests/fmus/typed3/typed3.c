@@ -17,6 +17,13 @@
  *   12  K        Float64      [2,2]  parameter  row-major, identity by default
  *   13  time     Float64             independent
  *
+ * The wide variant (``build_typed3(..., wide=True)``, the same library) also declares:
+ *
+ *   14  big      Int64               parameter  any value (read back exactly)
+ *   15  ubig     UInt64              parameter  any value (read back exactly)
+ *   16  blob     Binary              output     the bytes of label
+ *   17  blob_in  Binary              input      up to 255 bytes, kept
+ *
  * No FMU state support. Once count reaches stop_at, fmi3DoStep returns fmi3OK with
  * terminateSimulation = true. The other FMI 3.0 functions are generated stubs
  * (stubs.c, fmi3Error).
@@ -33,7 +40,10 @@ typedef struct {
     fmi3LogMessageCallback log;
     fmi3Float64 gain, u[2], y[2], time, K[4];
     fmi3Int32 count, increment, stop_at;
-    fmi3Int64 mode;
+    fmi3Int64 mode, big;
+    fmi3UInt64 ubig;
+    fmi3Byte blob_in[256];
+    size_t blob_in_size;
     fmi3Boolean odd, enable, terminated;
     char label[256];
 } Typed3;
@@ -145,16 +155,57 @@ fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 fmi3Status fmi3GetInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Int64 v[], size_t nv) {
     if (nv != nvr) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != 10) return fmi3Error;
-        v[i] = ((Typed3 *)c)->mode;
+        if (vr[i] == 10) v[i] = ((Typed3 *)c)->mode;
+        else if (vr[i] == 14) v[i] = ((Typed3 *)c)->big;
+        else return fmi3Error;
     }
     return fmi3OK;
 }
 fmi3Status fmi3SetInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Int64 v[], size_t nv) {
     if (nv != nvr) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != 10 || (v[i] != 1 && v[i] != 2)) return fmi3Error;
-        ((Typed3 *)c)->mode = v[i];
+        if (vr[i] == 14) ((Typed3 *)c)->big = v[i];
+        else if (vr[i] != 10 || (v[i] != 1 && v[i] != 2)) return fmi3Error;
+        else ((Typed3 *)c)->mode = v[i];
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3GetUInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 v[], size_t nv) {
+    if (nv != nvr) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 15) return fmi3Error;
+        v[i] = ((Typed3 *)c)->ubig;
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3SetUInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 v[],
+                         size_t nv) {
+    if (nv != nvr) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 15) return fmi3Error;
+        ((Typed3 *)c)->ubig = v[i];
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, size_t sizes[],
+                         fmi3Binary v[], size_t nv) {
+    Typed3 *t = c;
+    if (nv != nvr) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == 16) { v[i] = (fmi3Binary)t->label; sizes[i] = strlen(t->label); }
+        else if (vr[i] == 17) { v[i] = t->blob_in; sizes[i] = t->blob_in_size; }
+        else return fmi3Error;
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const size_t sizes[],
+                         const fmi3Binary v[], size_t nv) {
+    Typed3 *t = c;
+    if (nv != nvr) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 17 || sizes[i] >= sizeof t->blob_in) return fmi3Error;
+        memcpy(t->blob_in, v[i], sizes[i]);
+        t->blob_in_size = sizes[i];
     }
     return fmi3OK;
 }
