@@ -515,10 +515,13 @@ class FmuInstance:
         if v.type == "Real":
             if isinstance(value, str):
                 raise SystemStructureError(f"{where}: {ref} is Real; {value!r} is not a number")
-            return float(value)
+            try:
+                return float(value)
+            except OverflowError:  # an integer beyond the floats (a system file's exact integer)
+                raise SystemStructureError(f"{where}: {ref} = {value} is beyond the range of a Real") from None
         if v.type in ("Integer", "Enumeration"):
             number = self._enumeration_value(v, value, where) if v.type == "Enumeration" else value
-            if isinstance(number, str) or not float(number).is_integer():
+            if isinstance(number, str) or (not isinstance(number, int) and not float(number).is_integer()):
                 raise SystemStructureError(f"{where}: {ref} must be an integer, got {value!r}")
             lo, hi = self._integer_range(v)
             if not lo <= int(number) <= hi:

@@ -326,8 +326,11 @@ def _parameter_value(value: Any, where: str) -> float | int | bool | str:
     if isinstance(value, bool):
         return value
     text = value.strip() if isinstance(value, str) else None
-    if isinstance(value, int) or (text and text.lstrip("+-").isdigit()):
-        exact = int(value)
+    if isinstance(value, int) or (text and text.lstrip("+-").isascii() and text.lstrip("+-").isdigit()):
+        try:
+            exact = int(value)
+        except ValueError:  # more digits than int() takes
+            raise SystemStructureError(f"{where}: {text[:20]}... is too long a number") from None
         if abs(exact) > 2**53:
             return exact
     if isinstance(value, str):
