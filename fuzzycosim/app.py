@@ -553,6 +553,8 @@ def export_loop(name: str | Path | SystemStructure, build_dir: Path, out_dir: Pa
     from fuzzycosim.orchestrator.ssp import write_ssp
 
     system = name if isinstance(name, SystemStructure) else load_system(name)
+    if not system.step_size > 0:
+        raise AppError(f"system {system.name} names no base step; the exported loop steps at it (add one to the file)")
     ensure_built(build_dir / "fmus")
     model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
     folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"

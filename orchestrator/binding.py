@@ -79,10 +79,12 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     missing = {name: path for name, path in paths.items() if not path.exists()}
     if missing:  # every one named at once
         unbuilt = [n for n in missing if Path(system.components[n].fmu).suffix != ".fmu"]
-        hint = f" ({', '.join(unbuilt)}: not built in {fmu_dir}; run 'fuzzycosim build')" if unbuilt else ""
-        raise SystemStructureError(
-            f"system {system.name}: {len(missing)} FMU(s) missing: "
-            + ", ".join(f"{n} ({missing[n]})" for n in missing) + hint)
+        hint = f"; not built in {fmu_dir} (run 'fuzzycosim build')" if unbuilt else ""
+        if len(missing) == 1:
+            ((name, path),) = missing.items()
+            raise SystemStructureError(f"system {system.name}: FMU {path} does not exist (component {name}){hint}")
+        raise SystemStructureError(f"system {system.name}: {len(missing)} FMUs do not exist: "
+                                   + ", ".join(f"{path} (component {n})" for n, path in missing.items()) + hint)
     cache: dict[Path, FmuImage] = {}
     images: dict[str, FmuImage] = {}
     for name, path in paths.items():

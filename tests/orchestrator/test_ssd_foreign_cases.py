@@ -252,6 +252,15 @@ def test_run_without_a_base_step_says_what_plan_says(tmp_path: Path, typed3: Pat
                  "--step", "0.1"]) == 0
 
 
+def test_export_without_a_base_step_is_refused(tmp_path: Path, typed3: Path, fmu_dir: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    shutil.copy(typed3, tmp_path / "Typed3.fmu")
+    p = _ssd(tmp_path, '    <ssd:Elements><ssd:Component name="a" source="Typed3.fmu"/></ssd:Elements>',
+             experiment="")
+    assert _cli(capsys, "export", str(p), "--build-dir", str(fmu_dir.parent), "--out", str(tmp_path / "o")) == (
+        2, "fuzzycosim: error: system foreign names no base step; the exported loop steps at it (add one to the file)")
+
+
 def test_run_json_unit_is_null_for_variables_without_one(tmp_path: Path, typed3: Path, fmu_dir: Path) -> None:
     """Was ``"1"`` for a Real without a unit (and ``""`` for the other types)."""
     shutil.copy(typed3, tmp_path / "Typed3.fmu")
@@ -273,8 +282,8 @@ def test_every_missing_fmu_is_named(tmp_path: Path, typed3: Path, fmu_dir: Path,
       <ssd:Component name="b" source="Typed3.fmu"/>
       <ssd:Component name="c" source="resources/Gone2.fmu"/>
     </ssd:Elements>""")
-    expected = (f"system foreign: 2 FMU(s) missing: a ({tmp_path / 'Gone1.fmu'}), "
-                f"c ({tmp_path / 'resources' / 'Gone2.fmu'})")
+    expected = (f"system foreign: 2 FMUs do not exist: {tmp_path / 'Gone1.fmu'} (component a), "
+                f"{tmp_path / 'resources' / 'Gone2.fmu'} (component c)")
     with pytest.raises(SystemStructureError) as exc:
         _initialize(read_ssd(p), fmu_dir)
     assert str(exc.value) == expected
