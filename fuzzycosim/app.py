@@ -107,8 +107,8 @@ class RunResult:
         Recording times, s.
     signals : dict of str to ndarray, shape (n,)
         Every recorded variable (``instance.variable``).
-    units : dict of str to str
-        Unit of each recorded variable (from the FMUs' model descriptions).
+    units : dict of str to str or None
+        Unit of each recorded variable (from the FMUs' model descriptions; None: it declares none).
     metrics : dict
         The study's metrics (name -> value).
     status : str
@@ -122,7 +122,7 @@ class RunResult:
     system: str
     time: np.ndarray
     signals: dict[str, np.ndarray]
-    units: dict[str, str]
+    units: dict[str, str | None]
     metrics: dict[str, Any]
     status: str
     info: dict[str, Any]
@@ -564,6 +564,8 @@ def export_loop(name: str | Path | SystemStructure, build_dir: Path, out_dir: Pa
     from fuzzycosim.orchestrator.ssp import write_ssp
 
     system = name if isinstance(name, SystemStructure) else load_system(name)
+    if not system.step_size > 0:
+        raise AppError(f"system {system.name} names no base step; the exported loop steps at it (add one to the file)")
     ensure_built(build_dir / "fmus")
     model = "".join(w.capitalize() for w in re.split(r"[^A-Za-z0-9]+", system.name) if w) + "Loop"
     folder = re.sub(r"[^a-z0-9_]", "_", system.name.lower()) + "_loop"

@@ -556,10 +556,13 @@ class FmuInstance:
         if v.type == "Real":
             if isinstance(value, str):
                 raise SystemStructureError(f"{where}: {ref} is Real; {value!r} is not a number")
-            return float(value)
+            try:
+                return float(value)
+            except OverflowError:  # an integer beyond the floats (a system file's exact integer)
+                raise SystemStructureError(f"{where}: {ref} = {value} is beyond the range of a Real") from None
         if v.type in ("Integer", "Enumeration"):
             number = self._enumeration_value(v, value, where) if v.type == "Enumeration" else value
-            if isinstance(number, str) or not float(number).is_integer():
+            if isinstance(number, str) or (not isinstance(number, int) and not float(number).is_integer()):
                 raise SystemStructureError(f"{where}: {ref} must be an integer, got {value!r}")
             lo, hi = self._integer_range(v)
             if not lo <= int(number) <= hi:
@@ -592,16 +595,17 @@ class FmuInstance:
 
     @staticmethod
     def _enumeration_value(v: ScalarVariable, value: float | bool | str, where: str) -> float | str:
-        """An Enumeration's value from its item name (or the number itself), checked against the items."""
+        """An Enumeration's value from its item name (or the number itself, an int kept
+        exact), checked against the items."""
         items = getattr(getattr(v, "declaredType", None), "items", None) or []
         by_name = {it.name: int(it.value) for it in items}
         if isinstance(value, str):
             if value not in by_name:
                 raise SystemStructureError(f"{where}: {v.name} has no item {value!r} (items: {sorted(by_name)})")
-            return float(by_name[value])
+            return by_name[value]
         if by_name and int(value) not in by_name.values():
             raise SystemStructureError(f"{where}: {v.name} = {value!r} is not one of its items {by_name}")
-        return float(value)
+        return value if isinstance(value, int) else float(value)
 
     def asks_to_terminate(self) -> bool:
         """``fmi2GetBooleanStatus(fmi2Terminated)``: whether the FMU wants the simulation to
