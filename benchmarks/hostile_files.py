@@ -116,6 +116,7 @@ class Case:
     first_marker: str = "runs/pendulum-ffb/run.json"  # with concurrent: what says the first one runs
     ignore_sigint: bool = False  # the child starts with SIGINT ignored (nohup, a script's background job)
     group_signal: bool = False  # signal_after goes to the child's process group (a terminal's Ctrl-C)
+    kill_helpers_after: str | None = None  # once this marker runs: SIGKILL the helpers in ws/helpers.pid
 
 
 # ---------------------------------------------------------------------- helpers
@@ -523,6 +524,38 @@ def _check_sweep_interrupted(ws: Path) -> str | None:
 
 
 
+def _external_cluster(ws: Path, ctx: Context) -> list[str]:
+    """A Dask scheduler and one worker of this installation on a free local port; their pids in
+    ``helpers.pid`` (the scheduler first)."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    (ws.parent / "worker").mkdir(exist_ok=True)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TMPDIR": str(ws.parent / "worker")}  # the helpers' own
+    log = open(ws.parent / "cluster-stderr.txt", "ab")  # noqa: SIM115 - closed with the helpers
+    address = f"tcp://127.0.0.1:{port}"
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--dashboard-address", ":0"], env=env, stdout=log, stderr=log,
+                             cwd=ws.parent)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                               "--nworkers", "1", "--local-directory", str(ws.parent / "worker"),
+                               "--dashboard-address", ":0"], env=env, stdout=log, stderr=log, cwd=ws.parent)
+    (ws / "helpers.pid").write_text(f"{sched.pid}\n{worker.pid}\n")
+    return [*_long_sweep(ctx), "--scheduler", address]
+
+
+def _check_sweep_lost(ws: Path) -> str | None:
+    try:
+        meta = json.loads((ws / "sweep" / "sweep.json").read_text())
+    except (OSError, ValueError) as exc:
+        return f"sweep.json unreadable: {exc}"
+    if meta.get("status") != "interrupted" or meta.get("failed"):
+        return f"sweep.json status {meta.get('status')!r}, {meta.get('failed')} failed rows"
+    return None
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -629,6 +662,8 @@ CASES: list[Case] = [
          first=_long_sweep, first_marker="sweep/sweep.json", text="is in use by another sweep"),
     Case("Ctrl-C on a sweep (the whole process group)", "data", lambda ws, ctx: _long_sweep(ctx), rc=130,
          signal_after=(signal.SIGINT, "sweep/sweep.json"), group_signal=True, check=_check_sweep_interrupted),
+    Case("external Dask scheduler killed mid-sweep", "data", _external_cluster, text="was lost.*--resume",
+         kill_helpers_after="sweep/sweep.json", check=_check_sweep_lost, max_rss_mb=500),
     Case("--set plant.n_substeps=4294967301", "data",
          lambda ws, ctx: _run(ctx, "pendulum-ffb", "--set", "plant.n_substeps=4294967301"),
          text="outside the FMI Integer range"),
@@ -836,7 +871,19 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
                 p.send_signal(sig)
         else:
             reasons.append("the run did not start")
+    if case.kill_helpers_after is not None:
+        if not _wait_for_running(ws, case.kill_helpers_after):
+            reasons.append("the command did not start")
+        pids = [int(x) for x in (ws / "helpers.pid").read_text().split()]
+        os.kill(pids[0], signal.SIGKILL)  # the first helper (the scheduler) is lost
     rc, rss = _wait(p, timeout)
+    if case.kill_helpers_after is not None:
+        for pid in [int(x) for x in (ws / "helpers.pid").read_text().split()]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
     if first is not None:
         first.send_signal(signal.SIGTERM)
         _wait(first, 30)
@@ -855,7 +902,7 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
         reasons.append(f"error text does not match {case.text!r}")
     extra = sorted(x.name for x in folder.iterdir()) if folder.exists() else []
     stray = [x for x in extra if x not in ("ws", "tmp", "stderr.txt", "first-stderr.txt", "then-stderr.txt",
-                                    "InvertedPendulum.fmu")]
+                                    "InvertedPendulum.fmu", "cluster-stderr.txt", "worker")]
     if stray:
         reasons.append(f"written outside the workspace: {stray}")
     for a in case.absent:

@@ -828,6 +828,8 @@ def _open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, 
     cluster = None
     if not logger.isEnabledFor(logging.INFO):  # distributed logs every connection at INFO
         logging.getLogger("distributed").setLevel(logging.WARNING)
+        # a lost scheduler is reported in one line by the sweep ("was lost ... --resume")
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
     if scheduler:
         try:
             client = Client(scheduler, timeout="20s")
