@@ -517,12 +517,17 @@ class MotionForceDesign:
 
 
 def lmi39_matrix(K: np.ndarray, Pm: np.ndarray, Lam: np.ndarray, rho: float, kappa: float, Q: np.ndarray,
-                 Psi_e: np.ndarray, Psi_s: np.ndarray, Psi_J: np.ndarray) -> np.ndarray:
-    """Numeric left-hand side of LMI (39) (9 x 9 for m = 3); it must be positive semidefinite."""
+                 Psi_e: np.ndarray, Psi_s: np.ndarray, Psi_J: np.ndarray, *, pm_weight: float = 1.0) -> np.ndarray:
+    """Numeric left-hand side of LMI (39) (9 x 9 for m = 3); it must be positive semidefinite.
+
+    ``pm_weight`` multiplies the ``Lam^T Pm + Pm Lam`` of ``Kp``: 1 as (39) prints it, 1/2
+    for ``V = 1/2 s^T M s + 1/2 em^T Pm em`` with ``tau_a = Pm em`` (see
+    :func:`design_motion_force_gains`).
+    """
     m = K.shape[0]
     eye = np.eye(m)
     Ka = K - (rho ** 2 / 4 + 1 / (2 * kappa ** 2)) * eye - Psi_s
-    Kp = Lam.T @ Ka @ Lam + Lam.T @ Pm + Pm @ Lam - Psi_e
+    Kp = Lam.T @ Ka @ Lam + pm_weight * (Lam.T @ Pm + Pm @ Lam) - Psi_e
     w, v = np.linalg.eigh(0.5 * (Psi_J + Psi_J.T))
     sq = v @ np.diag(np.sqrt(np.clip(w, 0, None))) @ v.T
     Q11, Q21, Q22 = Q[:m, :m], Q[m:, :m], Q[m:, m:]
@@ -542,8 +547,21 @@ def design_motion_force_gains(
     kappas: tuple[float, ...] = tuple(2.0 ** (k / 2) for k in range(-8, 7)),
     *,
     eps: float = 1e-6,
+    pm_weight: float = 1.0,
 ) -> MotionForceDesign:
     """Solve LMI (39) of seed 000 for ``K, Pm >> 0`` over a grid of ``kappa`` (cvxpy).
+
+    The weight of ``Pm``. With the auxiliary input (38), ``tau_a = Pm em + ...``, and
+    ``V = 1/2 s^T M s + 1/2 em^T Pm em + tr(Theta~^T Theta~)/(2 gamma)`` (the halves of the
+    proof of Theorem 4, partly lost in the seed text), ``em' = -Lam em + s`` gives::
+
+        d/dt (1/2 em^T Pm em) - s^T Pm em = em^T Pm (s - Lam em) - s^T Pm em
+                                          = -1/2 em^T (Lam^T Pm + Pm Lam) em,
+
+    so the ``Pm`` terms of ``Upsilon`` in (41), and of ``Kp`` in (39), carry 1/2
+    (``pm_weight = 0.5``). The full ``Lam^T Pm + Pm Lam`` that (39) prints
+    (``pm_weight = 1``) follows only with ``V`` containing ``em^T Pm em`` and
+    ``tau_a = 2 Pm em``.
 
     For fixed ``kappa`` the LMI is linear in ``(K, Pm)`` (``Ka = K - (rho^2/4 + 1/(2 kappa^2)) I
     - Psi_s``, ``Kp = Lam^T Ka Lam + Lam^T Pm + Pm Lam - Psi_e``) and is solved with
@@ -573,6 +591,8 @@ def design_motion_force_gains(
         Grid of ``kappa`` (default ``2^(k/2)``, ``k = -8 .. 6``: 1/16 .. 8).
     eps : float, optional
         Margin of the strict inequalities.
+    pm_weight : float, optional
+        Weight of ``Lam^T Pm + Pm Lam`` in ``Kp``: 1 as printed, 0.5 as derived above.
 
     Returns
     -------
@@ -596,7 +616,7 @@ def design_motion_force_gains(
         K = cp.Variable((m, m), symmetric=True)
         Pm = cp.Variable((m, m), symmetric=True)
         Ka = K - (rho ** 2 / 4 + 1 / (2 * kappa ** 2)) * eye - Psi_s
-        Kp = Lam.T @ Ka @ Lam + Lam.T @ Pm + Pm @ Lam - Psi_e
+        Kp = Lam.T @ Ka @ Lam + pm_weight * (Lam.T @ Pm + Pm @ Lam) - Psi_e
         Q11, Q21, Q22 = Q[:m, :m], Q[m:, :m], Q[m:, m:]
         big = cp.bmat([[Kp - Q11, Lam.T @ Ka - Q21.T, kappa * sq / math.sqrt(2)],
                        [Ka @ Lam - Q21, Ka - Q22, np.zeros((m, m))],
@@ -624,7 +644,7 @@ def design_motion_force_gains(
     if best is None:
         raise DesignError(f"LMI (39) infeasible for every kappa in {kappas} (rho={rho})")
     _, Kv, Pv, kappa = best
-    lhs = lmi39_matrix(Kv, Pv, Lam, rho, kappa, Q, Psi_e, Psi_s, Psi_J)
+    lhs = lmi39_matrix(Kv, Pv, Lam, rho, kappa, Q, Psi_e, Psi_s, Psi_J, pm_weight=pm_weight)
     min_eig = float(np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min())
     logger.info("LMI (39): kappa=%g, trace K=%g, ||K Lam + Pm|| = %g, min eig %.3g", kappa, np.trace(Kv),
                 best[0], min_eig)

@@ -17,12 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from fuzzycosim.controllers import design_hinf_gain, estimate_mismatch_bound, sample_mismatch_jacobians
+from fuzzycosim.controllers import (
+    DesignError,
+    design_hinf_gain,
+    estimate_mismatch_bound,
+    sample_mismatch_jacobians,
+)
 from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
 from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
 from fuzzycosim.orchestrator.structure import safe_name
 
-__all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf"]
+__all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf", "theorem3_wa_bound"]
 
 logger = logging.getLogger(__name__)
 
@@ -167,12 +172,25 @@ def arm_hinf(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, 
 def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> dict[str, Any]:
     """Gains K, Pm of seed 000 Theorem 4 from LMI (39) with a search over kappa.
 
+    The mismatch of (35). With ``qa' = q1d' + Lam em`` (so that ``s = qa' - q1'``) the
+    reduced plant ``J^T(M q'' + C q' + g) = J^T tau`` (``q' = J q1'``,
+    ``q'' = J q1'' + Jdot q1'``) reads ``J^T M J s' = -J^T(M Jdot + C J) s + J^T f - J^T tau``
+    with the ideal term evaluated on ``qa``::
+
+        f(q, q', qa', qa'') = M(q)(J qa'' + Jdot qa') + C(q, q') J qa' + g(q)
+
+    (the Coriolis term times ``qa'``; its ``s`` part is the ``-C s`` of (35), which the
+    skew symmetry removes from ``V'``). The fuzzy term approximates
+    ``fd = f(qd, qd', qd', qd'')``, so the mismatch (35) leaves is ``J(q1)^T (f - fd)``:
+    both terms premultiplied by the actual ``J(q1)``. (An earlier version used
+    ``J(q1)^T f - J(q1d)^T fd`` with ``f`` on ``q1'``, which adds ``(J(q1) - J(q1d))^T fd``:
+    ``max ||Le||`` 268.2 against 202.6.) ``Jdot(q1, q1') qa'`` is exact, by polarisation
+    of the bilinear ``Jdot(q1, u) v`` (symmetric: ``J`` is the Jacobian of ``q(q1)``):
+    ``(Jdot q')(q1' + qa') - (Jdot q')(q1' - qa') = 4 Jdot(q1, q1') qa'``.
+
     Sampling. Along one period of the reference ``q1d = [1 + 0.25 cos t, 1 + 0.25 sin t,
-    0.25]`` (``n_samples`` points) the reduced-coordinate mismatch ``J^T Delta_f = Mbar(q1)
-    (q1d'' + Lam em') + Cbar(q1, q1') q1' + gbar(q1) - [Mbar(q1d) q1d'' + Cbar(q1d, q1d') q1d'
-    + gbar(q1d)]`` (``Mbar = J^T M J``, ``Cbar q1' = J^T(M Jdot q1' + C J q1')``,
-    ``gbar = J^T g``) is linearised in ``eo = [em; s]`` by central differences:
-    ``J^T Delta_f = Le em + Ls s + O(||eo||^2)``.
+    0.25]`` (``n_samples`` points) ``J^T (f - fd)`` is linearised in ``eo = [em; s]`` by
+    central differences: ``J^T (f - fd) = Le em + Ls s + O(||eo||^2)``.
 
     The Psi bounds from inequality (37),
     ``s^T J^T Delta_f <= s^T (Psi_s + I/(2 kappa^2)) s + ||Lam em||^2 s^T Psi_se s
@@ -195,6 +213,11 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     from (37) and inflated ``Pm`` by the factor ``||Le|| / ||Ls||``.) ``kappa`` is chosen
     by :func:`controllers.design_motion_force_gains` (smallest ``||K Lam + Pm||_2``);
     ``Q = q I`` sets the required decay and hence the size of ``K``.
+
+    ``pm_weight`` (default 0.5): the weight of ``Lam^T Pm + Pm Lam`` in (39). With
+    ``tau_a = Pm em`` of (38) and ``V`` containing ``1/2 em^T Pm em`` the Pm terms halve
+    (derivation in :func:`controllers.design_motion_force_gains`); 1 solves (39) as printed,
+    whose gains then do not satisfy the derived inequality.
     """
     from fuzzycosim.controllers import design_motion_force_gains
     from fuzzycosim.fmus.cooperative_robots.dynamics import CoopParams, state_of
@@ -207,13 +230,17 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     margin = float(spec.get("margin", 1.1))
     Lam = lam * np.eye(3)
 
-    def reduced(x, xdot, acc):  # noqa: ANN001, ANN202
+    pm_weight = float(spec.get("pm_weight", 0.5))
+
+    def ideal(x, xdot, va, aa):  # noqa: ANN001, ANN202
         cfg = state_of(x, xdot, p)
-        J = cfg.J
-        return J.T @ (cfg.M @ (J @ acc + cfg.Jdot_q1d) + cfg.C @ (J @ xdot) + cfg.gv)
+        jdot_va = 0.25 * (state_of(x, xdot + va, p).Jdot_q1d - state_of(x, xdot - va, p).Jdot_q1d)
+        return cfg.J, cfg.M @ (cfg.J @ aa + jdot_va) + cfg.C @ (cfg.J @ va) + cfg.gv
 
     def delta(x, xdot, xd, xd_dot, xd_ddot):  # noqa: ANN001, ANN202
-        return reduced(x, xdot, xd_ddot + Lam @ (xd_dot - xdot)) - reduced(xd, xd_dot, xd_ddot)
+        J, f = ideal(x, xdot, xd_dot + Lam @ (xd - x), xd_ddot + Lam @ (xd_dot - xdot))
+        _, fd = ideal(xd, xd_dot, xd_dot, xd_ddot)
+        return J.T @ (f - fd)
 
     t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     qd = np.stack([1 + 0.25 * np.cos(t), 1 + 0.25 * np.sin(t), 0.25 + 0 * t], axis=1)
@@ -225,7 +252,7 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     Psi_e = np.zeros((3, 3))  # step 4 of the docstring
     Psi_s = (margin * ns) * np.eye(3)  # step 2
     Psi_J = (margin * ne ** 2) * np.eye(3)  # step 3
-    des = design_motion_force_gains(Lam, rho, q * np.eye(6), Psi_e, Psi_s, Psi_J)
+    des = design_motion_force_gains(Lam, rho, q * np.eye(6), Psi_e, Psi_s, Psi_J, pm_weight=pm_weight)
     params = {}
     for name, mat in (("K", des.K), ("Pm", des.Pm), ("Lam", Lam)):
         params.update({f"{name}[{i + 1},{j + 1}]": float(mat[i, j]) for i in range(3) for j in range(3)})
@@ -233,7 +260,101 @@ def coop_motion_force(spec: dict[str, Any], plant_params: dict[str, float]) -> d
     return {"parameters": params,
             "report": {"recipe": "coop_motion_force", **des.to_dict(), "Psi_e": Psi_e.tolist(),
                        "Psi_s": Psi_s.tolist(), "Psi_J": Psi_J.tolist(), "Q": (q * np.eye(6)).tolist(),
-                       "rho": rho, "Lam": Lam.tolist()}}
+                       "rho": rho, "Lam": Lam.tolist(), "pm_weight": pm_weight,
+                       "max_norm_Le": ne, "max_norm_Ls": ns}}
+
+
+def theorem3_wa_bound(
+    plant_params: dict[str, float] | None = None,
+    *,
+    amplitude: float = 1.0,
+    omega: float = 1.0,
+    n_samples: int = 400,
+    times: np.ndarray | None = None,
+    q_dot: np.ndarray | None = None,
+    centers: tuple[float, ...] = (-1.0, 0.0, 1.0),
+    sigma: float = 0.5,
+) -> dict[str, Any]:
+    """The bound ``sup_t |wa_i(t)|`` that seed 000 Theorem 3 asks ``eta`` to cover.
+
+    In the proof of Theorem 3 the sign term must dominate ``wa = W_uf - w``: the
+    best-approximation error of the TS FFA plus the disturbance. For the arm
+    ``M q'' + C q' + g + F(q') = tau`` the feed-forward term is
+    ``u_f(t) = M(qd) qd'' + C(qd, qd') qd' + g(qd)`` and the friction is the disturbance,
+    ``w = -F(q')``, so ``wa_i = u_f,i - [Yd Theta* chi_bar]_i + F_i(q')``. ``Theta*`` is
+    the minimax fit (the ``argmin_Theta sup |u_f - Yd Theta chi_bar|`` of seed 000 (8)),
+    per joint a linear programme over the sampled reference; ``Yd`` is the 3-rule diagonal
+    rule base over ``qd`` (``TSFFAController``), ``chi_bar = [1; qd; qd'; qd'']``.
+
+    The adapted ``Yd Theta~ chi_bar`` (the parameter error) is not part of ``wa``: the proof
+    handles it through ``V``'s ``tr(Theta~^T Theta~)/(2 gamma)``; a residual measured along a
+    run (everything left to the robust terms) includes it and is far larger.
+
+    Parameters
+    ----------
+    plant_params : dict, optional
+        ``p1`` .. ``p5``, ``g``, ``Fv[i]``, ``Fc[i]``, ``Fs[i]``, ``vs`` (defaults of ``ArmParams``).
+    amplitude, omega : float
+        Reference ``qd = A [sin(w t), cos(w t)]``.
+    n_samples : int
+        Points over one period (when ``times`` is not given).
+    times : ndarray, shape (N,), optional
+        Sample times instead (e.g. those of a run whose velocities are ``q_dot``).
+    q_dot : ndarray, shape (N, 2), optional
+        The actual joint velocities at the sample times (friction at the actual ``q'``);
+        default ``qd'``.
+    centers, sigma : tuple of float, float
+        The rule base's Gaussian sets (as the FMU's defaults).
+
+    Returns
+    -------
+    dict
+        ``sup_wa`` (2,), ``sup_w_uf`` (2,) (the approximation error alone), ``sup_friction``
+        (2,), ``theta_star`` (6, 7) and the sample times ``t`` (N,).
+    """
+    from scipy.optimize import linprog
+
+    from fuzzycosim.controllers import DiagonalRuleBase, GaussianPartition
+    from fuzzycosim.fmus.two_link_arm.dynamics import friction
+
+    pp = plant_params or {}
+    d = ArmParams()
+    a = ArmParams(p=np.array([float(pp.get(f"p{i + 1}", d.p[i])) for i in range(5)]), g=float(pp.get("g", d.g)),
+                  Fv=np.array([float(pp.get(f"Fv[{i + 1}]", d.Fv[i])) for i in range(2)]),
+                  Fc=np.array([float(pp.get(f"Fc[{i + 1}]", d.Fc[i])) for i in range(2)]),
+                  Fs=np.array([float(pp.get(f"Fs[{i + 1}]", d.Fs[i])) for i in range(2)]),
+                  vs=float(pp.get("vs", d.vs)))
+    rb = DiagonalRuleBase([GaussianPartition(tuple(centers), sigma) for _ in range(2)])
+    if times is None:
+        t = np.linspace(0.0, 2 * np.pi / omega, n_samples, endpoint=False)
+    else:
+        t = np.asarray(times, dtype=float)
+    qd = amplitude * np.stack([np.sin(omega * t), np.cos(omega * t)], axis=1)
+    qd1 = amplitude * omega * np.stack([np.cos(omega * t), -np.sin(omega * t)], axis=1)
+    qd2 = -omega * omega * qd
+    uf = np.array([mass_matrix(x, a) @ acc + coriolis(x, v, a) @ v + gravity(x, a)
+                   for x, v, acc in zip(qd, qd1, qd2, strict=True)])
+    phi = np.array([np.kron(rb.basis(x), np.concatenate([[1.0], x, v, acc]))
+                    for x, v, acc in zip(qd, qd1, qd2, strict=True)])  # (N, r * 7)
+    n_par = phi.shape[1]
+    theta = np.empty((2, n_par))
+    for i in range(2):  # min z s.t. |uf_i - phi theta| <= z
+        c = np.zeros(n_par + 1)
+        c[-1] = 1.0
+        ones = np.ones((len(t), 1))
+        a_ub = np.vstack([np.hstack([-phi, -ones]), np.hstack([phi, -ones])])
+        b_ub = np.concatenate([-uf[:, i], uf[:, i]])
+        res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=[(None, None)] * n_par + [(0, None)], method="highs")
+        if not res.success:
+            raise DesignError(f"Theorem 3 bound: minimax fit of joint {i + 1} failed ({res.message})")
+        theta[i] = res.x[:-1]
+    w_uf = uf - phi @ theta.T
+    qdot = qd1 if q_dot is None else np.asarray(q_dot, dtype=float)
+    fr = np.array([friction(v, a) for v in qdot])
+    wa = w_uf + fr
+    r = rb.n_rules
+    return {"sup_wa": np.abs(wa).max(axis=0), "sup_w_uf": np.abs(w_uf).max(axis=0),
+            "sup_friction": np.abs(fr).max(axis=0), "theta_star": theta.reshape(2 * r, -1), "t": t}
 
 
 RECIPES: dict[str, Callable[[dict[str, Any], dict[str, float]], dict[str, Any]]] = {

@@ -1,6 +1,6 @@
 name: twolink-tsffa-thm3
 description: >
-  Seed 000 Theorem 3 on the two-link arm: TS feed-forward fuzzy approximator (3 rules over qd, chi_bar = [1; qd; qd'; qd''], Theta 6 x 7) with the sign term of (20), eta = 37 N m (no boundary layer): 1.1 x the sup |wa_i| = 33.5 N m measured along Theorem 1's run over [1, 20] s, which the proof of Theorem 3 requires (eta >= sup |wa_i|).
+  Seed 000 Theorem 3 on the two-link arm: TS feed-forward fuzzy approximator (3 rules over qd, chi_bar = [1; qd; qd'; qd''], Theta 6 x 7) with the sign term of (20), eta = 5.5 N m (no boundary layer): 1.1 x the bound sup |wa_i| = 4.98 / 3.22 N m that the proof of Theorem 3 names, wa = W_uf - w (the minimax TS FFA approximation error of the feed-forward torque plus the friction at the actual q', from Theorem 1's run over [1, 20] s; systems/designs.py theorem3_wa_bound).
 stop_time: 20.0
 step_size: 0.001
 algorithm: gauss-seidel
@@ -13,7 +13,7 @@ components:
     parameters: {"amplitude[1]": 1.0, "amplitude[2]": 1.0, "omega[1]": 1.0, "omega[2]": 1.0, "phase[2]": pi/2}
   controller:
     fmu: TSFFAController
-    parameters: {theorem: 3, phi: 0.0, eta: 37.0}
+    parameters: {theorem: 3, phi: 0.0, eta: 5.5}
 connections:
   - ["plant.q[1]", "controller.x[1]"]
   - ["plant.q[2]", "controller.x[2]"]

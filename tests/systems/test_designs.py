@@ -103,3 +103,79 @@ def test_pendulum_gain_k_and_p_against_schur_solve(pendulum_design: dict) -> Non
     assert pendulum_design["P"][0][0] == pytest.approx(p, rel=1e-2)
     assert k == pytest.approx(17.049, abs=5e-3)
     assert p == pytest.approx(48.92, abs=0.1)
+
+
+# --- seed 000 Theorem 4, LMI (39) on the cooperative robots --------------------------------
+
+COOP = {"Lam": 5.0, "rho": 1.0, "Q": 1.0}
+
+
+@pytest.fixture(scope="module")
+def coop_designs() -> dict[float, dict]:
+    from fuzzycosim.systems.designs import coop_motion_force
+
+    return {w: coop_motion_force(dict(COOP, pm_weight=w), {})["report"] for w in (0.5, 1.0)}
+
+
+def _lmi39_halved(K: np.ndarray, Pm: np.ndarray, kappa: float, rep: dict) -> np.ndarray:
+    """(39) with the Pm terms of V' = ... - 1/2 em^T (Lam^T Pm + Pm Lam) em, written out:
+    [[Lam Ka Lam + Kp' - Q11, Lam Ka, kappa R/sqrt 2], [Ka Lam, Ka - Q22, 0], [., 0, I]],
+    Kp' = 1/2 (Lam Pm + Pm Lam) - Psi_e, R R = Psi_J (the Schur form of the
+    (kappa^2/2) Psi_J of Upsilon in (41))."""
+    lam, eye, z = COOP["Lam"] * np.eye(3), np.eye(3), np.zeros((3, 3))
+    Ka = K - (COOP["rho"] ** 2 / 4 + 1 / (2 * kappa ** 2)) * eye - np.array(rep["Psi_s"])
+    kp = 0.5 * (lam @ Pm + Pm @ lam) - np.array(rep["Psi_e"])
+    r = np.sqrt(np.diag(rep["Psi_J"])) * eye  # Psi_J = psi_J I here
+    np.testing.assert_allclose(r @ r, rep["Psi_J"])
+    q = COOP["Q"] * eye
+    c = kappa * r / math.sqrt(2)
+    return np.block([[lam @ Ka @ lam + kp - q, lam @ Ka, c], [Ka @ lam, Ka - q, z], [c, z, eye]])
+
+
+def test_coop_mismatch_35_is_j_of_q1_times_f_minus_fd(coop_designs: dict) -> None:
+    """(35)-(37): the mismatch is J(q1)^T (f - fd), f with the Coriolis term times qa'.
+
+    max ||Le|| over the samples 202.55 (the former J(q1)^T f - J(q1d)^T fd: 268.2, below
+    recomputed from the plant's matrices); ||Ls|| 66.76.
+    """
+    from fuzzycosim.controllers import sample_mismatch_jacobians
+    from fuzzycosim.fmus.cooperative_robots.dynamics import CoopParams, state_of
+
+    rep = coop_designs[0.5]
+    assert rep["max_norm_Le"] == pytest.approx(202.55, abs=0.05)
+    assert rep["max_norm_Ls"] == pytest.approx(66.76, abs=0.05)
+    p, lam = CoopParams(), COOP["Lam"] * np.eye(3)
+
+    def former(x, xdot, xd, xd_dot, xd_ddot):  # noqa: ANN001, ANN202
+        def red(x, xdot, acc):  # noqa: ANN001, ANN202
+            c = state_of(x, xdot, p)
+            return c.J.T @ (c.M @ (c.J @ acc + c.Jdot_q1d) + c.C @ (c.J @ xdot) + c.gv)
+        return red(x, xdot, xd_ddot + lam @ (xd_dot - xdot)) - red(xd, xd_dot, xd_ddot)
+
+    t = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    qd = np.stack([1 + 0.25 * np.cos(t), 1 + 0.25 * np.sin(t), 0.25 + 0 * t], axis=1)
+    qd1 = np.stack([-0.25 * np.sin(t), 0.25 * np.cos(t), 0 * t], axis=1)
+    qd2 = np.stack([-0.25 * np.cos(t), -0.25 * np.sin(t), 0 * t], axis=1)
+    jac = sample_mismatch_jacobians(former, lam, np.stack([qd, qd1, qd2], axis=1))
+    assert max(np.linalg.norm(L[:, :3], 2) for L in jac) == pytest.approx(268.2, abs=0.1)
+
+
+def test_coop_lmi39_printed_and_halved_pm(coop_designs: dict) -> None:
+    """LMI (39) read two ways (kappa of the smallest ||K Lam + Pm||, 0.177 in both).
+
+    As printed (Lam^T Pm + Pm Lam): K 90.73 I, Pm 123.1 I. With V containing
+    1/2 em^T Pm em and tau_a = Pm em of (38) (the run's reading): K 90.75 I, Pm 216.9 I.
+    The printed reading's gains fail the halved inequality (min eigenvalue -0.27); the
+    run's gains satisfy it, checked on the matrix written out here.
+    """
+    printed, halved = coop_designs[1.0], coop_designs[0.5]
+    for rep, k, pm in ((printed, 90.73, 123.1), (halved, 90.75, 216.9)):
+        assert rep["kappa"] == pytest.approx(2 ** -2.5)
+        np.testing.assert_allclose(np.diag(rep["K"]), k, atol=0.05)
+        np.testing.assert_allclose(np.diag(rep["Pm"]), pm, atol=0.2)
+    for rep, ok in ((halved, True), (printed, False)):
+        lhs = _lmi39_halved(np.array(rep["K"]), np.array(rep["Pm"]), rep["kappa"], halved)
+        w = np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min()
+        assert (w > -1e-6) == ok, w
+    lhs = _lmi39_halved(np.array(printed["K"]), np.array(printed["Pm"]), printed["kappa"], halved)
+    assert np.linalg.eigvalsh(0.5 * (lhs + lhs.T)).min() == pytest.approx(-0.27, abs=0.02)

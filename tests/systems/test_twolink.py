@@ -86,36 +86,46 @@ def _wa(info: dict) -> tuple[np.ndarray, np.ndarray]:
     return t, w
 
 
-def test_theorem3_eta_covers_the_measured_wa(runs: dict) -> None:
-    """Seed 000 Theorem 3 needs eta >= sup |wa_i| (its proof: s^T wa - eta sum |s_i| <= 0).
-    Measured along Theorem 1's run (the same loop without the sign term) over [1, 20] s:
-    sup |wa_1| = 33.5 N m, sup |wa_2| = 10.0 N m (45.4 and 10.2 including the first
-    second, while the fuzzy parameters are untrained). The scenario's eta = 37 N m is 1.1 x
-    the larger; the former eta = 5 N m was below both. Asserted: eta above the sup over
-    [1, 20] s of both components."""
+def test_theorem3_eta_covers_the_bound_the_theorem_names(runs: dict) -> None:
+    """Seed 000 Theorem 3 needs eta >= sup |wa_i| with wa = W_uf - w (its proof:
+    s^T wa - eta sum |s_i| <= 0): the best (minimax) TS FFA approximation error of the
+    feed-forward torque u_f(qd) plus the friction, here at the actual q' of Theorem 1's run
+    over [1, 20] s (``theorem3_wa_bound``). Measured: 4.98 / 3.22 N m (W_uf alone 2.09 /
+    0.22, friction 3.06 / 3.12). The scenario's eta = 5.5 N m is 1.1 x the larger.
+
+    The former eta = 37 N m was 1.1 x the sup of the whole residual of the error dynamics
+    along that run (33.5 / 10.0 N m over [1, 20] s), which includes the adapted
+    Yd Theta~ chi_bar that the proof handles through V, not through eta; that residual is
+    still asserted above 25 N m, so the two are not confused again."""
+    from fuzzycosim.orchestrator.loader import load_system
+    from fuzzycosim.systems.designs import theorem3_wa_bound
+
+    s = runs["twolink-tsffa-thm1"]["series"]
+    late = s["time"] >= 1.0
+    qdot = np.stack([s["plant.q_dot_true[1]"], s["plant.q_dot_true[2]"]], axis=1)[late]
+    bound = theorem3_wa_bound(times=s["time"][late], q_dot=qdot)
+    np.testing.assert_allclose(bound["sup_wa"], [4.98, 3.22], atol=0.05)
+    eta = float(load_system("twolink-tsffa-thm3").components["controller"].parameters["eta"])
+    assert bound["sup_wa"].max() <= eta <= 1.15 * bound["sup_wa"].max(), (eta, bound["sup_wa"])
     t, wa = _wa(runs["twolink-tsffa-thm1"])
-    sup = np.abs(wa[t >= 1.0]).max(axis=0)
-    eta = 37.0
-    assert np.all(sup < eta), sup
-    assert sup.max() > 25.0, sup  # the former eta = 5 N m was far below
+    assert np.abs(wa[t >= 1.0]).max() > 25.0
 
 
 def test_theorem3_against_theorem1_and_its_chattering(runs: dict) -> None:
-    """Seed 000 Theorem 3 (sign term, eta = 37 N m) against Theorem 1 (baseline, no sign
-    term), with the chattering of the sampled sign term.
+    """Seed 000 Theorem 3 (sign term (20), eta = 5.5 N m from the bound the theorem names)
+    against Theorem 1 (baseline, no sign term), with the chattering of the sampled sign term.
 
-    Final RMS error over [18, 20] s: Theorem 1 2.02e-2 / 5.6e-3 rad, Theorem 3 6.6e-3 /
-    6.0e-3 rad (with eta = 5 N m: 1.75e-2 / 2.1e-3). Theorem 3's e -> 0 is a continuous-time
-    result: sampled at 1 ms with measurement noise on s, sign(s) switches on 50 % (joint 1)
-    and 96 % (joint 2) of the steps over [10, 20] s (499 and 961 per second, against 5.4 and
-    41.5 for Theorem 1 and 19.8 / 567 with eta = 5), and the torque jumps by 53 / 74 N m
-    RMS from step to step (Theorem 1: 0.82 / 0.27 N m; eta = 5: 1.7 / 7.7 N m). Asserted:
-    joint 1's error below half of Theorem 1's; joint 2's within 1.5 times Theorem 1's (not
-    lower: the chattering, not the approximation error, sets it); sign switches above 10
-    times Theorem 1's on both joints and torque steps above 20 N m RMS."""
+    Final RMS error over [18, 20] s: Theorem 1 2.02e-2 / 5.6e-3 rad, Theorem 3 1.73e-2 /
+    2.34e-3 rad (with the former eta = 37 N m: 6.6e-3 / 6.0e-3). Sampled at 1 ms with
+    measurement noise on s, sign(s) switches 21.6 and 596 times per second over [10, 20] s
+    (Theorem 1: 5.4 and 41.5; eta = 37: 499 and 961), and the torque steps from one sample
+    to the next are 1.92 / 8.71 N m RMS (Theorem 1: 0.82 / 0.26; eta = 37: 53 / 74).
+    Asserted: both final errors below Theorem 1's (joint 1 by 5 %, joint 2 by 40 %); sign
+    switches above 3 times Theorem 1's on both joints; torque steps above twice Theorem 1's
+    and below 20 N m RMS (the eta = 37 chattering was 53 / 74)."""
     t1, t3 = runs["twolink-tsffa-thm1"], runs["twolink-tsffa-thm3"]
-    assert _m(t3, "final_rms_error_q1") < 0.5 * _m(t1, "final_rms_error_q1")
-    assert _m(t3, "final_rms_error_q2") < 1.5 * _m(t1, "final_rms_error_q2")
+    assert _m(t3, "final_rms_error_q1") < 0.95 * _m(t1, "final_rms_error_q1")
+    assert _m(t3, "final_rms_error_q2") < 0.6 * _m(t1, "final_rms_error_q2")
     stats = {}
     for name, info in (("thm1", t1), ("thm3", t3)):
         s = info["series"]
@@ -124,8 +134,9 @@ def test_theorem3_against_theorem1_and_its_chattering(runs: dict) -> None:
         u = np.stack([s["controller.u[1]"], s["controller.u[2]"]], axis=1)[late]
         stats[name] = ((np.diff(np.sign(sv), axis=0) != 0).sum(axis=0) / 10.0,
                        np.sqrt(np.mean(np.diff(u, axis=0) ** 2, axis=0)))
-    assert np.all(stats["thm3"][0] > 10 * stats["thm1"][0]), stats
-    assert np.all(stats["thm3"][1] > 20.0), stats
+    assert np.all(stats["thm3"][0] > 3 * stats["thm1"][0]), stats
+    assert np.all(stats["thm3"][1] > 2 * stats["thm1"][1]), stats
+    assert np.all(stats["thm3"][1] < 20.0), stats
 
 
 @pytest.mark.parametrize("name", ["twolink-ffb", "twolink-tsffa-thm1"])
