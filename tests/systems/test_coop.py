@@ -33,7 +33,9 @@ def test_motion_error_ultimately_bounded(runs: dict) -> None:
     """Theorem 4 (b): the pose error is ultimately bounded, the bound shrinking with the
     gains. RMS of each pose error over the last half (5-10 s) against the initial error
     (0.05 m / 0.05 rad): measured 6.2e-3 m, 2.8e-3 m, 1.0e-3 rad with the gains of LMI (39)
-    from the Psi bounds of (37) (K = 90.9 I, Pm = 176 I); it was 3.5e-4 m, 1.1e-3 m,
+    from the Psi bounds of (37) (mismatch J(q1)^T (f - fd), halved Pm terms: K = 90.75 I,
+    Pm = 217 I; the same to two digits with J(q1)^T f - J(q1d)^T fd and the printed Pm
+    terms, K = 90.9 I, Pm = 176 I); it was 3.5e-4 m, 1.1e-3 m,
     4.3e-4 rad with the former bounds and kappa (Pm = 7.1e4 I, 400 times the proportional
     gain, at 47 times the peak torque). Threshold: 20 % of the initial error, a margin of
     1.6 over the largest component."""
@@ -68,7 +70,7 @@ def test_theta_inside_bound_and_constraints_hold(runs: dict) -> None:
 def test_torques_finite_and_continuous(runs: dict) -> None:
     """Finite everywhere; once the initial transient has died out (t >= 3 s) no
     step-to-step jump above 1 N m (no chattering: the law is continuous). Peak joint torque
-    over the run: measured 66 N m with kappa chosen for the smallest ||K Lam + Pm|| (3087 N m
+    over the run: measured 66.2 N m with kappa chosen for the smallest ||K Lam + Pm|| (3087 N m
     with the former Psi split and kappa = 8); asserted below 200 N m."""
     s = runs["kf1"]["series"]
     tau = np.stack([s[f"controller.tau[{i}]"] for i in range(1, 7)], axis=1)
