@@ -52,17 +52,18 @@ def test_cosimulation_equals_monolithic(name: str, runs: dict, fmu_dir: Path) ->
 
 
 def test_ffb_residual_error_against_fb(runs: dict) -> None:
-    """Seed 001 Fig. 4 (baseline: the FB controller): the paper shows FFB leaving a smaller
-    residual position error than FB; with the gain designed in the papers' convention
-    (c(rho1) = rho1^2/4, attenuation level 1/rho1; K = 17.00 at rho1 = 0.5) the two are
-    equal to within a fraction of a percent, so the claim is not reproduced here.
+    """Seed 001 Fig. 4 (baseline: the FB controller), the default run as one draw of the
+    values the paper does not print: the paper shows FFB leaving a smaller residual
+    position error than FB; here, with the gain of LMI (27) in the M form with F = +f/g
+    (K = 17.049, P = 48.92), the two are equal to 0.1 %.
 
-    Metric: RMS of e = xd - x1 over [10 s, 20 s] (after the transient). Measured with
-    the default parameters: FFB 1.313e-3 rad, FB 1.309e-3 rad (ratio 1.003). With the
-    former inverted constant c = 1/(2 rho1^2) (K = 18.93) it was 9.96e-4 against
-    1.128e-3 rad (ratio 0.883). Both runs are deterministic (bit-identical on repetition);
-    asserted: the ratio lies within [0.95, 1.05] ("no measurable advantage either way"),
-    so a change that restores or reverses the ordering by 5 % shows up here.
+    Metric: RMS of e = xd - x1 over [10 s, 20 s]. Measured with the default parameters:
+    FFB 1.3015e-3 rad, FB 1.3024e-3 rad (ratio 0.9993; with F = -f/g, K = 16.996: 1.313e-3
+    against 1.309e-3, ratio 1.003; with the former c(rho1) = 1/(2 rho1^2), K = 18.93:
+    0.883). The ordering over the guessed values is a distribution
+    (``systems/sweeps/pendulum-ffb-fb.yaml``, ``docs/studies/pendulum-ffb-fb.md``), not
+    this one number. Both runs are deterministic; asserted: the ratio lies within
+    [0.95, 1.05], so a change that moves this draw by 5 % shows up here.
     """
     ffb = runs["pendulum-ffb"]["metrics"]["rms_position_error"]["value"]
     fb = runs["pendulum-fb"]["metrics"]["rms_position_error"]["value"]
