@@ -40,6 +40,7 @@ __all__ = [
     "find_compiler",
     "fmi_headers",
     "interpreter_config",
+    "python_requires",
     "runtime_config",
     "source_digest",
 ]
@@ -157,6 +158,20 @@ def _libpython() -> str:
     return ""
 
 
+def python_requires() -> str:
+    """The oldest Python (``"3.X"``) the FMUs' code runs on: the project's ``Requires-Python``
+    (a non-Python host's runtime takes no older interpreter), ``"3.8"`` if it says none."""
+    import importlib.metadata
+    import re
+
+    try:
+        spec = importlib.metadata.metadata("fuzzycosim").get("Requires-Python") or ""
+    except importlib.metadata.PackageNotFoundError:
+        spec = ""
+    m = re.search(r">=\s*(\d+)\.(\d+)", spec)
+    return f"{m.group(1)}.{m.group(2)}" if m else "3.8"
+
+
 def interpreter_config() -> dict[str, str]:
     """The running interpreter as a non-Python host must start it.
 
@@ -167,7 +182,7 @@ def interpreter_config() -> dict[str, str]:
         ``python_home`` (``sys.base_prefix``: the standard library is found from it),
         ``python_path`` (the site-packages folders of this interpreter, a virtual
         environment's included, where the FMUs' requirements are installed),
-        ``python_version``.
+        ``python_version``, ``python_requires`` (:func:`python_requires`).
     """
     paths = sysconfig.get_paths()
     dirs = [paths["purelib"], paths["platlib"], *site.getsitepackages()]
@@ -177,6 +192,7 @@ def interpreter_config() -> dict[str, str]:
         "python_home": sys.base_prefix,
         "python_path": os.pathsep.join(dict.fromkeys(existing)),
         "python_version": f"{sys.version_info.major}.{sys.version_info.minor}",
+        "python_requires": python_requires(),
     }
 
 

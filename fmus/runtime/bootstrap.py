@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
+import threading
 
 __all__ = ["describe", "drain", "load_class"]
 
@@ -35,19 +36,23 @@ def load_class(entry: str, path: str) -> type:
     path : str
         File of the entry module.
     """
-    module = sys.modules.get(entry)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(entry, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot load the FMU's entry module {path}")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[entry] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[entry]
-            raise
-    return module.SLAVE_CLASS
+    # one lock for every FMU of the process (sys outlives this module, which each FMU has
+    # its own of): instances of one FMU created on two host threads at once import the
+    # entry module once, and neither sees it half executed
+    with sys.__dict__.setdefault("_fuzzycosim_runtime_import_lock", threading.RLock()):
+        module = sys.modules.get(entry)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(entry, path)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load the FMU's entry module {path}")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[entry] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[entry]
+                raise
+        return module.SLAVE_CLASS
 
 
 def describe(exc: BaseException) -> str:

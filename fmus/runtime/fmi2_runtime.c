@@ -39,6 +39,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     fmi2CallbackLogger log = functions ? functions->logger : NULL;
     fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    if (!log) { /* FMI 2.0 requires the callback functions and their logger */
+        fprintf(stderr, "fmi2Instantiate %s: no callback functions or no logger given; refused\n",
+                instanceName ? instanceName : "(no name)");
+        return NULL;
+    }
     if (fmuType != fmi2CoSimulation) {
         const char *name = instanceName ? instanceName : "";
         if (log) log(env, name, fmi2Error, "logStatusError", "%s", "this FMU supports co-simulation only");
@@ -63,14 +68,18 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    return (fmi2Status)core_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode");
+    return (fmi2Status)core_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode", FCS_ST_INSTANTIATED,
+                                 FCS_ST_INIT);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    return (fmi2Status)core_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
+    return (fmi2Status)core_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode", FCS_ST_INIT,
+                                 FCS_ST_STEP);
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { return (fmi2Status)core_call(c, "fmi2Terminate", "terminate"); }
+fmi2Status fmi2Terminate(fmi2Component c) {
+    return (fmi2Status)core_call(c, "fmi2Terminate", "terminate", FCS_M_TERMINATE, FCS_ST_TERMINATED);
+}
 
 fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)core_reset(c, "fmi2Reset"); }
 
@@ -157,7 +166,11 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    return (fmi2Status)core_do_step(c, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+    fcs_Status st = core_do_step(c, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+    int stop = 0;
+    if (st == FCS_DISCARD && core_stop_requested(c, "fmi2DoStep", &stop) == FCS_OK && stop)
+        ((Instance *)c)->state = FCS_ST_STEP_FAILED; /* fmi2Terminated: only terminate (or restore) now */
+    return (fmi2Status)st;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
@@ -168,7 +181,7 @@ fmi2Status fmi2CancelStep(fmi2Component c) {
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     Instance *in = checked(c);
-    if (!in || !value) return fmi2Error;
+    if (!in || !allowed(in, "fmi2GetStatus", FCS_M_STATUS) || !value) return fmi2Error;
     if (s == fmi2DoStepStatus) { /* no asynchronous steps: never pending */
         *value = fmi2OK;
         return fmi2OK;
@@ -179,7 +192,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     Instance *in = checked(c);
-    if (!in || !value) return fmi2Error;
+    if (!in || !allowed(in, "fmi2GetRealStatus", FCS_M_STATUS) || !value) return fmi2Error;
     if (s == fmi2LastSuccessfulTime) {
         *value = in->last_time;
         return fmi2OK;
@@ -191,11 +204,14 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     Instance *in = checked(c);
     (void)value;
+    if (!in || !allowed(in, "fmi2GetIntegerStatus", FCS_M_STATUS)) return fmi2Error;
     if (in) emitf(in, fmi2Error, "logStatusError", "fmi2GetIntegerStatus: status kind %d has no integer value", (int)s);
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    Instance *in0 = checked(c);
+    if (!in0 || !allowed(in0, "fmi2GetBooleanStatus", FCS_M_STATUS)) return fmi2Error;
     if (s != fmi2Terminated) {
         Instance *in = checked(c);
         if (in) emitf(in, fmi2Error, "logStatusError", "fmi2GetBooleanStatus: status kind %d has no boolean value",
@@ -211,7 +227,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     Instance *in = checked(c);
-    if (!in || !value) return fmi2Error;
+    if (!in || !allowed(in, "fmi2GetStringStatus", FCS_M_STATUS) || !value) return fmi2Error;
     if (s == fmi2PendingStatus) {
         *value = "";
         return fmi2OK;

@@ -246,14 +246,18 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
     fcs_Status s = core_setup_experiment(c, "fmi3EnterInitializationMode", toleranceDefined, tolerance, startTime,
                                          stopTimeDefined, stopTime);
     if (s != FCS_OK) return (fmi3Status)s;
-    return (fmi3Status)core_call(c, "fmi3EnterInitializationMode", "enter_initialization_mode");
+    return (fmi3Status)core_call(c, "fmi3EnterInitializationMode", "enter_initialization_mode", FCS_ST_INSTANTIATED,
+                                 FCS_ST_INIT);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
-    return (fmi3Status)core_call(c, "fmi3ExitInitializationMode", "exit_initialization_mode");
+    return (fmi3Status)core_call(c, "fmi3ExitInitializationMode", "exit_initialization_mode", FCS_ST_INIT,
+                                 FCS_ST_STEP);
 }
 
-fmi3Status fmi3Terminate(fmi3Instance c) { return (fmi3Status)core_call(c, "fmi3Terminate", "terminate"); }
+fmi3Status fmi3Terminate(fmi3Instance c) {
+    return (fmi3Status)core_call(c, "fmi3Terminate", "terminate", FCS_ST_STEP, FCS_ST_TERMINATED);
+}
 
 fmi3Status fmi3Reset(fmi3Instance c) {
     fcs_Status s = core_reset(c, "fmi3Reset");

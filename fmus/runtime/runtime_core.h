@@ -14,11 +14,22 @@
  *   In a Python host (fmpy, the orchestrator, libcosimpy, Dask workers) the running
  *   interpreter is used: its C API is found in the process (dlsym RTLD_DEFAULT). In any
  *   other host the runtime loads libpython itself (RTLD_GLOBAL, so extension modules
- *   such as numpy resolve against it) and initializes it without signal handlers,
- *   with the home and module search path recorded at build time in
- *   resources/runtime.cfg; the environment variable FUZZYCOSIM_PYTHON, naming a Python
- *   executable, overrides them (the runtime asks that executable for its libpython,
- *   home and sys.path). The interpreter is never finalized: one the runtime did not
+ *   such as numpy resolve against it) and initializes it without signal handlers, with
+ *   its home and module search path set through the C API (Py_SetPythonHome, then
+ *   site.addsitedir per package folder; the host's environment is neither read by that
+ *   interpreter nor changed). Which interpreter (find_python):
+ *     1. the Python executable named by the environment variable FUZZYCOSIM_PYTHON, if set
+ *        (and only it);
+ *     2. the one recorded at build time in resources/runtime.cfg, if its libpython, home
+ *        and package folders are all still there;
+ *     3. python3, python3.X (newest first) and python on PATH (on Windows also the py
+ *        launcher and the PythonCore registry keys), the first that is at least
+ *        python_requires (runtime.cfg) and imports every package of
+ *        resources/requirements.txt.
+ *   A candidate is asked (posix_spawn / CreateProcess with an argument vector, no shell)
+ *   for its version, libpython, home and sys.path and which requirements it lacks; when
+ *   none is usable, fmi2Instantiate fails naming each one tried and why. The interpreter
+ *   is never finalized: one the runtime did not
  *   start belongs to the host, and one it started lives until the process exits
  *   (extension modules such as numpy cannot be initialized twice in one process).
  *   libpython stays loaded; this library keeps no other state, so it can be unloaded
@@ -44,6 +55,7 @@
 #define FUZZYCOSIM_RUNTIME_CORE_H
 
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
@@ -51,6 +63,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <wchar.h>
 
 #ifdef _WIN32
 #include <windows.h>
@@ -58,7 +71,10 @@
 #include <dlfcn.h>
 #include <fcntl.h>
 #include <pthread.h>
-#include <semaphore.h>
+#include <stddef.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 #endif
 
@@ -87,11 +103,14 @@ typedef void (*fcs_Deliver)(struct fcs_Instance *in, fcs_Status status, const ch
 /* Starting the interpreter must be serialized across every FMU library of the process
  * (each has its own statics): a mutex named after the process. */
 static HANDLE g_mutex = NULL;
-static void lock(void) {
+static int lock(char *why, size_t whylen) {
     char name[64];
     snprintf(name, sizeof name, "Local\\fuzzycosim-runtime-%lu", (unsigned long)GetCurrentProcessId());
     g_mutex = CreateMutexA(NULL, FALSE, name);
     if (g_mutex) WaitForSingleObject(g_mutex, INFINITE);
+    else snprintf(why, whylen, "the process-wide start-up lock cannot be taken (error %lu); the interpreter is "
+                  "started without it", (unsigned long)GetLastError());
+    return g_mutex != NULL;
 }
 static void unlock(void) {
     if (g_mutex) {
@@ -113,35 +132,50 @@ static void *find_loaded_python(void) {
     }
     return NULL;
 }
-static int set_env(const char *k, const char *v) { return _putenv_s(k, v ? v : ""); }
-static void lock_done(void) {}
-#define popen _popen
-#define pclose _pclose
 #else
 /* Starting the interpreter must be serialized across every FMU library of the process
- * (each has its own statics): a POSIX semaphore named after the process, removed
- * once the interpreter is up (a library that comes later and creates a new one finds
- * the interpreter running). The local mutex orders this library's own threads. */
+ * (each has its own statics). The process-wide lock is a Linux abstract socket address
+ * named after the process: binding it takes the lock, closing the socket releases it,
+ * and the kernel releases it when the process ends however it ends (no file, nothing
+ * left behind, nothing a later process with the same pid can find). The local mutex
+ * orders this library's own threads. lock() returns 0 (with the reason in `why`) when
+ * the process-wide part cannot be had: the start then goes on under the local mutex. */
 static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
-static sem_t *g_sem = SEM_FAILED;
-static char g_sem_name[64];
-static void lock(void) {
+static int g_sock = -1;
+static int lock(char *why, size_t whylen) {
     pthread_mutex_lock(&g_lock);
-    snprintf(g_sem_name, sizeof g_sem_name, "/fuzzycosim-runtime-%ld", (long)getpid());
-    g_sem = sem_open(g_sem_name, O_CREAT, 0600, 1);
-    if (g_sem != SEM_FAILED)
-        while (sem_wait(g_sem) != 0 && errno == EINTR) {
+    struct sockaddr_un a;
+    memset(&a, 0, sizeof a);
+    a.sun_family = AF_UNIX;
+    int n = snprintf(a.sun_path + 1, sizeof a.sun_path - 1, "fuzzycosim-runtime-%ld", (long)getpid());
+    socklen_t len = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + (size_t)n);
+    for (;;) {
+        int sock = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        if (sock < 0) break;
+        if (bind(sock, (struct sockaddr *)&a, len) == 0) {
+            g_sock = sock;
+            return 1;
         }
+        int e = errno;
+        close(sock);
+        if (e != EADDRINUSE) {
+            errno = e;
+            break;
+        }
+        struct timespec ms = {0, 1000000}; /* another FMU library of this process starts it */
+        nanosleep(&ms, NULL);
+    }
+    snprintf(why, whylen, "the process-wide start-up lock cannot be taken (%s); the interpreter is started "
+             "without it", strerror(errno));
+    return 0;
 }
 static void unlock(void) {
-    if (g_sem != SEM_FAILED) {
-        sem_post(g_sem);
-        sem_close(g_sem);
-        g_sem = SEM_FAILED;
+    if (g_sock >= 0) {
+        close(g_sock);
+        g_sock = -1;
     }
     pthread_mutex_unlock(&g_lock);
 }
-static void lock_done(void) { sem_unlink(g_sem_name); }
 static void *lib_open_global(const char *path) { return dlopen(path, RTLD_NOW | RTLD_GLOBAL); }
 static void *lib_sym(void *lib, const char *name) { return dlsym(lib, name); }
 static const char *lib_error(void) {
@@ -151,7 +185,6 @@ static const char *lib_error(void) {
 static void *find_loaded_python(void) {
     return dlsym(RTLD_DEFAULT, "Py_IsInitialized") ? RTLD_DEFAULT : NULL;
 }
-static int set_env(const char *k, const char *v) { return v ? setenv(k, v, 1) : unsetenv(k); }
 #endif
 
 /* ------------------------------------------------------------------ Python API */
@@ -226,6 +259,9 @@ typedef struct {
     char library[FCS_MAX_PATH];
     char home[FCS_MAX_PATH];
     char path[4 * FCS_MAX_PATH];
+    char requires[16]; /* python_requires: the oldest Python the FMU's code runs on */
+    char version[16];  /* python_version */
+    char missing[1024]; /* python_missing: requirements a queried Python cannot import */
 } Config;
 
 static void strip_eol(char *s) {
@@ -245,6 +281,9 @@ static void parse_line(Config *c, char *line) {
     else if (!strcmp(k, "python_library")) SETF(library);
     else if (!strcmp(k, "python_home")) SETF(home);
     else if (!strcmp(k, "python_path")) SETF(path);
+    else if (!strcmp(k, "python_requires")) SETF(requires);
+    else if (!strcmp(k, "python_version")) SETF(version);
+    else if (!strcmp(k, "python_missing")) SETF(missing);
 #undef SETF
 }
 
@@ -272,45 +311,449 @@ static int read_config(const char *resources, Config *c, char *err, size_t errle
     return 1;
 }
 
-/* Ask the Python executable named by FUZZYCOSIM_PYTHON for its library, home and path. */
-static int query_python(const char *exe, Config *c, char *err, size_t errlen) {
-    static const char script[] =
-        "import os,sys,sysconfig as s;"
-        "d=s.get_config_var('LIBDIR') or '';"
-        "n=[s.get_config_var(k) for k in ('INSTSONAME','LDLIBRARY')];"
-        "c=[os.path.join(p,x) for x in n if x for p in (d,os.path.join(sys.base_prefix,'lib'),sys.base_prefix)];"
-        "c=[x for x in c if os.path.isfile(x)];"
-        "print('python_library='+(c[0] if c else ''));"
-        "print('python_home='+sys.base_prefix);"
-        "print('python_path='+os.pathsep.join(p for p in sys.path if p))";
-    char cmd[FCS_MAX_PATH + sizeof script + 64];
+/* ------------------------------------------------------------------ finding an interpreter */
+/* The query a candidate Python answers (any Python version can run it): its version; if it
+ * is recent enough, its libpython, home and module search path, and the requirements of
+ * resources/requirements.txt (argv[2]) it cannot import. argv[1]: the oldest usable version. */
+static const char fcs_query_script[] =
+    "import os,sys\n"
+    "v=sys.version_info\n"
+    "print('python_version=%d.%d'%(v[0],v[1]))\n"
+    "if tuple(v[:2])<tuple(int(x) for x in sys.argv[1].split('.')):sys.exit(0)\n"
+    "import sysconfig as s,importlib,re\n"
+    "d=s.get_config_var('LIBDIR') or ''\n"
+    "n=[s.get_config_var(k) for k in ('INSTSONAME','LDLIBRARY')]\n"
+    "if os.name=='nt':n=['python%d%d.dll'%(v[0],v[1])]\n"
+    "c=[os.path.join(p,x) for x in n if x for p in (d,os.path.join(sys.base_prefix,'lib'),sys.base_prefix)]\n"
+    "c=[x for x in c if os.path.isfile(x)]\n"
+    "print('python_library='+(c[0] if c else ''))\n"
+    "print('python_home='+sys.base_prefix)\n"
+    "print('python_path='+os.pathsep.join(p for p in sys.path if p))\n"
+    "m=[]\n"
+    "try:\n"
+    " f=open(sys.argv[2]);r=[re.split(r'[<>=!~;\\[ ]',x.split('#')[0].strip())[0] for x in f];f.close()\n"
+    "except OSError:r=[]\n"
+    "for x in r:\n"
+    " if not x:continue\n"
+    " try:importlib.import_module(x.replace('-','_'))\n"
+    " except Exception:m.append(x)\n"
+    "print('python_missing='+' '.join(m))\n";
+
+#define FCS_OUT_MAX (sizeof(((Config *)0)->path) + 4 * FCS_MAX_PATH)
+
 #ifdef _WIN32
-    snprintf(cmd, sizeof cmd, "\"\"%s\" -c \"%s\"\"", exe, script);
-#else
-    snprintf(cmd, sizeof cmd, "'%s' -c \"%s\"", exe, script);
-#endif
-    FILE *p = popen(cmd, "r");
-    if (!p) {
-        snprintf(err, errlen, "FUZZYCOSIM_PYTHON=%s cannot be run", exe);
+/* One argument of a Windows command line, quoted as the C runtime parses it. */
+static void win_quote(char *o, size_t cap, size_t *len, const char *a) {
+#define PUT(ch) do { if (*len + 1 < cap) o[(*len)++] = (ch); } while (0)
+    PUT('"');
+    for (const char *p = a;; ++p) {
+        size_t bs = 0;
+        while (*p == '\\') ++p, ++bs;
+        if (!*p) {
+            for (size_t i = 0; i < 2 * bs; ++i) PUT('\\');
+            break;
+        }
+        if (*p == '"') {
+            for (size_t i = 0; i < 2 * bs + 1; ++i) PUT('\\');
+        } else {
+            for (size_t i = 0; i < bs; ++i) PUT('\\');
+        }
+        PUT(*p);
+    }
+    PUT('"');
+    PUT(' ');
+    o[*len] = '\0';
+#undef PUT
+}
+
+/* Run argv[0] with argv (no shell), its standard output into `out`; 1 when it ran and exited 0. */
+static int run_capture(char *const argv[], char *out, size_t outlen) {
+    size_t cap = 2 * sizeof fcs_query_script + 4 * FCS_MAX_PATH, len = 0;
+    char *cmd = (char *)malloc(cap);
+    if (!cmd) return 0;
+    cmd[0] = '\0';
+    for (int i = 0; argv[i]; ++i) win_quote(cmd, cap, &len, argv[i]);
+    SECURITY_ATTRIBUTES sa = {sizeof sa, NULL, TRUE};
+    HANDLE rd = NULL, wr = NULL;
+    if (!CreatePipe(&rd, &wr, &sa, 0)) {
+        free(cmd);
         return 0;
     }
-    char *line = (char *)malloc(sizeof c->path + 64);
-    c->library[0] = c->home[0] = c->path[0] = '\0';
-    while (line && fgets(line, (int)(sizeof c->path + 64), p)) parse_line(c, line);
-    free(line);
-    int rc = pclose(p);
-    if (rc != 0 || !c->library[0]) {
-        snprintf(err, errlen, "FUZZYCOSIM_PYTHON=%s: %s", exe,
-                 rc != 0 ? "not a working Python executable" : "that Python has no shared libpython");
+    SetHandleInformation(rd, HANDLE_FLAG_INHERIT, 0);
+    STARTUPINFOA si;
+    PROCESS_INFORMATION pi;
+    memset(&si, 0, sizeof si);
+    memset(&pi, 0, sizeof pi);
+    si.cb = sizeof si;
+    si.dwFlags = STARTF_USESTDHANDLES;
+    si.hStdOutput = wr;
+    si.hStdInput = si.hStdError = INVALID_HANDLE_VALUE;
+    BOOL ok = CreateProcessA(strchr(argv[0], '\\') ? argv[0] : NULL, cmd, NULL, NULL, TRUE, CREATE_NO_WINDOW, NULL,
+                             NULL, &si, &pi);
+    free(cmd);
+    CloseHandle(wr);
+    size_t n = 0;
+    if (ok) {
+        DWORD got;
+        while (n + 1 < outlen && ReadFile(rd, out + n, (DWORD)(outlen - 1 - n), &got, NULL) && got) n += got;
+    }
+    out[n] = '\0';
+    CloseHandle(rd);
+    if (!ok) return 0;
+    DWORD code = 1;
+    WaitForSingleObject(pi.hProcess, INFINITE);
+    GetExitCodeProcess(pi.hProcess, &code);
+    CloseHandle(pi.hProcess);
+    CloseHandle(pi.hThread);
+    return code == 0;
+}
+static int is_executable(const char *p) {
+    DWORD a = GetFileAttributesA(p);
+    return a != INVALID_FILE_ATTRIBUTES && !(a & FILE_ATTRIBUTE_DIRECTORY);
+}
+static int is_file(const char *p) { return is_executable(p); }
+static int is_dir(const char *p) {
+    DWORD a = GetFileAttributesA(p);
+    return a != INVALID_FILE_ATTRIBUTES && (a & FILE_ATTRIBUTE_DIRECTORY);
+}
+static void real_path(const char *p, char *out, size_t n) {
+    if (!GetFullPathNameA(p, (DWORD)n, out, NULL)) snprintf(out, n, "%s", p);
+}
+#define FCS_PATHSEP ';'
+#define FCS_EXE_SUFFIX ".exe"
+#else
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+extern char **environ;
+
+/* Run argv[0] with argv (no shell), its standard output into `out`; 1 when it ran and exited 0. */
+static int run_capture(char *const argv[], char *out, size_t outlen) {
+    int fd[2];
+    out[0] = '\0';
+    if (pipe2(fd, O_CLOEXEC) != 0) return 0;
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_adddup2(&fa, fd[1], 1);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    pid_t pid;
+    int rc = posix_spawn(&pid, argv[0], &fa, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&fa);
+    close(fd[1]);
+    size_t n = 0;
+    if (rc == 0) {
+        for (;;) {
+            ssize_t got = n + 1 < outlen ? read(fd[0], out + n, outlen - 1 - n) : 0;
+            if (got < 0 && errno == EINTR) continue;
+            if (got <= 0) break;
+            n += (size_t)got;
+        }
+    }
+    out[n] = '\0';
+    close(fd[0]);
+    if (rc != 0) return 0;
+    int st = 0;
+    while (waitpid(pid, &st, 0) < 0) {
+        if (errno != EINTR) return 1; /* the host reaps its children itself: judge by the output */
+    }
+    return WIFEXITED(st) && WEXITSTATUS(st) == 0;
+}
+static int is_executable(const char *p) {
+    struct stat s;
+    return stat(p, &s) == 0 && S_ISREG(s.st_mode) && access(p, X_OK) == 0;
+}
+static int is_file(const char *p) {
+    struct stat s;
+    return stat(p, &s) == 0 && S_ISREG(s.st_mode);
+}
+static int is_dir(const char *p) {
+    struct stat s;
+    return stat(p, &s) == 0 && S_ISDIR(s.st_mode);
+}
+static void real_path(const char *p, char *out, size_t n) {
+    char buf[PATH_MAX];
+    snprintf(out, n, "%s", realpath(p, buf) ? buf : p);
+}
+#define FCS_PATHSEP ':'
+#define FCS_EXE_SUFFIX ""
+#endif
+
+static int version_ok(const char *have, const char *need) {
+    int a = 0, b = 0, x = 0, y = 0;
+    if (sscanf(have, "%d.%d", &a, &b) != 2) return 0;
+    if (sscanf(need, "%d.%d", &x, &y) != 2) x = 3, y = 8;
+    return a > x || (a == x && b >= y);
+}
+
+/* Ask the Python `argv` (argv[0] its executable, further arguments before the script's)
+ * for its interpreter; 1 with c->library/home/path set when it can run this FMU, else 0
+ * with the reason in `why`. */
+static int query_python(const char *const pre[], const char *resources, Config *c, char *why, size_t whylen) {
+    char reqs[FCS_MAX_PATH + 32];
+    snprintf(reqs, sizeof reqs, "%s/requirements.txt", resources);
+    const char *need = c->requires[0] ? c->requires : "3.8";
+    char *argv[8];
+    int k = 0;
+    for (; pre[k] && k < 3; ++k) argv[k] = (char *)pre[k];
+    argv[k++] = (char *)"-E"; /* the host's PYTHONPATH and PYTHONHOME are not this FMU's */
+    argv[k++] = (char *)"-s";
+    argv[k++] = (char *)"-c";
+    argv[k++] = (char *)fcs_query_script;
+    argv[k++] = (char *)need;
+    argv[k++] = reqs;
+    argv[k] = NULL;
+    char *out = (char *)malloc(FCS_OUT_MAX);
+    if (!out) {
+        snprintf(why, whylen, "out of memory");
         return 0;
+    }
+    Config q = *c;
+    q.library[0] = q.home[0] = q.path[0] = q.version[0] = '\0';
+    q.missing[0] = '\1';
+    int ran = run_capture(argv, out, FCS_OUT_MAX);
+    for (char *line = out, *next; line && *line; line = next) {
+        next = strchr(line, '\n');
+        if (next) *next++ = '\0';
+        parse_line(&q, line);
+    }
+    free(out);
+    if (!ran || !q.version[0]) {
+        snprintf(why, whylen, "not a working Python executable");
+        return 0;
+    }
+    if (!version_ok(q.version, need)) {
+        snprintf(why, whylen, "Python %s, older than the %s this FMU needs", q.version, need);
+        return 0;
+    }
+    if (!q.library[0]) {
+        snprintf(why, whylen, "Python %s without a shared libpython", q.version);
+        return 0;
+    }
+    if (q.missing[0] == '\1') {
+        snprintf(why, whylen, "Python %s did not answer which packages it has", q.version);
+        return 0;
+    }
+    if (q.missing[0]) {
+        snprintf(why, whylen, "Python %s lacks %s (resources/requirements.txt)", q.version, q.missing);
+        return 0;
+    }
+    *c = q;
+    return 1;
+}
+
+/* The interpreter recorded at build time, if everything it needs is still there. */
+static int recorded_usable(const Config *c, char *why, size_t whylen) {
+    if (!c->library[0]) {
+        snprintf(why, whylen, "none recorded in resources/runtime.cfg");
+        return 0;
+    }
+    if (!is_file(c->library)) {
+        snprintf(why, whylen, "%s is not there", c->library);
+        return 0;
+    }
+    if (c->home[0] && !is_dir(c->home)) {
+        snprintf(why, whylen, "its home %s is not there", c->home);
+        return 0;
+    }
+    const char *p = c->path;
+    while (*p) {
+        const char *e = strchr(p, FCS_PATHSEP);
+        size_t n = e ? (size_t)(e - p) : strlen(p);
+        char dir[FCS_MAX_PATH];
+        snprintf(dir, sizeof dir, "%.*s", (int)(n < sizeof dir ? n : sizeof dir - 1), p);
+        if (dir[0] && !is_dir(dir)) {
+            snprintf(why, whylen, "its package folder %s is not there", dir);
+            return 0;
+        }
+        p += n + (e ? 1 : 0);
     }
     return 1;
 }
 
-/* Make the Python C API usable: the host's interpreter, or one started here. */
-static int ensure_python(const Config *cfg, char *err, size_t errlen) {
+/* Append "; <what>: <why>" to the list of interpreters tried. */
+static void tried(char *list, size_t cap, const char *what, const char *why) {
+    size_t n = strlen(list);
+    if (n + 8 < cap) snprintf(list + n, cap - n, "%s%s: %s", n ? "; " : "", what, why);
+}
+
+/* Find a Python to start in this process: $FUZZYCOSIM_PYTHON when set; else the recorded
+ * one; else python3, python3.X and python on PATH (on Windows also the py launcher and the
+ * PythonCore registry keys), the first that is recent enough and imports the FMU's
+ * requirements. `note` says which one was taken when it is not the recorded one. */
+static int find_python(Config *c, const char *resources, char *err, size_t errlen, char *note, size_t notelen) {
+    char why[FCS_MAX_PATH + 256];
+    const char *override = getenv("FUZZYCOSIM_PYTHON");
+    note[0] = '\0';
+    if (override && *override) {
+        const char *argv[] = {override, NULL};
+        if (query_python(argv, resources, c, why, sizeof why)) return 1;
+        snprintf(err, errlen, "FUZZYCOSIM_PYTHON=%s: %s", override, why);
+        return 0;
+    }
+    if (recorded_usable(c, why, sizeof why)) return 1;
+    char *list = (char *)calloc(1, 8192);
+    if (!list) {
+        snprintf(err, errlen, "out of memory");
+        return 0;
+    }
+    tried(list, 8192, "the build interpreter", why);
+    char seen[16][FCS_MAX_PATH];
+    int n_seen = 0, found = 0;
+    const char *path = getenv("PATH");
+    if (!path || !*path) path = "/usr/local/bin:/usr/bin:/bin";
+    int minor_min = 8;
+    if (c->requires[0]) sscanf(c->requires, "3.%d", &minor_min);
+    for (int name = -2; !found && name <= 40 - minor_min && n_seen < 16; ++name) {
+        char exe_name[32];
+        if (name == -2) snprintf(exe_name, sizeof exe_name, "python3" FCS_EXE_SUFFIX);
+        else if (name == 40 - minor_min) snprintf(exe_name, sizeof exe_name, "python" FCS_EXE_SUFFIX);
+        else if (name >= 0) snprintf(exe_name, sizeof exe_name, "python3.%d" FCS_EXE_SUFFIX, 40 - name);
+        else continue;
+        for (const char *p = path; !found && *p && n_seen < 16;) {
+            const char *e = strchr(p, FCS_PATHSEP);
+            size_t len = e ? (size_t)(e - p) : strlen(p);
+            char exe[FCS_MAX_PATH], real[FCS_MAX_PATH];
+            snprintf(exe, sizeof exe, "%.*s/%s", (int)(len < 4000 ? len : 4000), p, exe_name);
+            p += len + (e ? 1 : 0);
+            if (!len || !is_executable(exe)) continue;
+            real_path(exe, real, sizeof real);
+            int dup = 0;
+            for (int i = 0; i < n_seen; ++i) dup |= !strcmp(seen[i], real);
+            if (dup) continue;
+            snprintf(seen[n_seen++], FCS_MAX_PATH, "%s", real);
+            const char *argv[] = {exe, NULL};
+            if (query_python(argv, resources, c, why, sizeof why)) {
+                found = 1;
+                snprintf(note, notelen, "the build interpreter is not usable; using %s (Python %s)", exe, c->version);
+            } else {
+                tried(list, 8192, exe, why);
+            }
+        }
+    }
+#ifdef _WIN32
+    /* the py launcher: its newest Python 3 */
+    if (!found) {
+        char py_exe[MAX_PATH];
+        if (SearchPathA(NULL, "py.exe", NULL, MAX_PATH, py_exe, NULL)) {
+            const char *argv[] = {py_exe, "-3", NULL};
+            if (query_python(argv, resources, c, why, sizeof why)) {
+                found = 1;
+                snprintf(note, notelen, "the build interpreter is not usable; using py -3 (Python %s)", c->version);
+            } else {
+                tried(list, 8192, "py -3", why);
+            }
+        }
+    }
+    /* the registry: HKCU, then HKLM, Software\Python\PythonCore\3.X\InstallPath */
+    HKEY roots[2] = {HKEY_CURRENT_USER, HKEY_LOCAL_MACHINE};
+    /* advapi32 is looked up, not linked: the DLL imports KERNEL32 and msvcrt only */
+    typedef LONG(WINAPI * RegGetValueFn)(HKEY, LPCSTR, LPCSTR, DWORD, LPDWORD, PVOID, LPDWORD);
+    HMODULE advapi = LoadLibraryA("advapi32.dll");
+    RegGetValueFn reg_get = NULL;
+    if (advapi) {
+        FARPROC f = GetProcAddress(advapi, "RegGetValueA");
+        memcpy(&reg_get, &f, sizeof reg_get);
+    }
+    for (int r = 0; reg_get && !found && r < 2; ++r) {
+        for (int minor = 40; !found && minor >= minor_min; --minor) {
+            char key[96], dir[MAX_PATH], exe[MAX_PATH + 16];
+            DWORD size = sizeof dir;
+            snprintf(key, sizeof key, "Software\\Python\\PythonCore\\3.%d\\InstallPath", minor);
+            if (reg_get(roots[r], key, NULL, RRF_RT_REG_SZ, NULL, dir, &size) != ERROR_SUCCESS) continue;
+            snprintf(exe, sizeof exe, "%s\\python.exe", dir);
+            if (!is_executable(exe)) continue;
+            const char *argv[] = {exe, NULL};
+            if (query_python(argv, resources, c, why, sizeof why)) {
+                found = 1;
+                snprintf(note, notelen, "the build interpreter is not usable; using %s (Python %s)", exe, c->version);
+            } else {
+                tried(list, 8192, exe, why);
+            }
+        }
+    }
+    if (advapi) FreeLibrary(advapi);
+#endif
+    if (!found)
+        snprintf(err, errlen, "no usable Python found (%s); install Python %s or newer with the packages of "
+                 "resources/requirements.txt, or set FUZZYCOSIM_PYTHON to such a Python executable", list,
+                 c->requires[0] ? c->requires : "3.8");
+    free(list);
+    return found;
+}
+
+/* Start the interpreter of `c` in this process (its library loaded): home and module search
+ * path set through the C API, the host's environment neither read nor changed. */
+static int start_interpreter(void *lib, const Config *c, char *err, size_t errlen) {
+    void (*set_home)(const wchar_t *) = NULL;
+    wchar_t *(*decode)(const char *, size_t *) = NULL;
+    *(void **)(&set_home) = lib_sym(lib, "Py_SetPythonHome");
+    *(void **)(&decode) = lib_sym(lib, "Py_DecodeLocale");
+    int *ignore_env = (int *)lib_sym(lib, "Py_IgnoreEnvironmentFlag");
+    int *no_user_site = (int *)lib_sym(lib, "Py_NoUserSiteDirectory");
+    if (!set_home || !decode) {
+        snprintf(err, errlen, "the Python library %s lacks Py_SetPythonHome", c->library);
+        return 0;
+    }
+    if (ignore_env) *ignore_env = 1; /* PYTHONHOME, PYTHONPATH, PYTHONSTARTUP of the host: not ours */
+    if (no_user_site) *no_user_site = 1;
+    static wchar_t *home = NULL; /* must outlive the interpreter */
+    if (c->home[0]) {
+        home = decode(c->home, NULL);
+        if (home) set_home(home);
+    }
+    py.InitializeEx(0); /* no signal handlers: the host keeps its own */
+    if (!py.IsInitialized()) {
+        snprintf(err, errlen, "the Python interpreter of %s did not start", c->library);
+        return 0;
+    }
+    /* the package folders first, in their order, each with its .pth files (site.addsitedir) */
+    int ok = 1;
+    PyObject *sys = py.ImportModule("sys"), *site = py.ImportModule("site");
+    PyObject *spath = sys ? py.GetAttrString(sys, "path") : NULL;
+    PyObject *insert = spath ? py.GetAttrString(spath, "insert") : NULL;
+    PyObject *adddir = site ? py.GetAttrString(site, "addsitedir") : NULL;
+    long pos = 0;
+    for (const char *p = c->path; ok && insert && adddir && *p;) {
+        const char *e = strchr(p, FCS_PATHSEP);
+        size_t n = e ? (size_t)(e - p) : strlen(p);
+        char *dir = (char *)malloc(n + 1);
+        if (dir) {
+            memcpy(dir, p, n);
+            dir[n] = '\0';
+            PyObject *s = n ? py.UnicodeFromString(dir) : NULL;
+            PyObject *i = py.LongFromLong(pos++);
+            PyObject *r1 = s && i ? py.CallFunctionObjArgs(insert, i, s, NULL) : NULL;
+            PyObject *r2 = r1 ? py.CallFunctionObjArgs(adddir, s, NULL) : NULL;
+            if (n && !r2) ok = 0;
+            if (r1) py.DecRef(r1);
+            if (r2) py.DecRef(r2);
+            if (s) py.DecRef(s);
+            if (i) py.DecRef(i);
+            free(dir);
+        }
+        p += n + (e ? 1 : 0);
+    }
+    if (!(insert && adddir)) ok = 0;
+    if (insert) py.DecRef(insert);
+    if (adddir) py.DecRef(adddir);
+    if (spath) py.DecRef(spath);
+    if (site) py.DecRef(site);
+    if (sys) py.DecRef(sys);
+    py.ErrClear();
+    py.EvalSaveThread(); /* release the GIL: every call takes it with PyGILState_Ensure */
+    if (!ok) snprintf(err, errlen, "the module search path of %s could not be set", c->library);
+    return ok;
+}
+
+/* Make the Python C API usable: the host's interpreter, or one started here. `note` (may be
+ * empty) says which interpreter was found when it is not the recorded one. */
+static int ensure_python(const Config *cfg, const char *resources, char *err, size_t errlen, char *note,
+                         size_t notelen) {
     int ok = 0;
-    lock();
+    note[0] = '\0';
+    char lock_why[256] = "";
+    lock(lock_why, sizeof lock_why);
     if (py_ready) {
         unlock();
         return 1;
@@ -324,14 +767,9 @@ static int ensure_python(const Config *cfg, char *err, size_t errlen) {
         }
     }
     if (!host) {
+        ok = 0;
         Config c = *cfg;
-        const char *override = getenv("FUZZYCOSIM_PYTHON");
-        if (override && *override && !query_python(override, &c, err, errlen)) goto done;
-        if (!c.library[0]) {
-            snprintf(err, errlen, "no Python library recorded in resources/runtime.cfg; "
-                     "set FUZZYCOSIM_PYTHON to a Python 3 executable");
-            goto done;
-        }
+        if (!find_python(&c, resources, err, errlen, note, notelen)) goto done;
         void *lib = lib_open_global(c.library);
         if (!lib) {
             snprintf(err, errlen, "cannot load %s (%s); set FUZZYCOSIM_PYTHON to a Python 3 "
@@ -340,33 +778,14 @@ static int ensure_python(const Config *cfg, char *err, size_t errlen) {
             goto done;
         }
         if (!resolve_api(lib, err, errlen)) goto done;
-        if (!py.IsInitialized()) {
-            /* the interpreter reads these at initialization only; restore the host's after */
-            const char *names[] = {"PYTHONHOME", "PYTHONPATH", "PYTHONNOUSERSITE", "PYTHONSTARTUP"};
-            char *saved[4];
-            for (int i = 0; i < 4; ++i) {
-                const char *v = getenv(names[i]);
-                saved[i] = v ? strdup(v) : NULL;
-            }
-            set_env("PYTHONHOME", c.home[0] ? c.home : NULL);
-            set_env("PYTHONPATH", c.path[0] ? c.path : NULL);
-            set_env("PYTHONNOUSERSITE", "1");
-            set_env("PYTHONSTARTUP", NULL);
-            py.InitializeEx(0); /* no signal handlers: the host keeps its own */
-            for (int i = 0; i < 4; ++i) {
-                set_env(names[i], saved[i]);
-                free(saved[i]);
-            }
-            if (!py.IsInitialized()) {
-                snprintf(err, errlen, "the Python interpreter of %s did not start", c.library);
-                goto done;
-            }
-            py.EvalSaveThread(); /* release the GIL: every call takes it with PyGILState_Ensure */
-        }
+        if (!py.IsInitialized() && !start_interpreter(lib, &c, err, errlen)) goto done;
     }
     py_ready = 1;
     ok = 1;
-    lock_done(); /* the interpreter runs: later libraries need no lock to find it */
+    if (lock_why[0]) {
+        size_t used = strlen(note);
+        snprintf(note + used, notelen - used, "%s%s", used ? "; " : "", lock_why);
+    }
 done:
     unlock();
     return ok;
@@ -424,7 +843,44 @@ typedef struct fcs_Instance {
     double refused_t, refused_h;
     int refused;      /* the last step was refused (refused_*: which one) */
     int cannot_go_on; /* a step was refused again unchanged: the simulation must end */
+    int state;        /* FCS_ST_*: where the instance is in FMI's calling sequence */
+    int prev_state;   /* the state before FCS_ST_ERROR (restored by a set FMU state) */
 } Instance;
+
+/* ------------------------------------------------------------------ calling sequence
+ * The states of FMI 2.0 and 3.0 co-simulation this FMU has (no event, configuration or
+ * asynchronous step modes) and, per function, the states it may be called in (FMI 2.0
+ * section 4.2.4, FMI 3.0 section 4.2). A call in any other state returns an error with a
+ * log line and puts the instance in the error state; there only fmi2FreeInstance /
+ * fmi3FreeInstance, fmi2Reset / fmi3Reset and restoring or freeing an FMU state are
+ * allowed. A function that fails (error status) in a lifecycle or step call puts it
+ * there too; a refused get or set of values leaves the state as it was. */
+#define FCS_ST_INSTANTIATED 1
+#define FCS_ST_INIT 2
+#define FCS_ST_STEP 4        /* after initialization: stepComplete (FMI 2.0), Step Mode (3.0) */
+#define FCS_ST_STEP_FAILED 8 /* FMI 2.0 stepFailed: a discarded step with fmi2Terminated true */
+#define FCS_ST_TERMINATED 16
+#define FCS_ST_ERROR 32
+#define FCS_ST_ANY 63
+#define FCS_M_SETUP FCS_ST_INSTANTIATED
+#define FCS_M_GET (FCS_ST_INIT | FCS_ST_STEP | FCS_ST_STEP_FAILED | FCS_ST_TERMINATED)
+#define FCS_M_SET (FCS_ST_INSTANTIATED | FCS_ST_INIT | FCS_ST_STEP)
+#define FCS_M_STATE (FCS_ST_INSTANTIATED | FCS_ST_INIT | FCS_ST_STEP | FCS_ST_STEP_FAILED | FCS_ST_TERMINATED)
+#define FCS_M_RESTORE (FCS_M_STATE | FCS_ST_ERROR)
+#define FCS_M_TERMINATE (FCS_ST_STEP | FCS_ST_STEP_FAILED)
+#define FCS_M_STATUS (FCS_ST_STEP | FCS_ST_STEP_FAILED)
+#define FCS_M_LOGGING (FCS_ST_ANY & ~FCS_ST_ERROR)
+
+static const char *state_name(int st) {
+    switch (st) {
+    case FCS_ST_INSTANTIATED: return "instantiated (initialization has not begun)";
+    case FCS_ST_INIT: return "in initialization mode";
+    case FCS_ST_STEP: return "stepping (initialization has ended)";
+    case FCS_ST_STEP_FAILED: return "stopped: a step ended the simulation";
+    case FCS_ST_TERMINATED: return "terminated";
+    default: return "in the error state, where only freeing, resetting and restoring an FMU state are allowed";
+    }
+}
 
 #define FCS_FNV_OFFSET 1469598103934665603ull
 static uint64_t fnv(uint64_t h, const void *data, size_t n) {
@@ -466,6 +922,29 @@ static void emitf(Instance *in, fcs_Status status, const char *category, const c
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     emit(in, status, category, msg);
+}
+
+static void enter_error(Instance *in) {
+    if (in->state != FCS_ST_ERROR) {
+        in->prev_state = in->state;
+        in->state = FCS_ST_ERROR;
+    }
+}
+
+/* May `fn` be called now? If not: the log line, the error state, and 0. */
+static int allowed(Instance *in, const char *fn, int mask) {
+    if (in->state & mask) return 1;
+    emitf(in, FCS_ERROR, "logStatusError", "%s: not allowed while the instance is %s (%s calling sequence)", fn,
+          state_name(in->state), strcmp(in->api, "fmi3") ? "FMI 2.0" : "FMI 3.0");
+    enter_error(in);
+    return 0;
+}
+
+/* The state after a lifecycle or step call that returned `s`: `next` (0: unchanged), or error. */
+static fcs_Status moved(Instance *in, fcs_Status s, int next) {
+    if (s >= FCS_ERROR) enter_error(in);
+    else if (next) in->state = next;
+    return s;
 }
 
 /* Pass the slave's queued messages to the host's logger (GIL held). */
@@ -549,10 +1028,11 @@ static Instance *checked(void *c) {
     return (in && in->magic == FCS_MAGIC) ? in : NULL;
 }
 
-#define ENTER(fn)                   \
-    Instance *in = checked(c);      \
-    if (!in) return FCS_ERROR;      \
-    int gil_ = py.GILStateEnsure(); \
+#define ENTER(fn, mask)                            \
+    Instance *in = checked(c);                     \
+    if (!in) return FCS_ERROR;                     \
+    if (!allowed(in, fn, mask)) return FCS_ERROR;  \
+    int gil_ = py.GILStateEnsure();                \
     const char *fn_ = fn;           \
     (void)fn_
 #define LEAVE(st)                  \
@@ -864,6 +1344,9 @@ static Instance *core_instantiate(const char *api, const char *fn, const char *i
         else fprintf(stderr, "%s %s: %s\n", fn, name, m_);                         \
         goto fail;                                                                 \
     } while (0)
+    if (!instanceName || !*instanceName) FAIL("no instance name given (it must be a non-empty string)");
+    if (!token)
+        FAIL("no %s given", strcmp(api, "fmi3") ? "GUID" : "instantiation token");
     if (resourceLocation && *resourceLocation) {
         if (!uri_to_path(resourceLocation, in->resources, sizeof in->resources))
             FAIL("invalid resource location %s", resourceLocation);
@@ -871,10 +1354,11 @@ static Instance *core_instantiate(const char *api, const char *fn, const char *i
         FAIL("no resource location given and the FMU's own folder cannot be found");
     }
     if (!read_config(in->resources, &in->cfg, err, sizeof err)) FAIL("%s", err);
-    if (token && in->cfg.guid[0] && strcmp(token, in->cfg.guid) != 0)
+    if (in->cfg.guid[0] && strcmp(token, in->cfg.guid) != 0)
         FAIL("%s %s does not match this FMU's %s", strcmp(api, "fmi3") ? "GUID" : "instantiation token", token,
              in->cfg.guid);
-    if (!ensure_python(&in->cfg, err, sizeof err)) FAIL("%s", err);
+    char note[FCS_MAX_PATH + 128];
+    if (!ensure_python(&in->cfg, in->resources, err, sizeof err, note, sizeof note)) FAIL("%s", err);
     {
         int gil = py.GILStateEnsure();
         int ok = 0;
@@ -943,9 +1427,12 @@ static Instance *core_instantiate(const char *api, const char *fn, const char *i
             return NULL;
         }
         flush_log(in);
+        in->magic = FCS_MAGIC;
+        if (note[0]) emitf(in, FCS_WARNING, "logStatusWarning", "%s: %s", fn, note);
         py.GILStateRelease(gil);
     }
     in->set_digest = FCS_FNV_OFFSET;
+    in->state = FCS_ST_INSTANTIATED;
     in->magic = FCS_MAGIC;
     return in;
 fail:
@@ -985,6 +1472,9 @@ static void core_free(void *c) {
 static fcs_Status core_set_debug_logging(void *c, int loggingOn, size_t nCategories, const char *const categories[]) {
     Instance *in = checked(c);
     if (!in) return FCS_ERROR;
+    char fn[32];
+    snprintf(fn, sizeof fn, "%sSetDebugLogging", in->api);
+    if (!allowed(in, fn, FCS_M_LOGGING)) return FCS_ERROR;
     in->logging_on = loggingOn ? 1 : 0;
     free_categories(in);
     if (nCategories > 0 && categories) {
@@ -1021,7 +1511,7 @@ static fcs_Status call_method(Instance *in, const char *function, const char *me
 
 static fcs_Status core_setup_experiment(void *c, const char *fn, int toleranceDefined, double tolerance,
                                         double startTime, int stopTimeDefined, double stopTime) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_SETUP);
     PyObject *t0 = py.FloatFromDouble(startTime);
     PyObject *t1 = stopTimeDefined ? py.FloatFromDouble(stopTime) : (py.IncRef(py.None), py.None);
     PyObject *tol = toleranceDefined ? py.FloatFromDouble(tolerance) : (py.IncRef(py.None), py.None);
@@ -1030,27 +1520,28 @@ static fcs_Status core_setup_experiment(void *c, const char *fn, int toleranceDe
     py.DecRef(t0);
     py.DecRef(t1);
     py.DecRef(tol);
-    LEAVE(s);
+    LEAVE(moved(in, s, 0));
 }
 
-/* A lifecycle call without arguments: enter/exit initialization, terminate. */
-static fcs_Status core_call(void *c, const char *fn, const char *method) {
-    ENTER(fn);
-    LEAVE(call_method(in, fn_, method, NULL, NULL, NULL));
+/* A lifecycle call without arguments (enter/exit initialization, terminate), allowed in
+ * the states `mask`; the instance is in state `next` after it. */
+static fcs_Status core_call(void *c, const char *fn, const char *method, int mask, int next) {
+    ENTER(fn, mask);
+    LEAVE(moved(in, call_method(in, fn_, method, NULL, NULL, NULL), next));
 }
 
 static fcs_Status core_reset(void *c, const char *fn) {
-    ENTER(fn);
+    ENTER(fn, FCS_ST_ANY);
     forget_refusal(in);
     drop_slave(in);
     if (!make_slave(in)) {
         fcs_Status s = report_exception(in, fn_);
         drop_slave(in);
-        LEAVE(s == FCS_OK ? FCS_ERROR : s);
+        LEAVE(moved(in, s == FCS_OK ? FCS_ERROR : s, 0));
     }
     flush_log(in);
     update_stepping(in);
-    LEAVE(FCS_OK);
+    LEAVE(moved(in, FCS_OK, FCS_ST_INSTANTIATED));
 }
 
 /* ------------------------------------------------------------------ values */
@@ -1093,7 +1584,7 @@ typedef enum { T_REAL, T_INTEGER, T_BOOLEAN, T_BOOL8, T_STRING } VType;
 
 static fcs_Status get_values(void *c, const char *fn, const char *method, VType type, const fcs_vr vr[], size_t nvr,
                              void *value) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_GET);
     if (!nvr_ok(in, fn_, vr, nvr, value)) LEAVE(FCS_ERROR);
     if (nvr == 0) LEAVE(FCS_OK);
     if (type == T_REAL && in->stepping) {
@@ -1131,7 +1622,16 @@ static fcs_Status get_values(void *c, const char *fn, const char *method, VType 
         }
         switch (type) {
         case T_REAL: ((double *)value)[i] = py.FloatAsDouble(item); break;
-        case T_INTEGER: ((int *)value)[i] = (int)py.LongAsLong(item); break;
+        case T_INTEGER: {
+            long v = py.LongAsLong(item);
+            if (!(v == -1 && py.ErrOccurred()) && (v < INT_MIN || v > INT_MAX)) {
+                emitf(in, FCS_ERROR, "logStatusError", "%s: value reference %u holds %ld, outside the 32-bit "
+                      "Integer range", fn_, (unsigned)vr[i], v);
+                st = FCS_ERROR;
+            }
+            ((int *)value)[i] = (int)v;
+            break;
+        }
         case T_BOOLEAN: ((int *)value)[i] = py.ObjectIsTrue(item) > 0 ? 1 : 0; break;
         case T_BOOL8: ((bool *)value)[i] = py.ObjectIsTrue(item) > 0; break;
         case T_STRING: {
@@ -1162,7 +1662,7 @@ static fcs_Status get_values(void *c, const char *fn, const char *method, VType 
 
 static fcs_Status set_values(void *c, const char *fn, const char *method, VType type, const fcs_vr vr[], size_t nvr,
                              const void *value) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_SET);
     if (!nvr_ok(in, fn_, vr, nvr, value)) LEAVE(FCS_ERROR);
     if (nvr == 0) LEAVE(FCS_OK);
     {
@@ -1249,7 +1749,7 @@ static State *checked_state(Instance *in, const char *fn, void *s) {
 }
 
 static fcs_Status core_get_state(void *c, const char *fn, void **FMUstate) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_STATE);
     if (!FMUstate) LEAVE(FCS_ERROR);
     PyObject *m = attr(in->slave, "_get_fmu_state");
     PyObject *obj = m ? py.CallFunctionObjArgs(m, NULL) : NULL;
@@ -1274,15 +1774,20 @@ static fcs_Status core_get_state(void *c, const char *fn, void **FMUstate) {
 }
 
 static fcs_Status core_set_state(void *c, const char *fn, void *FMUstate) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_RESTORE);
     State *st = checked_state(in, fn_, FMUstate);
     if (!st) LEAVE(FCS_ERROR);
     forget_refusal(in);
-    LEAVE(call_method(in, fn_, "_set_fmu_state", st->state, NULL, NULL));
+    fcs_Status s = call_method(in, fn_, "_set_fmu_state", st->state, NULL, NULL);
+    if (s < FCS_ERROR) { /* back where the instance was before a failed step or an error */
+        int back = in->state == FCS_ST_ERROR ? in->prev_state : in->state;
+        in->state = back == FCS_ST_STEP_FAILED || back == FCS_ST_ERROR || !back ? FCS_ST_STEP : back;
+    }
+    LEAVE(s);
 }
 
 static fcs_Status core_free_state(void *c, const char *fn, void **FMUstate) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_RESTORE);
     if (!FMUstate || !*FMUstate) LEAVE(FCS_OK);
     State *st = checked_state(in, fn_, *FMUstate);
     if (!st) LEAVE(FCS_ERROR);
@@ -1295,7 +1800,7 @@ static fcs_Status core_free_state(void *c, const char *fn, void **FMUstate) {
 }
 
 static fcs_Status core_state_size(void *c, const char *fn, void *FMUstate, size_t *size) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_STATE);
     State *st = checked_state(in, fn_, FMUstate);
     if (!st || !size) LEAVE(FCS_ERROR);
     if (!st->bytes) {
@@ -1316,7 +1821,7 @@ static fcs_Status core_serialize(void *c, const char *size_fn, const char *fn, v
     size_t need = 0;
     fcs_Status s = core_state_size(c, size_fn, FMUstate, &need);
     if (s != FCS_OK) return s;
-    ENTER(fn);
+    ENTER(fn, FCS_M_STATE);
     State *st = (State *)FMUstate;
     if (size < need || !serializedState) {
         emitf(in, FCS_ERROR, "logStatusError", "%s: buffer of %zu bytes for a state of %zu", fn_, size, need);
@@ -1331,7 +1836,7 @@ static fcs_Status core_serialize(void *c, const char *size_fn, const char *fn, v
 
 static fcs_Status core_deserialize(void *c, const char *fn, const unsigned char serializedState[], size_t size,
                                    void **FMUstate) {
-    ENTER(fn);
+    ENTER(fn, FCS_M_RESTORE);
     if (!FMUstate || (!serializedState && size)) LEAVE(FCS_ERROR);
     PyObject *bytes = py.BytesFromStringAndSize((const char *)serializedState, (fcs_ssize_t)size);
     PyObject *m = bytes ? attr(in->slave, "_fmu_state_from_bytes") : NULL;
@@ -1353,16 +1858,16 @@ static fcs_Status core_deserialize(void *c, const char *fn, const unsigned char 
 /* ------------------------------------------------------------------ stepping */
 /* slave.do_step(t, h): FCS_OK, or FCS_DISCARD when the slave refuses the step (or asks to stop). */
 static fcs_Status core_do_step(void *c, const char *fn, double t, double h) {
-    ENTER(fn);
+    ENTER(fn, FCS_ST_STEP);
     PyObject *pt = py.FloatFromDouble(t);
     PyObject *ph = py.FloatFromDouble(h);
     PyObject *r = (pt && ph) ? py.CallFunctionObjArgs(in->m_do_step, pt, ph, NULL) : NULL;
     if (pt) py.DecRef(pt);
     if (ph) py.DecRef(ph);
-    if (!r) LEAVE(report_exception(in, fn_));
+    if (!r) LEAVE(moved(in, report_exception(in, fn_), 0));
     int ok = py.ObjectIsTrue(r);
     py.DecRef(r);
-    if (ok < 0) LEAVE(report_exception(in, fn_));
+    if (ok < 0) LEAVE(moved(in, report_exception(in, fn_), 0));
     flush_log(in);
     uint64_t digest = in->set_digest;
     in->set_digest = FCS_FNV_OFFSET;
@@ -1379,6 +1884,7 @@ static fcs_Status core_do_step(void *c, const char *fn, double t, double h) {
         in->refused_t = t;
         in->refused_h = h;
         in->refused_digest = digest;
+        if (in->cannot_go_on && strcmp(in->api, "fmi3")) in->state = FCS_ST_STEP_FAILED;
         LEAVE(FCS_DISCARD);
     }
     in->refused = 0;
@@ -1388,7 +1894,7 @@ static fcs_Status core_do_step(void *c, const char *fn, double t, double h) {
 
 /* slave.stop_requested: has a step asked the master to end the simulation? */
 static fcs_Status core_stop_requested(void *c, const char *fn, int *value) {
-    ENTER(fn);
+    ENTER(fn, FCS_ST_ANY);
     if (!value) LEAVE(FCS_ERROR);
     PyObject *flag = attr(in->slave, "stop_requested");
     if (!flag) {

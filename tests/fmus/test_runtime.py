@@ -133,6 +133,28 @@ def test_a_refused_step_tried_again_unchanged_ends_the_simulation(faulty: Path) 
     inst.free()
 
 
+def test_integer_outside_32_bits_is_an_error_not_a_wrapped_value(faulty: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """An Integer the slave gives that does not fit fmi2Integer (32 bits) is fmi2Error with
+    the value in the log, never the low 32 bits of it."""
+    import sys
+
+    first = _started(faulty, "int_first")  # loads the slave class into this process
+    cls = next(m.SLAVE_CLASS for m in list(sys.modules.values())
+               if getattr(getattr(m, "SLAVE_CLASS", None), "fmu_name", None) == "Faulty")
+    monkeypatch.setattr(cls, "get_integer", lambda self, vrs: [2**40 + 5] * len(vrs))
+    inst = _started(faulty, "int")
+    vr = (ctypes.c_uint * 1)(0)
+    out = (ctypes.c_int * 1)()
+    assert inst._fmu._functions["fmi2GetInteger"](inst.handle, vr, 1, out) == 3
+    assert any("value reference 0 holds 1099511627781, outside the 32-bit Integer range" in m for m in inst.log)
+    monkeypatch.setattr(cls, "get_integer", lambda self, vrs: [-(2**31)] * len(vrs))
+    edge = _started(faulty, "int_edge")
+    assert edge._fmu._functions["fmi2GetInteger"](edge.handle, vr, 1, out) == 0 and out[0] == -(2**31)
+    for i in (first, inst, edge):
+        i.free()
+
+
 def test_direct_access_equals_the_slave_methods(faulty: Path) -> None:
     """Reads and writes the runtime makes directly while stepping (fmi_fast_access) give what
     the slave's get_real/set_real give; writing an output or reading an unknown reference

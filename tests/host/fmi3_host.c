@@ -306,16 +306,22 @@ static int cmd_bad(char **argv, int argc) {
         fprintf(stderr, "fmi3InstantiateCoSimulation with a wrong token returned an instance\n");
         return 0;
     }
-    /* out of order: a step before initialization is discarded, exit before enter is an error */
+    /* out of order (FMI 3.0 calling sequence): a step before initialization is an error and
+     * leaves the instance in the error state; after fmi3Reset, exit before enter is one too */
     fmi3Instance early = f.instantiate("early", f.token, f.resources, fmi3False, fmi3True, fmi3False, fmi3False, NULL,
                                        0, (fmi3InstanceEnvironment) "early", logger, NULL);
     if (!early) return 0;
     fmi3Boolean event, terminate, early_return;
     fmi3Float64 last = -1.0;
     fmi3Status st = f.do_step(early, 0.0, 1e-3, fmi3True, &event, &terminate, &early_return, &last);
-    if (st != fmi3Discard || last != 0.0 || terminate) {
+    if (st != fmi3Error || terminate) {
         fprintf(stderr, "fmi3DoStep before initialization returned %d (last time %g, terminate %d)\n", (int)st, last,
                 (int)terminate);
+        return 0;
+    }
+    EXPECT_ERROR(f.exit_init(early), "fmi3ExitInitializationMode in the error state");
+    if (f.reset(early) != fmi3OK) {
+        fprintf(stderr, "fmi3Reset in the error state failed\n");
         return 0;
     }
     EXPECT_ERROR(f.exit_init(early), "fmi3ExitInitializationMode before fmi3EnterInitializationMode");

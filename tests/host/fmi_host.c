@@ -17,6 +17,11 @@
  *       two instances of every FMU alive at once in one process, stepped in turn 100 times.
  *   fmi_host threads FMU [FMU ...]
  *       one host thread per FMU, each with its own instance, 200 steps at the same time.
+ *   fmi_host order FMU VR
+ *       calls out of FMI 2.0's order (Real VR read before initialization, set up twice, a
+ *       second terminate, a set after terminate) and with a NULL instance name, GUID or
+ *       callback struct: each must be refused; after a refusal only fmi2Reset (or free)
+ *       works, and after fmi2Reset the instance runs again. Prints "order ok".
  *
  * Exit status 0 only if every call returned what was expected.
  */
@@ -54,6 +59,7 @@ typedef struct {
     fmi2DoStepTYPE *do_step;
     fmi2GetBooleanStatusTYPE *get_boolean_status;
     fmi2TerminateTYPE *terminate;
+    fmi2ResetTYPE *reset;
     fmi2FreeInstanceTYPE *free_instance;
 } Fmu;
 
@@ -84,6 +90,7 @@ static int load(Fmu *f, const char *unzip, const char *model_id, const char *gui
     SYM(do_step, "fmi2DoStep");
     SYM(get_boolean_status, "fmi2GetBooleanStatus");
     SYM(terminate, "fmi2Terminate");
+    SYM(reset, "fmi2Reset");
     SYM(free_instance, "fmi2FreeInstance");
 #undef SYM
     return 1;
@@ -255,6 +262,61 @@ static void *thread_main(void *arg) {
     return NULL;
 }
 
+#define EXPECT(call, want, what)                                                     \
+    do {                                                                             \
+        fmi2Status st_ = (call);                                                     \
+        if (st_ != (want)) {                                                         \
+            fprintf(stderr, "%s returned %d, expected %d\n", what, (int)st_, (int)(want)); \
+            return 0;                                                                \
+        }                                                                            \
+    } while (0)
+
+static int cmd_order(char **argv, int argc) {
+    Fmu f;
+    if (argc < 4 || !load(&f, argv[0], argv[1], argv[2])) return 0;
+    fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[3], NULL, 10);
+    double v = 0.0;
+    if (f.instantiate(NULL, fmi2CoSimulation, f.guid, f.resources, &callbacks, fmi2False, fmi2True) ||
+        f.instantiate("noguid", fmi2CoSimulation, NULL, f.resources, &callbacks, fmi2False, fmi2True) ||
+        f.instantiate("nocallbacks", fmi2CoSimulation, f.guid, f.resources, NULL, fmi2False, fmi2True)) {
+        fprintf(stderr, "an instantiation with a NULL argument returned an instance\n");
+        return 0;
+    }
+    fmi2Component c = f.instantiate("order", fmi2CoSimulation, f.guid, f.resources, &callbacks, fmi2False, fmi2True);
+    if (!c) return 0;
+    EXPECT(f.get_real(c, &vr, 1, &v), fmi2Error, "fmi2GetReal before initialization");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2Error, "fmi2SetupExperiment in the error state");
+    EXPECT(f.do_step(c, 0.0, 1e-3, fmi2True), fmi2Error, "fmi2DoStep in the error state");
+    EXPECT(f.reset(c), fmi2OK, "fmi2Reset in the error state");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK, "fmi2SetupExperiment after fmi2Reset");
+    EXPECT(f.enter(c), fmi2OK, "fmi2EnterInitializationMode");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2Error, "fmi2SetupExperiment in initialization");
+    EXPECT(f.reset(c), fmi2OK, "fmi2Reset");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK, "fmi2SetupExperiment");
+    EXPECT(f.enter(c), fmi2OK, "fmi2EnterInitializationMode");
+    EXPECT(f.exit_init(c), fmi2OK, "fmi2ExitInitializationMode");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2Error, "fmi2SetupExperiment after initialization");
+    EXPECT(f.reset(c), fmi2OK, "fmi2Reset");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK, "fmi2SetupExperiment");
+    EXPECT(f.enter(c), fmi2OK, "fmi2EnterInitializationMode");
+    EXPECT(f.exit_init(c), fmi2OK, "fmi2ExitInitializationMode");
+    if (!steps(&f, c, 10, 1e-3)) return 0;
+    EXPECT(f.terminate(c), fmi2OK, "fmi2Terminate");
+    EXPECT(f.get_real(c, &vr, 1, &v), fmi2OK, "fmi2GetReal after fmi2Terminate");
+    EXPECT(f.set_real(c, &vr, 1, &v), fmi2Error, "fmi2SetReal after fmi2Terminate");
+    EXPECT(f.reset(c), fmi2OK, "fmi2Reset");
+    EXPECT(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK, "fmi2SetupExperiment");
+    EXPECT(f.enter(c), fmi2OK, "fmi2EnterInitializationMode");
+    EXPECT(f.exit_init(c), fmi2OK, "fmi2ExitInitializationMode");
+    EXPECT(f.terminate(c), fmi2OK, "fmi2Terminate");
+    EXPECT(f.terminate(c), fmi2Error, "a second fmi2Terminate");
+    EXPECT(f.get_real(c, &vr, 1, &v), fmi2Error, "fmi2GetReal in the error state");
+    f.free_instance(c);
+    if (!unload(&f)) return 0;
+    printf("order ok\n");
+    return 1;
+}
+
 static int cmd_threads(char **argv, int argc) {
     int n = argc / 3;
     Job *jobs = calloc((size_t)n, sizeof(Job));
@@ -290,6 +352,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(cmd, "error")) ok = cmd_error(rest, n);
     else if (!strcmp(cmd, "multi")) ok = cmd_multi(rest, n);
     else if (!strcmp(cmd, "threads")) ok = cmd_threads(rest, n);
+    else if (!strcmp(cmd, "order")) ok = cmd_order(rest, n);
     else {
         fprintf(stderr, "unknown command %s\n", cmd);
         return 2;

@@ -110,7 +110,8 @@ def test_c_host_runs_fmi3_fmu(host3: Path, unzipped3: dict[str, tuple[list[str],
 def test_c_host_invalid_calls(host3: Path, unzipped3: dict[str, tuple[list[str], Path]]) -> None:
     """Unknown value reference, wrong nValues, wrong type, no event mode, no model exchange,
     wrong token: fmi3Error (or no instance) with the reason in the log, and the instance still steps;
-    after fmi3Reset it initializes and steps again."""
+    after fmi3Reset it initializes and steps again. Calls out of FMI 3.0's order (a step before
+    initialization, exit before enter) are fmi3Error; after the first only fmi3Reset works."""
     args, path = unzipped3["TwoLinkArm"]
     md = fmpy.read_model_description(str(path))
     tau = next(v for v in md.modelVariables if v.name == "tau")
@@ -120,7 +121,10 @@ def test_c_host_invalid_calls(host3: Path, unzipped3: dict[str, tuple[list[str],
     assert "value reference 99999 is not a variable of this FMU" in proc.stderr
     assert "is a Float64 variable, not Int32" in proc.stderr
     assert "instantiation token {not-the-token} does not match" in proc.stderr
-    # the slave's own messages name the FMI 3.0 functions
-    assert "fmi3DoStep called before initialization ended" in proc.stderr
-    assert "fmi3ExitInitializationMode called without fmi3EnterInitializationMode" in proc.stderr
+    # the runtime enforces the FMI 3.0 calling sequence (its messages name the FMI 3.0 functions)
+    seq = "(FMI 3.0 calling sequence)"
+    assert f"fmi3DoStep: not allowed while the instance is instantiated (initialization has not begun) {seq}" \
+        in proc.stderr
+    assert "fmi3ExitInitializationMode: not allowed while the instance is in the error state" in proc.stderr
+    assert "fmi3ExitInitializationMode: not allowed while the instance is instantiated" in proc.stderr
     assert "fmi2" not in proc.stderr
