@@ -234,8 +234,22 @@ def parse_design_table(text: str) -> dict[str, tuple[float, float]]:
     return out
 
 
+def quote_in_readme(readme: Path, table: Path) -> bool:
+    """Replace the README's block between ``<!-- begin docs/studies/NAME.md -->`` and
+    ``<!-- end docs/studies/NAME.md -->`` with the table's text; False if there is none."""
+    rel = table.relative_to(ROOT).as_posix()
+    begin, end = f"<!-- begin {rel} -->", f"<!-- end {rel} -->"
+    text = readme.read_text()
+    i, j = text.find(begin), text.find(end)
+    if i < 0 or j < i:
+        return False
+    readme.write_text(text[:i + len(begin)] + "\n" + table.read_text() + text[j:])
+    return True
+
+
 def write_all(designs: bool = True) -> list[Path]:
-    """Write every study table and figure whose rows are committed, and the design table."""
+    """Write every study table and figure whose rows are committed, and the design table;
+    quote each table in the README where it marks its place."""
     written = []
     for study in STUDIES.values():
         src = DOCS / f"{study.name}.csv"
@@ -250,6 +264,10 @@ def write_all(designs: bool = True) -> list[Path]:
         path = DOCS / "designs.md"
         path.write_text(format_design_table(design_rows()))
         written.append(path)
+    readme = ROOT / "README.md"
+    for path in [w for w in written if w.suffix == ".md"]:
+        if quote_in_readme(readme, path):
+            written.append(readme)
     return written
 
 
