@@ -9,6 +9,10 @@ State (14): pose ``x, y, phi``; wheel speeds ``wr, wl`` (8)-(9); kinematic estim
 ``a, beta`` (41); dynamic estimates ``p1, p2, p3`` and ``theta1, theta2`` (56); the
 differentiator filter state ``z`` (2) with ``eta_c'_est = (eta_c - z) / tau_f`` and
 ``z' = (eta_c - z) / tau_f`` (the continuous form of the FMU's filtered difference).
+With ``derivative = "exact"`` the torque law and (56) use the exact ``eta_c'`` instead, by
+the chain rule through (24), (41) and (48) along the error dynamics
+``ex' = w ey - v + ur cos(e_phi)``, ``ey' = -w ex + ur sin(e_phi)``, ``e_phi' = -w`` (``w``
+the car's turn rate, reference turn rate 0); ``z`` then integrates it (``z = eta_c``).
 The pose fed back is the true pose and the wheel speeds are exact (no sensor noise).
 """
 
@@ -48,6 +52,7 @@ class LoopConfig:
     C: float = 5.0
     L: float = 0.01
     tau_f: float = 0.01
+    derivative: str = "filter"  # "filter" (tau_f) or "exact" (chain rule, constant or linear gains)
     start_fraction: float = 0.8  # starting estimates as a fraction of the true values
 
 
@@ -74,7 +79,24 @@ def _rhs(t: float, s: np.ndarray, cfg: LoopConfig, signals: bool = False) -> np.
     uc = cfg.ur * math.cos(ephi) + kx * ex  # (24), vr = 0
     vc = cfg.ur * (ky * ey + kf * math.sin(ephi))
     ecr, ecl = a * uc + beta * vc, a * uc - beta * vc  # (48)
-    dcr, dcl = (ecr - z1) / cfg.tau_f, (ecl - z2) / cfg.tau_f
+    a_dot = cfg.gamma * ex * uc  # (41)
+    b_dot = cfg.delta * vc * math.sin(ephi) / ky if ky > 1e-9 else 0.0
+    if cfg.derivative == "exact":
+        v, om = _C * _B * (wr + wl), _C * (wr - wl)
+        dex, dey, dephi = om * ey - v + cfg.ur * math.cos(ephi), -om * ex + cfg.ur * math.sin(ephi), -om
+        if cfg.gains == "constant":
+            dkx = dky = dkf = 0.0
+        elif cfg.gains == "linear":
+            dkx, dky, dkf = (cfg.k * math.copysign(1.0, e) * de if e != 0 else 0.0
+                             for e, de in ((ex, dex), (ey, dey), (ephi, dephi)))
+        else:
+            raise ValueError("derivative = 'exact' needs constant or linear gains")
+        duc = -cfg.ur * math.sin(ephi) * dephi + dkx * ex + kx * dex
+        dvc = cfg.ur * (dky * ey + ky * dey + dkf * math.sin(ephi) + kf * math.cos(ephi) * dephi)
+        dcr = a_dot * uc + a * duc + b_dot * vc + beta * dvc
+        dcl = a_dot * uc + a * duc - b_dot * vc - beta * dvc
+    else:
+        dcr, dcl = (ecr - z1) / cfg.tau_f, (ecl - z2) / cfg.tau_f
     er, el = wr - ecr, wl - ecl
     w = wr - wl
     sk = math.sin(ephi) / max(ky, 1e-9)
@@ -92,7 +114,7 @@ def _rhs(t: float, s: np.ndarray, cfg: LoopConfig, signals: bool = False) -> np.
     v, om = _C * _B * (wr + wl), _C * (wr - wl)
     return np.array([
         v * math.cos(phi), v * math.sin(phi), om, dwr, dwl,
-        cfg.gamma * ex * uc, cfg.delta * vc * math.sin(ephi) / ky if ky > 1e-9 else 0.0,  # (41)
+        a_dot, b_dot,  # (41)
         -cfg.C * (dcr * er + dcl * el), -cfg.C * (dcl * er + dcr * el),
         -cfg.C * (w * ecl * er - w * ecr * el),
         cfg.L * (-ex * er - ex * el), cfg.L * (-sk * er + sk * el),
