@@ -604,12 +604,12 @@ static int find_python(Config *c, const char *resources, char *err, size_t errle
     if (!path || !*path) path = "/usr/local/bin:/usr/bin:/bin";
     int minor_min = 8;
     if (c->requires[0]) sscanf(c->requires, "3.%d", &minor_min);
-    for (int name = -2; !found && name <= 40 - minor_min && n_seen < 16; ++name) {
+    /* names: python3, python3.40 .. python3.<oldest usable>, python */
+    for (int k = 0; !found && k <= 40 - minor_min + 2 && n_seen < 16; ++k) {
         char exe_name[32];
-        if (name == -2) snprintf(exe_name, sizeof exe_name, "python3" FCS_EXE_SUFFIX);
-        else if (name == 40 - minor_min) snprintf(exe_name, sizeof exe_name, "python" FCS_EXE_SUFFIX);
-        else if (name >= 0) snprintf(exe_name, sizeof exe_name, "python3.%d" FCS_EXE_SUFFIX, 40 - name);
-        else continue;
+        if (k == 0) snprintf(exe_name, sizeof exe_name, "python3" FCS_EXE_SUFFIX);
+        else if (k == 40 - minor_min + 2) snprintf(exe_name, sizeof exe_name, "python" FCS_EXE_SUFFIX);
+        else snprintf(exe_name, sizeof exe_name, "python3.%d" FCS_EXE_SUFFIX, 41 - k);
         for (const char *p = path; !found && *p && n_seen < 16;) {
             const char *e = strchr(p, FCS_PATHSEP);
             size_t len = e ? (size_t)(e - p) : strlen(p);
