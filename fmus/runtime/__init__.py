@@ -7,11 +7,12 @@ entry points of their standard. Every FMU's binary (FMI 2.0: ``binaries/linux64/
 ``binaries/x86_64-windows/<Name>.dll``) is compiled from the C source of its FMI version
 with the model identifier as its SONAME; the binary
 has no link-time dependency on libpython. At run time it uses the host's interpreter
-when the host is Python, and otherwise loads the libpython recorded in
-``resources/runtime.cfg`` (or the one of the Python executable named by the
-environment variable :data:`PYTHON_ENV`). See the header of ``runtime_core.h`` for the
-lifecycle, statuses, threads and logging, and that of ``fmi3_runtime.c`` for how FMI 3.0
-arrays map to the slave's scalar variables.
+when the host is Python, and otherwise loads the libpython of the Python executable
+named by the environment variable :data:`PYTHON_ENV`, else the one recorded in
+``resources/runtime.cfg`` if it is still there, else that of the first Python on ``PATH``
+that is at least :func:`python_requires` and imports the FMU's ``requirements.txt``.
+See the header of ``runtime_core.h`` for the lifecycle, statuses, threads and logging,
+and that of ``fmi3_runtime.c`` for how FMI 3.0 arrays map to the slave's scalar variables.
 
 This module compiles the binaries (:func:`compile_binary`) and writes the metadata
 (:func:`runtime_config`).
