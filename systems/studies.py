@@ -7,6 +7,8 @@
   ``--import-sweep STUDY RUN_DIR``): per metric the distribution over the sampled points
   of the ratio FFB / FB at the same point and the fraction of points where FFB leaves the
   smaller error;
+* ``docs/studies/<table>.md`` from the metrics of single runs kept with
+  ``--import-run SYSTEM RUN_DIR`` (``RUN_TABLES``);
 * ``docs/studies/designs.md``: the gains of the design recipes and the bound of
   Theorem 3 (:func:`design_rows`), recomputed from the code.
 
@@ -29,8 +31,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["STUDIES", "Study", "design_rows", "format_design_table", "ratio_rows", "format_ratio_table",
-           "read_rows", "write_all"]
+__all__ = ["RUN_TABLES", "STUDIES", "RunTable", "Study", "design_rows", "format_design_table",
+           "format_ratio_table", "format_run_table", "import_run", "ratio_rows", "read_rows", "run_table_rows",
+           "write_all"]
 
 logger = logging.getLogger(__name__)
 
@@ -168,6 +171,77 @@ def plot_ratios(study: Study, rows: Sequence[dict[str, str]], path: Path) -> Pat
     return path
 
 
+@dataclass(frozen=True)
+class RunTable:
+    """A table of closed-loop metrics of single runs (one row per system).
+
+    Attributes
+    ----------
+    name : str
+        File stem under ``docs/studies``; the runs' metrics are ``docs/studies/runs/<system>.json``.
+    systems : tuple of (str, str)
+        ``(system, row label)``.
+    columns : tuple of (str, tuple of str, str)
+        ``(heading, metric names, format)``; several metrics join with ", ".
+    title : str
+    """
+
+    name: str
+    systems: tuple[tuple[str, str], ...]
+    columns: tuple[tuple[str, tuple[str, ...], str], ...]
+    title: str
+
+
+RUN_TABLES = {
+    "car-c5": RunTable(
+        "car-c5", (("car-fuzzy-ekf-c5", "fuzzy + EKF"), ("car-fuzzy-noekf-c5", "fuzzy + dead reckoning")),
+        (("true RMS ex, ey over [0, 8] s (m)", ("true_rms_ex_0_8", "true_rms_ey_0_8"), ".3g"),
+         ("true RMS ex, ey over [15, 20] s (m)", ("true_rms_ex_steady", "true_rms_ey_steady"), ".2g"),
+         ("below 0.2 m from (s)", ("settling_time_0p2",), ".3f"),
+         ("std p̂1 over [5, 20] s", ("p_hat1_std_5_20",), ".3f"),
+         ("peak τr (N m)", ("max_abs_tau_r",), ".2g")),
+        "Seed 002 at the printed C = 5 I (sensor noise seed 11, base step 1e-5 s)"),
+}
+
+
+def run_table_rows(table: RunTable) -> list[dict[str, str]]:
+    """Rows of a :class:`RunTable` from the committed metrics ``docs/studies/runs/<system>.json``."""
+    import json
+
+    out = []
+    for system, label in table.systems:
+        metrics = json.loads((DOCS / "runs" / f"{system}.json").read_text())["metrics"]
+        row = {"case": label}
+        for head, names, fmt in table.columns:
+            row[head] = ", ".join(format(float(metrics[n]["value"]), fmt) for n in names)
+        out.append(row)
+    return out
+
+
+def format_run_table(table: RunTable, rows: list[dict[str, str]]) -> str:
+    """Markdown of :func:`run_table_rows`."""
+    keys = list(rows[0])
+    lines = [f"<!-- written by python -m fuzzycosim.systems.studies from docs/studies/runs/*.json ({table.name}) -->",
+             f"**{table.title}**", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(r[k] for k in keys) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def import_run(system: str, run_dir: Path) -> Path:
+    """Keep a run's system, versions, step and metrics as ``docs/studies/runs/<system>.json``."""
+    import json
+
+    info = json.loads((Path(run_dir) / "run.json").read_text())
+    if info.get("system") != system:
+        raise ValueError(f"{run_dir} holds a run of {info.get('system')!r}, not {system!r}")
+    keep = {k: info[k] for k in ("system", "versions", "step_size", "stop_time", "wall_time_s", "status", "metrics")
+            if k in info}
+    path = DOCS / "runs" / f"{system}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(keep, indent=2, sort_keys=True) + "\n")
+    return path
+
+
 def design_rows() -> list[dict[str, str]]:
     """Design figures the README quotes, recomputed: pendulum, cooperative robots, Theorem 3.
 
@@ -260,6 +334,11 @@ def write_all(designs: bool = True) -> list[Path]:
         md = DOCS / f"{study.name}.md"
         md.write_text(format_ratio_table(study, ratio_rows(study, rows)))
         written += [md, plot_ratios(study, rows, IMG / f"{study.name}-ratio.png")]
+    for table in RUN_TABLES.values():
+        if all((DOCS / "runs" / f"{sysname}.json").exists() for sysname, _ in table.systems):
+            md = DOCS / f"{table.name}.md"
+            md.write_text(format_run_table(table, run_table_rows(table)))
+            written.append(md)
     if designs:
         path = DOCS / "designs.md"
         path.write_text(format_design_table(design_rows()))
@@ -276,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m fuzzycosim.systems.studies", description=__doc__.splitlines()[0])
     ap.add_argument("--import-sweep", nargs=2, metavar=("STUDY", "RUN_DIR"),
                     help="copy RUN_DIR/results.csv to docs/studies/STUDY.csv first")
+    ap.add_argument("--import-run", nargs=2, action="append", default=[], metavar=("SYSTEM", "RUN_DIR"),
+                    help="keep RUN_DIR/run.json's metrics as docs/studies/runs/SYSTEM.json first (repeatable)")
     ap.add_argument("--no-designs", action="store_true", help="skip the design table (it solves the LMIs)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -288,6 +369,11 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"{src} does not exist")
         DOCS.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src, DOCS / f"{name}.csv")
+    for system, run_dir in args.import_run:
+        try:
+            import_run(system, Path(run_dir))
+        except (OSError, ValueError) as exc:
+            ap.error(str(exc))
     for p in write_all(designs=not args.no_designs):
         logger.info("wrote %s", p.relative_to(ROOT))
     return 0

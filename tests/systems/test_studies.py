@@ -63,3 +63,29 @@ def test_committed_design_table_reproduces() -> None:
 def test_design_table_parses() -> None:
     rows = studies.parse_design_table((studies.DOCS / "designs.md").read_text())
     assert rows and all(q.strip() for q in rows)
+
+
+@pytest.mark.parametrize("name", sorted(studies.RUN_TABLES))
+def test_committed_run_table_is_the_writers_output(name: str) -> None:
+    """Seed 002 at C = 5 (Fig. 8 at the printed gain): the committed table equals the one
+    written from the committed run metrics, and the README quotes it."""
+    table = studies.RUN_TABLES[name]
+    expected = studies.format_run_table(table, studies.run_table_rows(table))
+    committed = (studies.DOCS / f"{name}.md").read_text()
+    assert committed == expected
+    assert committed in README.read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", [s for t in studies.RUN_TABLES.values() for s, _ in t.systems])
+def test_committed_run_metrics_reproduce(system: str, tmp_path, fmu_dir) -> None:  # noqa: ANN001
+    """Seed 002 at C = 5: the run behind the table, repeated (same seeds, deterministic),
+    gives the committed metrics to 1e-6 relative (about 200 s per run on an idle core)."""
+    import json
+
+    from fuzzycosim.app import run_system
+
+    info = run_system(system, out_dir=tmp_path / system, progress=False)
+    committed = json.loads((studies.DOCS / "runs" / f"{system}.json").read_text())["metrics"]
+    for key, m in committed.items():
+        assert info["metrics"][key]["value"] == pytest.approx(m["value"], rel=1e-6), key
