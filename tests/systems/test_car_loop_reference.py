@@ -89,6 +89,23 @@ def test_printed_adaptation_gain_makes_the_continuous_loop_solver_dependent() ->
         assert check(d), (C, d)
 
 
+def test_printed_adaptation_gain_with_the_exact_command_derivative_is_well_posed() -> None:
+    """Seed 002 backstepping (56) needs eta_c'; the solver dependence above comes from the
+    filtered difference (tau_f = 0.01 s, a project choice), not from C = 5 I. With the
+    exact eta_c' (chain rule through (24), (41), (48); ``derivative="exact"``) LSODA,
+    Radau and DOP853 at rtol = atol = 1e-8 and 1e-10 agree on p_hat(1 s) from (-3, 2, 5.68)
+    to 1e-5: (145.5857, 37.4519, 24.1768) (measured spread 7e-6). Asserted: spread below
+    1e-4 and the value to 1e-3."""
+    cfg = LoopConfig(pose0=(-3.0, 2.0, 5.68), C=5.0, derivative="exact")
+    t = np.array([0.0, 1.0])
+    ends = [simulate_continuous(cfg, t, rtol=rt, atol=rt, method=m)[-1, 7:10]
+            for m, rt in (("LSODA", 1e-8), ("LSODA", 1e-10), ("Radau", 1e-8), ("DOP853", 1e-8),
+                          ("DOP853", 1e-10))]
+    spread = np.ptp(np.array(ends), axis=0)
+    assert np.all(spread < 1e-4), spread
+    np.testing.assert_allclose(ends[-1], [145.5857, 37.4519, 24.1768], atol=1e-3)
+
+
 def test_printed_adaptation_gain_runs_sampled_with_the_newest_signals(tmp_path: Path,
                                                                       fmu_dir: Path) -> None:
     """C = 5 I from (-3, 2, 5.68) with the adaptation stepped on the signals just received
