@@ -66,6 +66,24 @@ def test_fig5_linear_gains_diverge_when_sampled(tmp_path: Path) -> None:
         run_system("car-linear-ekf", out_dir=tmp_path, stop=0.2, progress=False)
 
 
+def test_fig5_linear_gains_run_to_the_end_at_a_finer_step(runs: dict, tmp_path: Path) -> None:
+    """Fig. 5, baseline the linear gains (66), co-simulated where the sampled loop is
+    bounded: ``car-linear-ekf-fine`` (base step 2.5e-5 s, adaptation on the newest signals,
+    EKF at 1e-4 s, kinematic law at 1 ms) runs its 20 s. Measured: true RMS ex, ey over
+    [0, 8] s 0.453, 0.361 m (fuzzy + EKF 0.4545, 0.1965), ex stalls at 0.211 m RMS over
+    [15, 20] s (kx = 5|ex| vanishes with ex; the continuous loop's 0.21 m), never below
+    0.2 m, peak torque 6.1e4 N m. Asserted: the run ends at 20 s; the fuzzy gains settle
+    and the linear ones do not; the fuzzy lateral error over [0, 8] s below 0.7 times the
+    linear one; the linear steady ex above 0.15 m."""
+    lin = run_system("car-linear-ekf-fine", out_dir=tmp_path, progress=False)
+    assert lin["status"] == "ok"
+    assert math.isinf(_m(lin, "settling_time_0p2"))
+    fz = runs["car-fuzzy-ekf"]
+    assert math.isfinite(_m(fz, "settling_time_0p2"))
+    assert _m(fz, "true_rms_ey_0_8") < 0.7 * _m(lin, "true_rms_ey_0_8")
+    assert _m(lin, "true_rms_ex_steady") > 0.15
+
+
 def test_fig5_fuzzy_against_constant_and_linear_in_continuous_time() -> None:
     """Fig. 5, baselines (65) and (66), on the continuous-time loop (solve_ivp, true pose fed
     back, no noise, C = 1e-3, from (-3, 2, 5.68)); the fuzzy gains are the project's
