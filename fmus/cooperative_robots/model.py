@@ -66,6 +66,9 @@ class CooperativeRobotsSlave(FuzzySlave):
         self._ub[0, :6], self._ub[0, 6:] = self.tau, self.disturbance
         self.tau, self.disturbance = self._ub[0, :6], self._ub[0, 6:]
         self._input_block = self._ub
+        #: the inputs' start values [tau; tau_d] (15,): the inputs the initial outputs are
+        #: computed under (no step has ended yet, so no torque has been held over one)
+        self._u_start = self._ub[0].copy()
         self.output("q1", np.zeros(3), "1", "object pose x (m), y (m), phi (rad)",
                     init_depends_on=("q1_0[1]", "q1_0[2]", "q1_0[3]"))
         self.output("q1_dot", np.zeros(3), "1/s", "object velocity")
@@ -104,7 +107,8 @@ class CooperativeRobotsSlave(FuzzySlave):
             cfg = state_of(x[:3], x[3:], p)
         except KinematicsError as exc:
             raise FmuStepError(str(exc)) from exc
-        tau, tau_d = np.array(self.tau), np.array(self.disturbance)
+        u = self._held_inputs()
+        tau, tau_d = u[:6], u[6:]
         q1dd = accelerations(cfg, x[3:], tau, tau_d)
         lam = constraint_force(cfg, x[3:], q1dd, tau, tau_d)
         self.q1[:] = x[:3]
@@ -116,8 +120,16 @@ class CooperativeRobotsSlave(FuzzySlave):
         self.residual = constraint_residual(x[:3], cfg.th, p)
         self.energy = energy(x, p)
 
+    def _held_inputs(self) -> np.ndarray:
+        """[tau; tau_d] (15,) held over the step that ended at the current communication
+        point; in initialization mode their start values, whatever inputs are set: the
+        force outputs then depend on no input there either, as ``InitialUnknowns`` declares
+        (a host that sets the torques before ``fmi2ExitInitializationMode`` gets the same
+        initial forces as one that does not)."""
+        return self._u_start if self._initializing else self._u
+
     def compute_outputs(self) -> None:
-        u = self._u
+        u = self._held_inputs()
         scal = self._scal
         if coop_outputs(self.x, u, self._P, self.q1, self.q1_dot, self.theta, self.theta_dot, self.lambda_c,
                         self.lambda_I, scal):
