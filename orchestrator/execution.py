@@ -1,7 +1,8 @@
 """Fixed-step execution of a system: lifecycle, schedule and data exchange.
 
 Lifecycle: instantiate -> setup experiment -> initialization mode (parameter sets,
-start values, initial outputs propagated in dependency order) -> ``step()`` /
+start values, initial outputs propagated in dependency order, then every connected input
+set from its source's initial value) -> ``step()`` /
 ``step_until(t)`` -> terminate -> free.
 
 Time is kept in integer nanoseconds; component ``i`` steps every ``decimation_i``
@@ -449,6 +450,12 @@ class Execution:
                     hint=f"initialization did not converge in {self.max_init_iterations} "
                     f"iterations (last change {change:.3g} > tolerance {self.init_tolerance:g})",
                 )
+        # every input holds its source's initial value when its FMU leaves initialization
+        # mode: a component ordered before a source it has no feedthrough from was given
+        # that source's slot before the source computed it (OMSimulator sets each input
+        # once, after its source, before fmi2ExitInitializationMode)
+        for name in init_order:
+            self._write_inputs(self._comps[name], self._values)
         for name in init_order:
             self._comps[name].inst.exit_initialization_mode()
         for name in init_order:

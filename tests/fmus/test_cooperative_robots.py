@@ -141,3 +141,35 @@ def test_arm_conditioning_equals_the_singular_values() -> None:
         th = rng.uniform(-3.2, 3.2, 6)
         ref = [np.linalg.svd(A2(th)[3 * j:3 * j + 3, 3 * j:3 * j + 3], compute_uv=False).min() for j in range(2)]
         np.testing.assert_allclose(arm_conditioning(th), ref, rtol=0, atol=1e-9)
+
+
+def test_initial_forces_do_not_depend_on_the_torques_set(fmu_paths: dict[str, Path]) -> None:
+    """ModelStructure declares no dependency of the force outputs on any input, in Outputs and
+    in InitialUnknowns: in initialization mode they are the forces under the inputs' start
+    values, whatever torques a host sets before leaving it (OMSimulator and ecos set the
+    controller's initial torques, our master does not), read before or after
+    fmi2ExitInitializationMode. The first step then integrates under the torques set."""
+    forces = ["lambda_I[1]", "lambda_I[2]", "lambda_c[1]", "lambda_c[6]"]
+    runs = {}
+    for torque in (0.0, 25.0):
+        inst = FmuInstance(f"coop_init_{torque:g}", load_image(fmu_paths["CooperativeRobots"]))
+        inst.instantiate()
+        inst.setup_experiment(0.0, None)
+        inst.enter_initialization_mode()
+        tau = inst.make_real_port([f"tau[{i}]" for i in range(1, 7)], "test")
+        tau.values[:] = torque
+        tau.write()
+        port = inst.make_real_port([*forces, "q1_dot[2]"], "test")
+        during = port.read().copy()
+        inst.exit_initialization_mode()
+        after = port.read().copy()
+        inst.do_step(0.0, 1e-3)
+        runs[torque] = (during, after, port.read().copy())
+        inst.terminate()
+        inst.free()
+    (d0, a0, s0), (d1, a1, s1) = runs[0.0], runs[25.0]
+    np.testing.assert_array_equal(d0, d1)
+    np.testing.assert_array_equal(a0, a1)
+    np.testing.assert_array_equal(d0, a0)
+    assert abs(d0[0]) > 1.0  # the squeeze under gravity alone, not a zero
+    assert np.max(np.abs(s1 - s0)) > 1e-3  # the torques set act over the first step

@@ -88,6 +88,25 @@ def test_execution_order_after_initialize(fmu_dir: Path) -> None:
         ex.close()
 
 
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_inputs_hold_their_sources_initial_values_at_exit(fmu_dir: Path, algorithm: str) -> None:
+    """The plant is ordered before the controller (no feedthrough from it), so it reads the
+    torques' slots before the controller computes them; before the instances leave
+    initialization mode every input is set again, so that the plant leaves it holding the
+    controller's initial torques (as OMSimulator and ecos set them), not the empty slots."""
+    ex = Execution(load_system("coop-robots"), fmu_dir, stop_time=0.002, algorithm=algorithm)
+    try:
+        ex.initialize()
+        assert ex.schedule.init_order.index("plant") < ex.schedule.init_order.index("controller")
+        plant = next(i for i in ex.instances() if i.name == "plant")
+        held = plant.make_real_port([f"tau[{k}]" for k in range(1, 7)], "test").read()
+        initial = np.array([ex.get(f"controller.tau[{k}]") for k in range(1, 7)])
+        assert np.max(np.abs(initial)) > 1.0  # not the slots' zeros
+        np.testing.assert_array_equal(held, initial)
+    finally:
+        ex.close()
+
+
 def test_algebraic_loop_detected(tmp_path: Path, fmu_dir: Path) -> None:
     system = write_system(
         tmp_path,
