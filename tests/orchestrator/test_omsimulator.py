@@ -127,19 +127,9 @@ def compared_signals(system: SystemStructure) -> list[str]:
     return sorted({c.source for c in system.connections})
 
 
-#: where another host starts differently: coop-robots' plant outputs the constraint forces
-#: lambda_I with direct feedthrough from the torques; our start records them from the torques'
-#: start values, the hosts from the controller's initial torques (OMSimulator: lambda_I(0)
-#: 18.75 against our -6.51; every other output equal after the first step, the controller's
-#: torques apart from the second on, by 0.47 N.m in 40 steps)
-INITIAL_FEEDTHROUGH = pytest.mark.xfail(
-    reason="coop-robots: the host starts the plant's feedthrough outputs from the controller's initial "
-           "torques, our Jacobi start from their start values", strict=True)
-
-
 def systems_marked() -> list:
-    return [pytest.param(n, marks=INITIAL_FEEDTHROUGH) if n == "coop-robots" else n
-            for n in sorted(available_systems())]
+    """Every bundled system (each a test case; none is expected to differ)."""
+    return sorted(available_systems())
 
 
 @pytest.mark.slow

@@ -437,10 +437,10 @@ def test_realtime_pacing(tmp_path: Path, fmu_dir: Path) -> None:
 def test_libcosim_in_this_process_on_every_system(ssps: dict[str, Path], fmu_dir: Path) -> None:
     """libcosim runs every paper system in the orchestrator's own process, twice in a row,
     after our Jacobi run of the same .ssp (same FMUs loaded in both): 10 base steps, the two
-    libcosim runs identical, and on the seed 001 / seed 000 arm systems every connected
-    output equal to ours to 1e-9. (The car's 1 ms kinematic controller under a 0.1 ms base
-    step is sampled on libcosim's own multirate schedule, and coop-robots differs from the
-    first step on, where libcosim and we start the plant from different initial inputs.)"""
+    libcosim runs identical, and on the seed 001 / seed 000 arm systems and coop-robots every
+    connected output equal to ours to 1e-9 (coop-robots: 7e-18 measured, its plant's initial
+    forces depending on no input set at initialization). (The car's 1 ms kinematic controller
+    under a 0.1 ms base step is sampled on libcosim's own multirate schedule.)"""
     for name, ssp in sorted(ssps.items()):
         system = load_system(ssp)
         signals = sorted({c.source for c in system.connections})
@@ -455,7 +455,7 @@ def test_libcosim_in_this_process_on_every_system(ssps: dict[str, Path], fmu_dir
         for sig in signals:
             np.testing.assert_array_equal(first[sig], second[sig], err_msg=f"{name} {sig}")
             assert np.all(np.isfinite(first[sig]))
-            if not name.startswith(("pendulum", "twolink")):
+            if not name.startswith(("pendulum", "twolink", "coop")):
                 continue
             d = np.max(np.abs(rec.series(sig)[1:] - first[sig]))
             assert d < 1e-9, f"{name}: {sig} differs from libcosim by {d:g}"
