@@ -372,6 +372,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--fmi", choices=["2", "3"], default="2",
                    help="run the project's components as their FMI 2.0 (default) or FMI 3.0 builds")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--in-process", action="store_true",
+                   help="simulate in this process (default: a child process, so that an FMU that crashes "
+                        "the process leaves run.json saying crashed, with its signal and last log lines)")
     r.add_argument("--build-dir", default=None, help=build_dir_help)
     r.set_defaults(func=_cmd_run)
     pl = command("plan", "explain the schedule: stepping order, per-connection delay, decimation",
@@ -448,12 +451,23 @@ def main(argv: list[str] | None = None) -> int:
     environment), with ``--debug`` the traceback as well; Ctrl-C is ``interrupted`` with
     status 130 and ``SIGTERM`` status 143 (``SIGHUP`` 129, ``SIGQUIT`` 131, ``SIGUSR1`` 138;
     temporary folders are removed at exit either way, :mod:`fuzzycosim.orchestrator.scratch`).
+    ``run`` simulates in a supervised child process (:mod:`fuzzycosim.supervisor`): a crash
+    inside an FMU is one line, ``run.json`` says ``crashed`` and the status is 128 + signal.
     """
     args = _parser().parse_args(argv)
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     install_signal_cleanup()
+    if args.command == "run" and not args.in_process:
+        from fuzzycosim.supervisor import supervise
+
+        return supervise(lambda: _main(args), debug=args.debug)
     _enable_fault_handler()
+    return _main(args)
+
+
+def _main(args: argparse.Namespace) -> int:
+    """:func:`main` after the arguments are parsed: the command and its one-line errors."""
     try:
         args.ws = Workspace.at(args.workspace)
         if getattr(args, "build_dir", "absent") is None:

@@ -119,8 +119,13 @@ class RunFolder:
                 (self.path / name).unlink(missing_ok=True)
 
     def write_record(self, info: dict[str, Any]) -> None:
-        """Write ``run.json`` atomically."""
+        """Write ``run.json`` atomically (a record saying ``running`` is announced to a
+        supervising parent, :mod:`fuzzycosim.supervisor`, which records a crash there)."""
         write_json_atomic(self.path / "run.json", info)
+        if info.get("status") == "running":
+            from fuzzycosim.supervisor import note_folder
+
+            note_folder(self.path)
 
     def release(self) -> None:
         """Release the lock (also released when the process ends)."""

@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,7 @@ from .safeio import check_regular
 from .structure import safe_name
 
 __all__ = ["FMI3_KIND", "DiscretePort", "Element", "FmuInstance", "FmuImage", "RealPort", "StringTable",
-           "fmi3_elements", "load_image", "release_images"]
+           "add_log_tap", "fmi3_elements", "keep_log_line", "load_image", "release_images"]
 
 logger = logging.getLogger(__name__)
 
@@ -277,6 +278,31 @@ def _format(status: int, message: bytes | None) -> tuple[str, str]:
 _BY_ENV: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
 
 
+_LOG_TAPS: list[Callable[[str, str], None]] = []
+
+
+def add_log_tap(tap: Callable[[str, str], None]) -> None:
+    """Also give every FMU log line kept to ``tap(instance, line)`` (a crash record keeps the
+    last ones, :mod:`fuzzycosim.supervisor`)."""
+    if tap not in _LOG_TAPS:
+        _LOG_TAPS.append(tap)
+
+
+def keep_log_line(log: list[str], name: str, label: str, text: str) -> str:
+    """Append ``[label] text`` to an instance's ``log``, cut to :data:`MAX_LOG_LINE`
+    characters, keeping the last :data:`MAX_LOG_LINES` lines; return the text kept."""
+    if len(text) > MAX_LOG_LINE:
+        text = f"{text[:MAX_LOG_LINE]}... ({len(text)} characters)"
+    log.append(f"[{label}] {text}")
+    if len(log) > 2 * MAX_LOG_LINES:  # keep the last lines (amortized: trimmed every MAX_LOG_LINES)
+        dropped = len(log) - MAX_LOG_LINES + 1
+        del log[:dropped]
+        log[0] = f"[...] {dropped} earlier log lines dropped (the last {MAX_LOG_LINES - 1} kept)"
+    for tap in _LOG_TAPS:
+        tap(name, log[-1])
+    return text
+
+
 def _on_log(environment, instance_name, status, category, message) -> None:  # noqa: ANN001
     """The FMI logger function of every instance.
 
@@ -293,14 +319,7 @@ def _on_log(environment, instance_name, status, category, message) -> None:  # n
     if target is not None:
         if not target.quirks.printf_messages:
             text = text.replace("%%", "%")  # a complete message with '%' doubled (the project's runtime)
-        if len(text) > MAX_LOG_LINE:
-            text = f"{text[:MAX_LOG_LINE]}... ({len(text)} characters)"
-        log = target.log
-        log.append(f"[{label}] {text}")
-        if len(log) > 2 * MAX_LOG_LINES:  # keep the last lines (amortized: trimmed every MAX_LOG_LINES)
-            dropped = len(log) - MAX_LOG_LINES + 1
-            del log[:dropped]
-            log[0] = f"[...] {dropped} earlier log lines dropped (the last {MAX_LOG_LINES - 1} kept)"
+        text = keep_log_line(target.log, name, label, text)
     # the messages travel in FMUError to the user; the log shows them with -v
     logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
 

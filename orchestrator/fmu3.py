@@ -24,7 +24,7 @@ import numpy as np
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
 from .errors import FMUError, SystemStructureError
-from .fmu import DiscretePort, Element, FmuImage, FmuInstance, StringTable
+from .fmu import DiscretePort, Element, FmuImage, FmuInstance, StringTable, keep_log_line
 
 __all__ = ["Fmu3Instance", "Port3", "new_instance"]
 
@@ -207,7 +207,7 @@ def _on_log3(environment, status, category, message) -> None:  # noqa: ANN001
     target = _BY_ENV3.get(environment or 0)
     name = target.name if target is not None else "?"
     if target is not None:
-        target.log.append(f"[{label}] {text}")
+        text = keep_log_line(target.log, name, label, text)
     logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
 
 
