@@ -46,6 +46,7 @@ class Context:
     build: Path
     ssp: Path  # the packed pendulum-ffb system
     yaml_text: str  # pendulum-ffb.yaml
+    crasher: Path | None = None  # the Crasher test FMU (tests/fmus/crasher), built by make_context
 
 
 @dataclass
@@ -556,6 +557,56 @@ def _check_sweep_lost(ws: Path) -> str | None:
     return None
 
 
+# ---------------------------------------------------------------------- an FMU that crashes the process
+CRASH_YAML = """name: crash
+description: the Crasher test FMU alone
+stop_time: 0.05
+step_size: 0.001
+components:
+  crash:
+    fmu: Crasher.fmu
+    parameters: {{mode: {mode}, chatter: {chatter}}}
+connections: []
+record: ["crash.*"]
+"""
+
+
+def _crash(mode: int, chatter: int = 0, *extra: str) -> Callable[[Path, Context], list[str]]:
+    """A system of the Crasher test FMU crashing with ``mode`` at t = 5 ms."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        assert ctx.crasher is not None, "make_context builds the Crasher test FMU"
+        shutil.copy(ctx.crasher, ws / "Crasher.fmu")
+        (ws / "crash.yaml").write_text(CRASH_YAML.format(mode=mode, chatter=chatter))
+        return [*_run(ctx, str(ws / "crash.yaml"))[:-2], *extra]
+    return make
+
+
+def _check_crashed(exit_key: str, exit_value: object) -> Callable[[Path], str | None]:
+    """``run.json`` says crashed, with the signal or exit status and the FMU's last log lines,
+    and stderr holds one line."""
+    def check(ws: Path) -> str | None:
+        rec = _record(ws, "runs/crash")
+        if rec.get("status") != "crashed" or (rec.get("exit") or {}).get(exit_key) != exit_value:
+            return f"run.json status {rec.get('status')!r}, exit {rec.get('exit')!r}"
+        log = rec.get("fmu_log") or []
+        if not log or "step 4 at t = 0.003" not in log[-1]:
+            return f"run.json's last FMU log lines {log[-2:]!r}"
+        if not 0.003 <= (rec.get("simulated_time_s") or -1) <= 0.005:
+            return f"simulated_time_s {rec.get('simulated_time_s')!r}"
+        err = (ws.parent / "stderr.txt").read_text(errors="replace").strip().splitlines()
+        if len(err) != 1:
+            return f"not one line on stderr: {len(err)} lines, {err[:3]!r}"
+        return _whole_rows(ws / "runs/crash/results.csv")
+    return check
+
+
+def _check_log_kept(ws: Path) -> str | None:
+    rec = _record(ws, "runs/crash")
+    if rec.get("status") != "ok":
+        return f"run.json status {rec.get('status')!r}"
+    return None
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -676,6 +727,15 @@ CASES: list[Case] = [
          _ssd_text(lambda s: s.replace('<ssd:Connector name="m" kind="parameter">',
                                        '<ssd:Connector name="mc" kind="parameter">', 1)),
          text="duplicate connector 'mc'"),
+    Case("FMU that segfaults the process", "data", _crash(1), rc=139, text="killed by SIGSEGV",
+         check=_check_crashed("signal", "SIGSEGV")),
+    Case("FMU that calls abort()", "data", _crash(2), rc=134, text="killed by SIGABRT",
+         check=_check_crashed("signal", "SIGABRT")),
+    Case("FMU that calls exit(3)", "data", _crash(3), rc=3, text="ended with exit status 3",
+         check=_check_crashed("exit_status", 3)),
+    Case("FMU that crashes while logging 4 KB a step", "resources", _crash(1, 4096), rc=139,
+         text="killed by SIGSEGV", check=_check_crashed("signal", "SIGSEGV")),
+    Case("FMU log message '%s%s%n' (project runtime)", "data", _crash(4), rc=0, check=_check_log_kept),
     # --- one line, exit 2
     Case("FMU file missing", "one-line", _fmu_path(_missing_fmu), text="missing.fmu does not exist"),
     Case("FMU that is not a zip file", "one-line", _fmu_path(_garbage_fmu), text="cannot read the model description"),
@@ -771,7 +831,21 @@ def make_context(build: Path) -> Context:
         from fuzzycosim.app import pack_systems
 
         pack_systems(build, ["pendulum-ffb"])
-    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text())
+    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text(), build_crasher(build / "test-fmus"))
+
+
+def build_crasher(out: Path, runtime: str = "fuzzycosim") -> Path:
+    """The Crasher test FMU (``tests/fmus/crasher``) built into ``out`` (incremental)."""
+    import importlib.util
+
+    from fuzzycosim.fmus.builder import FmuSource, build_fmu
+
+    here = ROOT / "tests" / "fmus" / "crasher"
+    spec = importlib.util.spec_from_file_location("crasher_model", here / "model.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return build_fmu(FmuSource("crasher", module.CrasherSlave, here), out, runtime=runtime).path
 
 
 def _limits(fsize: int | None, ignore_sigint: bool = False, group: bool = False) -> Callable[[], None] | None:

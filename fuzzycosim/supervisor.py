@@ -164,18 +164,21 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
     mm = mmap.mmap(-1, _SIZE, flags=mmap.MAP_SHARED)
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
+    # the parent takes the signals that end a run synchronously (blocked from before the fork,
+    # so none runs its handlers); the child restores the mask
+    watched = {signal.SIGCHLD, *(s for s in (signal.SIGINT, *_terminating()) if signal.getsignal(s) != signal.SIG_IGN)}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, watched)
     pid = os.fork()
     if pid == 0:  # the child: the command, then out without the parent's atexit handlers
         _die_with_parent()
         _SHARED.append(mm)
         status = 70
         try:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             if not debug:
                 import faulthandler
 
                 faulthandler.disable()  # the parent reports a crash in one line
-            if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-                signal.signal(signal.SIGINT, _interrupt_once)  # Ctrl-C reaches it and, forwarded, again
             from fuzzycosim.orchestrator import fmu
 
             fmu.add_log_tap(note_log)
@@ -184,28 +187,13 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
             status = exc.code if isinstance(exc.code, int) else 1
         finally:
             _child_exit(status)
-    forwarded = (signal.SIGINT, *_terminating())
-    previous = {}
-
-    def forward(signum: int, frame: object) -> None:  # noqa: ARG001
-        try:
-            os.kill(pid, signum)
-        except ProcessLookupError:
-            pass
-
-    for sig in forwarded:
-        if signal.getsignal(sig) != signal.SIG_IGN:
-            previous[sig] = signal.signal(sig, forward)
     try:
-        while True:
-            try:
-                _, status = os.waitpid(pid, 0)
-                break
-            except InterruptedError:  # pragma: no cover - PEP 475 retries
-                continue
+        status = _wait(pid, watched)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    from fuzzycosim.orchestrator.scratch import sweep_orphans
+
+    sweep_orphans()  # the temporary folders of a child that crashed
     folder, log = _read_shared(mm)
     mm.close()
     words, exit_info, code = _describe(status)
@@ -219,13 +207,24 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
     return code
 
 
-_INTERRUPTED: list[bool] = [False]
+_SI_KERNEL = 0x80  # si_code of a signal the kernel generated (a terminal's Ctrl-C to its foreground group)
 
 
-def _interrupt_once(signum: int, frame: object) -> None:  # noqa: ARG001
-    if not _INTERRUPTED[0]:
-        _INTERRUPTED[0] = True
-        raise KeyboardInterrupt
+def _wait(pid: int, watched: set[int]) -> int:
+    """Wait for the child ``pid``; pass on to it each watched signal a process sent to the
+    parent (``kill``, a batch system). A terminal's Ctrl-C or a closed terminal reaches the
+    whole foreground group, the child included, and is not sent twice."""
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return status
+        info = signal.sigtimedwait(watched, 0.5)
+        if info is None or info.si_signo == signal.SIGCHLD or info.si_code == _SI_KERNEL:
+            continue
+        try:
+            os.kill(pid, info.si_signo)
+        except ProcessLookupError:
+            pass
 
 
 def _terminating() -> tuple[int, ...]:

@@ -23,7 +23,7 @@ from types import FrameType
 from . import quirks
 
 __all__ = ["TERMINATING", "cleanup", "exit_status", "install_signal_cleanup", "live_dirs", "make_dir", "remove_dir",
-           "terminated", "termination_signal"]
+           "sweep_orphans", "terminated", "termination_signal"]
 
 logger = logging.getLogger(__name__)
 
@@ -88,6 +88,12 @@ def _sweep_orphans() -> None:
             logger.debug("removed %s of a process that ended without cleaning up", owner.stem)
         finally:
             os.close(fd)
+
+
+def sweep_orphans() -> None:
+    """Remove now the temporary folders of processes that ended without cleaning up (a
+    supervised run's child that crashed, :mod:`fuzzycosim.supervisor`)."""
+    _sweep_orphans()
 
 
 def remove_dir(path: Path) -> None:
