@@ -444,21 +444,22 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, supervised: bool = False) -> int:
     """Entry point of the ``fuzzycosim`` command.
 
     Every failure is one line ``fuzzycosim: error: <what>`` and exit status 2 (input or
     environment), with ``--debug`` the traceback as well; Ctrl-C is ``interrupted`` with
     status 130 and ``SIGTERM`` status 143 (``SIGHUP`` 129, ``SIGQUIT`` 131, ``SIGUSR1`` 138;
     temporary folders are removed at exit either way, :mod:`fuzzycosim.orchestrator.scratch`).
-    ``run`` simulates in a supervised child process (:mod:`fuzzycosim.supervisor`): a crash
-    inside an FMU is one line, ``run.json`` says ``crashed`` and the status is 128 + signal.
+    With ``supervised`` (the ``fuzzycosim`` command), ``run`` simulates in a child process
+    (:mod:`fuzzycosim.supervisor`): a crash inside an FMU is one line, ``run.json`` says
+    ``crashed`` and the status is 128 + signal.
     """
     args = _parser().parse_args(argv)
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     install_signal_cleanup()
-    if args.command == "run" and not args.in_process:
+    if supervised and args.command == "run" and not args.in_process:
         from fuzzycosim.supervisor import supervise
 
         return supervise(lambda: _main(args), debug=args.debug)
@@ -530,7 +531,7 @@ def console_main() -> None:
     """
     from fuzzycosim.orchestrator.quirks import exit_process
 
-    status = main()
+    status = main(supervised=True)
     exit_process(status)
     sys.exit(status)
 

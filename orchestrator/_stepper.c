@@ -311,6 +311,56 @@ static PyObject *read_cold(PyObject *self, PyObject *args) {
     return Py_BuildValue("(ni)", (Py_ssize_t)-1, 0);
 }
 
+/* ------------------------------------------------------------------ the logger proxy
+ * FMI 2.0's logger takes a printf format and its arguments, which ctypes cannot pass to
+ * Python: the master hands foreign FMUs this variadic function, which formats the message
+ * and calls the Python logger (set once with fcs_set_log_target) with the complete text.
+ * fmpy's proxy formats whatever it gets; a message with a %n conversion (a write through
+ * an argument pointer, which a careless FMU that passes its text as the format does not
+ * supply) is passed on unformatted here instead, so a log line cannot write memory. */
+#include <stdarg.h>
+#include <stdio.h>
+
+#if defined(_WIN32)
+#define FCS_EXPORT __declspec(dllexport)
+#else
+#define FCS_EXPORT __attribute__((visibility("default")))
+#endif
+
+typedef void (*fcs_log_fn)(void *, const char *, int, const char *, const char *);
+static fcs_log_fn fcs_log_target = NULL;
+
+FCS_EXPORT void fcs_set_log_target(fcs_log_fn target) { fcs_log_target = target; }
+
+/* 1 if the format has a %n conversion (flags, width, precision and length skipped) */
+FCS_EXPORT int fcs_format_writes(const char *f) {
+    for (; f && *f; f++) {
+        if (*f != '%') continue;
+        f++;
+        if (*f == '%') continue;
+        while (*f && strchr("-+ #0'123456789.*$hlLqjztI", *f)) f++;
+        if (*f == 'n') return 1;
+        if (!*f) break;
+    }
+    return 0;
+}
+
+FCS_EXPORT void fcs_logger_proxy(void *env, const char *name, int status, const char *category,
+                                 const char *message, ...) {
+    char buffer[8192];
+    if (!fcs_log_target) return;
+    if (!message) message = "";
+    if (fcs_format_writes(message)) {
+        snprintf(buffer, sizeof buffer, "%s [not formatted: a printf format with %%n]", message);
+    } else {
+        va_list args;
+        va_start(args, message);
+        vsnprintf(buffer, sizeof buffer, message, args);
+        va_end(args);
+    }
+    fcs_log_target(env, name, status, category, buffer);
+}
+
 static PyMethodDef methods[] = {
     {"make_plan", make_plan, METH_VARARGS,
      "make_plan(components, schedule) -> plan\n\n"

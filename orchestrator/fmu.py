@@ -335,13 +335,34 @@ def _callback_structure(environment: int, printf_messages: bool = True) -> fmi2C
     cb.componentEnvironment = environment
     if not printf_messages:
         return cb
-    try:
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(cb))  # formats the message's printf arguments
-    except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
-        logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+    proxy = _logger_proxy()
+    if proxy is not None:
+        cb.logger = proxy  # formats the message's printf arguments (a %n format: passed unformatted)
     return cb
+
+
+_PROXY: list[Any] = []
+
+
+def _logger_proxy() -> Any:
+    """The variadic logger of ``_stepper.c`` (``fcs_logger_proxy``), which formats an FMU's
+    printf message and calls :func:`_on_log`, or None without the compiled extension (the
+    messages then arrive unformatted: fmpy's proxy would format a ``%n`` a careless FMU
+    sends as its text and write through a garbage pointer)."""
+    if not _PROXY:
+        proxy = None
+        try:
+            from . import _stepper
+
+            lib = ctypes.CDLL(_stepper.__file__)
+            lib.fcs_set_log_target.argtypes = [ctypes.c_void_p]
+            lib.fcs_set_log_target(ctypes.cast(_LOGGER, ctypes.c_void_p))
+            proxy = fmi2CallbackLoggerTYPE(ctypes.cast(lib.fcs_logger_proxy, ctypes.c_void_p).value)
+            _PROXY.append(lib)  # keeps the library loaded
+        except (ImportError, OSError, AttributeError):  # pragma: no cover - extension not built
+            logger.debug("compiled logger proxy unavailable; FMU messages are not formatted")
+        _PROXY.insert(0, proxy)
+    return _PROXY[0]
 
 
 _SHARED_CALLBACKS: list[fmi2CallbackFunctions] = []

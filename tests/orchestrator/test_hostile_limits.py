@@ -81,6 +81,29 @@ def test_instance_log_keeps_the_last_lines() -> None:
     assert any("earlier log lines dropped" in line for line in target.log[:1])
 
 
+def test_logger_proxy_formats_printf_messages_but_never_a_percent_n() -> None:
+    """fmpy's proxy formatted ``"%s%s%n"`` sent without arguments (read and write through
+    garbage pointers: the process crashed); the project's proxy passes such a message on
+    unformatted and formats the others."""
+    import ctypes
+
+    from fuzzycosim.orchestrator import _stepper
+
+    proxy = fmu_mod._logger_proxy()
+    assert proxy is not None
+    lib = ctypes.CDLL(_stepper.__file__)
+    assert lib.fcs_format_writes(b"%s%s%n") == 1 and lib.fcs_format_writes(b"%-08.3lln") == 1
+    assert lib.fcs_format_writes(b"100%% done: %d of %s") == 0
+    target = _Target()
+    fmu_mod._LIVE["proxied"] = target  # type: ignore[assignment]
+    try:
+        proxy(None, b"proxied", 0, b"logAll", b"%s%s%n")
+        lib.fcs_logger_proxy(None, b"proxied", 1, b"logAll", b"%d of %s, 100%%", ctypes.c_int(3), b"four")
+    finally:
+        del fmu_mod._LIVE["proxied"]
+    assert target.log == ["[OK] %s%s%n [not formatted: a printf format with %n]", "[WARNING] 3 of four, 100%"]
+
+
 def test_open_new_replaces_a_planted_link(tmp_path: Path) -> None:
     victim = tmp_path / "victim"
     victim.write_text("keep")
