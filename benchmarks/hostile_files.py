@@ -47,6 +47,7 @@ class Context:
     ssp: Path  # the packed pendulum-ffb system
     yaml_text: str  # pendulum-ffb.yaml
     crasher: Path | None = None  # the Crasher test FMU (tests/fmus/crasher), built by make_context
+    crasher_pythonfmu: Path | None = None  # the same on pythonfmu's wrapper (messages are printf formats)
 
 
 @dataclass
@@ -571,11 +572,12 @@ record: ["crash.*"]
 """
 
 
-def _crash(mode: int, chatter: int = 0, *extra: str) -> Callable[[Path, Context], list[str]]:
+def _crash(mode: int, chatter: int = 0, *extra: str, pythonfmu: bool = False) -> Callable[[Path, Context], list[str]]:
     """A system of the Crasher test FMU crashing with ``mode`` at t = 5 ms."""
     def make(ws: Path, ctx: Context) -> list[str]:
-        assert ctx.crasher is not None, "make_context builds the Crasher test FMU"
-        shutil.copy(ctx.crasher, ws / "Crasher.fmu")
+        fmu = ctx.crasher_pythonfmu if pythonfmu else ctx.crasher
+        assert fmu is not None, "make_context builds the Crasher test FMU"
+        shutil.copy(fmu, ws / "Crasher.fmu")
         (ws / "crash.yaml").write_text(CRASH_YAML.format(mode=mode, chatter=chatter))
         return [*_run(ctx, str(ws / "crash.yaml"))[:-2], *extra]
     return make
@@ -598,6 +600,14 @@ def _check_crashed(exit_key: str, exit_value: object) -> Callable[[Path], str | 
             return f"not one line on stderr: {len(err)} lines, {err[:3]!r}"
         return _whole_rows(ws / "runs/crash/results.csv")
     return check
+
+
+def _check_unformatted(ws: Path) -> str | None:
+    rec = _record(ws, "runs/crash")
+    log = rec.get("fmu_log") or []
+    if rec.get("status") != "crashed" or not log or "%s%s%n [not formatted" not in log[-1]:
+        return f"run.json status {rec.get('status')!r}, last FMU log lines {log[-2:]!r}"
+    return None
 
 
 def _check_log_kept(ws: Path) -> str | None:
@@ -736,6 +746,10 @@ CASES: list[Case] = [
     Case("FMU that crashes while logging 4 KB a step", "resources", _crash(1, 4096), rc=139,
          text="killed by SIGSEGV", check=_check_crashed("signal", "SIGSEGV")),
     Case("FMU log message '%s%s%n' (project runtime)", "data", _crash(4), rc=0, check=_check_log_kept),
+    Case("FMU log message '%s%s%n' as a printf format (pythonfmu's wrapper, the logger proxy)", "data",
+         _crash(4, pythonfmu=True), rc=0, check=_check_log_kept),
+    Case("FMU log message '%s%s%n', then abort() (pythonfmu's wrapper): the message in the record", "data",
+         _crash(6, pythonfmu=True), rc=134, text="killed by SIGABRT", check=_check_unformatted),
     # --- one line, exit 2
     Case("FMU file missing", "one-line", _fmu_path(_missing_fmu), text="missing.fmu does not exist"),
     Case("FMU that is not a zip file", "one-line", _fmu_path(_garbage_fmu), text="cannot read the model description"),
@@ -831,7 +845,8 @@ def make_context(build: Path) -> Context:
         from fuzzycosim.app import pack_systems
 
         pack_systems(build, ["pendulum-ffb"])
-    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text(), build_crasher(build / "test-fmus"))
+    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text(), build_crasher(build / "test-fmus"),
+                   build_crasher(build / "test-fmus" / "pythonfmu", runtime="pythonfmu"))
 
 
 def build_crasher(out: Path, runtime: str = "fuzzycosim") -> Path:
