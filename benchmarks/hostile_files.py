@@ -61,6 +61,7 @@ class Outcome:
     stderr: str
     peak_rss_mb: float
     seconds: float  # of the command (the input's generation excluded)
+    skipped: str | None = None  # why the case could not be run here (no permission to mount)
 
 
 @dataclass
@@ -119,6 +120,7 @@ class Case:
     ignore_sigint: bool = False  # the child starts with SIGINT ignored (nohup, a script's background job)
     group_signal: bool = False  # signal_after goes to the child's process group (a terminal's Ctrl-C)
     kill_helpers_after: str | None = None  # once this marker runs: SIGKILL the helpers in ws/helpers.pid
+    tmpfs: int | None = None  # bytes of a tmpfs mounted at ws/full for the case (root only; else skipped)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -397,11 +399,12 @@ def _check_killed(ws: Path) -> str | None:
     return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
 
 
-def _check_disk_full(ws: Path) -> str | None:
-    rec = _record(ws)
-    if rec.get("status") != "failed" or "disk full" not in str(rec.get("error")):
+def _check_disk_full(ws: Path, folder: str = "runs/pendulum-ffb") -> str | None:
+    rec = _record(ws, folder)
+    if rec.get("status") != "failed" or not re.search(r"disk full.*: cannot write \S*results\.csv",
+                                                      str(rec.get("error"))):
         return f"run.json status {rec.get('status')!r}, error {rec.get('error')!r}"
-    return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
+    return _whole_rows(ws / folder / "results.csv")
 
 
 def _check_ok_inside(folder: str) -> Callable[[Path], str | None]:
@@ -709,7 +712,11 @@ CASES: list[Case] = [
     Case("run interrupted (SIGINT)", "data", _long_run, rc=130, text="interrupted at t = ",
          signal_after=(signal.SIGINT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("Ctrl-C")),
     Case("disk full while recording", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2"),
-         fsize=300_000, text="disk full", check=_check_disk_full),
+         fsize=300_000, text="disk full.*: cannot write \\S*results\\.csv", check=_check_disk_full),
+    Case("disk full (a 256 KB tmpfs as the output folder's disk)", "data",
+         lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2", "--out", str(ws / "full" / "run")),
+         tmpfs=256 << 10, text="disk full: cannot write \\S*full/run/results\\.csv",
+         check=lambda ws: _check_disk_full(ws, "full/run")),
     Case("SIGTERM while SIGINT is ignored (nohup, a script's background job)", "data", _long_run, rc=143,
          text="terminated at t = ", signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), ignore_sigint=True,
          check=_check_interrupted("SIGTERM")),
@@ -942,6 +949,22 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
     ws.mkdir(parents=True)
     tmp.mkdir()
     argv = case.make(ws, ctx)
+    if case.tmpfs is not None:
+        (ws / "full").mkdir()
+        mount = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={case.tmpfs}", "tmpfs", str(ws / "full")],
+                               capture_output=True, text=True, check=False)
+        if mount.returncode != 0:
+            return Outcome(case.name, True, [], 0, "", 0.0, 0.0,
+                           skipped=f"cannot mount a tmpfs: {mount.stderr.strip() or mount.returncode}")
+    try:
+        return _run_prepared(case, ctx, folder, ws, tmp, argv, timeout)
+    finally:
+        if case.tmpfs is not None:
+            subprocess.run(["umount", "-l", str(ws / "full")], capture_output=True, check=False)
+
+
+def _run_prepared(case: Case, ctx: Context, folder: Path, ws: Path, tmp: Path, argv: list[str],
+                  timeout: float) -> Outcome:
     t0 = time.perf_counter()
     reasons: list[str] = []
     first = None

@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from fuzzycosim.orchestrator.errors import OrchestratorError
-from fuzzycosim.orchestrator.safeio import UnsafePathError, make_folder, open_new, read_limited, write_atomic
+from fuzzycosim.orchestrator.safeio import (
+    UnsafePathError,
+    make_folder,
+    open_new,
+    overwrite_in_place,
+    read_limited,
+    write_atomic,
+)
 
 __all__ = ["FolderInUseError", "RunFolder", "UnsafePathError", "make_folder", "open_new", "read_limited",
            "write_json_atomic"]
@@ -121,7 +128,13 @@ class RunFolder:
     def write_record(self, info: dict[str, Any]) -> None:
         """Write ``run.json`` atomically (a record saying ``running`` is announced to a
         supervising parent, :mod:`fuzzycosim.supervisor`, which records a crash there)."""
-        write_json_atomic(self.path / "run.json", info)
+        path = self.path / "run.json"
+        try:
+            write_json_atomic(path, info)
+        except OSError as exc:  # a full disk: the record in the blocks of the one it replaces
+            if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG) or not overwrite_in_place(
+                    path, json.dumps(info, indent=2, default=str) + "\n"):
+                raise
         if info.get("status") == "running":
             from fuzzycosim.supervisor import note_folder
 

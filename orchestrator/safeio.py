@@ -23,7 +23,8 @@ from typing import IO, Any
 
 from .errors import OrchestratorError
 
-__all__ = ["UnsafePathError", "check_regular", "make_folder", "open_new", "read_limited", "write_atomic"]
+__all__ = ["UnsafePathError", "check_regular", "make_folder", "open_new", "overwrite_in_place", "read_limited",
+           "write_atomic"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
@@ -146,6 +147,36 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         if isinstance(exc, OSError) and not exc.filename:  # disk full: say which file
             raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
+
+
+def overwrite_in_place(path: Path, data: bytes | str) -> bool:
+    """Replace the content of the existing regular file ``path`` by ``data`` in its own
+    blocks (write at offset 0, then truncate): the last resort on a full disk, where
+    :func:`write_atomic` cannot make its new file. A link, a file of several names or a
+    file shorter than ``data`` is left alone.
+
+    Returns
+    -------
+    bool
+        True if the file now holds ``data``.
+    """
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    try:
+        fd = os.open(path, os.O_WRONLY | _NOFOLLOW | _CLOEXEC | _NONBLOCK)
+    except OSError:
+        return False
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1 or st.st_size < len(raw):
+            return False
+        os.pwrite(fd, raw, 0)
+        os.ftruncate(fd, len(raw))
+        os.fsync(fd)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
 
 
 def _kind(mode: int) -> str:

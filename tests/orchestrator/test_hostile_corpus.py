@@ -22,6 +22,8 @@ def context(fmu_dir: Path) -> Context:
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_hostile_case_holds(case: Case, context: Context, tmp_path: Path) -> None:
     outcome = run_case(case, context, tmp_path)
+    if outcome.skipped:
+        pytest.skip(outcome.skipped)
     assert outcome.held, f"{case.name}: {'; '.join(outcome.reasons)}\n{outcome.stderr[-800:]}"
 
 
