@@ -46,6 +46,8 @@ class Context:
     build: Path
     ssp: Path  # the packed pendulum-ffb system
     yaml_text: str  # pendulum-ffb.yaml
+    crasher: Path | None = None  # the Crasher test FMU (tests/fmus/crasher), built by make_context
+    crasher_pythonfmu: Path | None = None  # the same on pythonfmu's wrapper (messages are printf formats)
 
 
 @dataclass
@@ -59,6 +61,7 @@ class Outcome:
     stderr: str
     peak_rss_mb: float
     seconds: float  # of the command (the input's generation excluded)
+    skipped: str | None = None  # why the case could not be run here (no permission to mount)
 
 
 @dataclass
@@ -117,6 +120,7 @@ class Case:
     ignore_sigint: bool = False  # the child starts with SIGINT ignored (nohup, a script's background job)
     group_signal: bool = False  # signal_after goes to the child's process group (a terminal's Ctrl-C)
     kill_helpers_after: str | None = None  # once this marker runs: SIGKILL the helpers in ws/helpers.pid
+    tmpfs: int | None = None  # bytes of a tmpfs mounted at ws/full for the case (root only; else skipped)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -395,11 +399,12 @@ def _check_killed(ws: Path) -> str | None:
     return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
 
 
-def _check_disk_full(ws: Path) -> str | None:
-    rec = _record(ws)
-    if rec.get("status") != "failed" or "disk full" not in str(rec.get("error")):
+def _check_disk_full(ws: Path, folder: str = "runs/pendulum-ffb") -> str | None:
+    rec = _record(ws, folder)
+    if rec.get("status") != "failed" or not re.search(r"disk full.*: cannot write \S*results\.csv",
+                                                      str(rec.get("error"))):
         return f"run.json status {rec.get('status')!r}, error {rec.get('error')!r}"
-    return _whole_rows(ws / "runs/pendulum-ffb/results.csv")
+    return _whole_rows(ws / folder / "results.csv")
 
 
 def _check_ok_inside(folder: str) -> Callable[[Path], str | None]:
@@ -556,6 +561,65 @@ def _check_sweep_lost(ws: Path) -> str | None:
     return None
 
 
+# ---------------------------------------------------------------------- an FMU that crashes the process
+CRASH_YAML = """name: crash
+description: the Crasher test FMU alone
+stop_time: 0.05
+step_size: 0.001
+components:
+  crash:
+    fmu: Crasher.fmu
+    parameters: {{mode: {mode}, chatter: {chatter}}}
+connections: []
+record: ["crash.*"]
+"""
+
+
+def _crash(mode: int, chatter: int = 0, *extra: str, pythonfmu: bool = False) -> Callable[[Path, Context], list[str]]:
+    """A system of the Crasher test FMU crashing with ``mode`` at t = 5 ms."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        fmu = ctx.crasher_pythonfmu if pythonfmu else ctx.crasher
+        assert fmu is not None, "make_context builds the Crasher test FMU"
+        shutil.copy(fmu, ws / "Crasher.fmu")
+        (ws / "crash.yaml").write_text(CRASH_YAML.format(mode=mode, chatter=chatter))
+        return [*_run(ctx, str(ws / "crash.yaml"))[:-2], *extra]
+    return make
+
+
+def _check_crashed(exit_key: str, exit_value: object) -> Callable[[Path], str | None]:
+    """``run.json`` says crashed, with the signal or exit status and the FMU's last log lines,
+    and stderr holds one line."""
+    def check(ws: Path) -> str | None:
+        rec = _record(ws, "runs/crash")
+        if rec.get("status") != "crashed" or (rec.get("exit") or {}).get(exit_key) != exit_value:
+            return f"run.json status {rec.get('status')!r}, exit {rec.get('exit')!r}"
+        log = rec.get("fmu_log") or []
+        if not log or "step 4 at t = 0.003" not in log[-1]:
+            return f"run.json's last FMU log lines {log[-2:]!r}"
+        if not 0.003 <= (rec.get("simulated_time_s") or -1) <= 0.005:
+            return f"simulated_time_s {rec.get('simulated_time_s')!r}"
+        err = (ws.parent / "stderr.txt").read_text(errors="replace").strip().splitlines()
+        if len(err) != 1:
+            return f"not one line on stderr: {len(err)} lines, {err[:3]!r}"
+        return _whole_rows(ws / "runs/crash/results.csv")
+    return check
+
+
+def _check_unformatted(ws: Path) -> str | None:
+    rec = _record(ws, "runs/crash")
+    log = rec.get("fmu_log") or []
+    if rec.get("status") != "crashed" or not log or "%s%s%n [not formatted" not in log[-1]:
+        return f"run.json status {rec.get('status')!r}, last FMU log lines {log[-2:]!r}"
+    return None
+
+
+def _check_log_kept(ws: Path) -> str | None:
+    rec = _record(ws, "runs/crash")
+    if rec.get("status") != "ok":
+        return f"run.json status {rec.get('status')!r}"
+    return None
+
+
 CASES: list[Case] = [
     # --- writes outside the output folder
     Case("SSD system name ../../escaped", "confinement", _name_escape, rc=0,
@@ -648,7 +712,11 @@ CASES: list[Case] = [
     Case("run interrupted (SIGINT)", "data", _long_run, rc=130, text="interrupted at t = ",
          signal_after=(signal.SIGINT, "runs/pendulum-ffb/run.json"), check=_check_interrupted("Ctrl-C")),
     Case("disk full while recording", "data", lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2"),
-         fsize=300_000, text="disk full", check=_check_disk_full),
+         fsize=300_000, text="disk full.*: cannot write \\S*results\\.csv", check=_check_disk_full),
+    Case("disk full (a 256 KB tmpfs as the output folder's disk)", "data",
+         lambda ws, ctx: _run(ctx, "pendulum-ffb", "--stop", "2", "--out", str(ws / "full" / "run")),
+         tmpfs=256 << 10, text="disk full: cannot write \\S*full/run/results\\.csv",
+         check=lambda ws: _check_disk_full(ws, "full/run")),
     Case("SIGTERM while SIGINT is ignored (nohup, a script's background job)", "data", _long_run, rc=143,
          text="terminated at t = ", signal_after=(signal.SIGTERM, "runs/pendulum-ffb/run.json"), ignore_sigint=True,
          check=_check_interrupted("SIGTERM")),
@@ -676,6 +744,19 @@ CASES: list[Case] = [
          _ssd_text(lambda s: s.replace('<ssd:Connector name="m" kind="parameter">',
                                        '<ssd:Connector name="mc" kind="parameter">', 1)),
          text="duplicate connector 'mc'"),
+    Case("FMU that segfaults the process", "data", _crash(1), rc=139, text="killed by SIGSEGV",
+         check=_check_crashed("signal", "SIGSEGV")),
+    Case("FMU that calls abort()", "data", _crash(2), rc=134, text="killed by SIGABRT",
+         check=_check_crashed("signal", "SIGABRT")),
+    Case("FMU that calls exit(3)", "data", _crash(3), rc=3, text="ended with exit status 3",
+         check=_check_crashed("exit_status", 3)),
+    Case("FMU that crashes while logging 4 KB a step", "resources", _crash(1, 4096), rc=139,
+         text="killed by SIGSEGV", check=_check_crashed("signal", "SIGSEGV")),
+    Case("FMU log message '%s%s%n' (project runtime)", "data", _crash(4), rc=0, check=_check_log_kept),
+    Case("FMU log message '%s%s%n' as a printf format (pythonfmu's wrapper, the logger proxy)", "data",
+         _crash(4, pythonfmu=True), rc=0, check=_check_log_kept),
+    Case("FMU log message '%s%s%n', then abort() (pythonfmu's wrapper): the message in the record", "data",
+         _crash(6, pythonfmu=True), rc=134, text="killed by SIGABRT", check=_check_unformatted),
     # --- one line, exit 2
     Case("FMU file missing", "one-line", _fmu_path(_missing_fmu), text="missing.fmu does not exist"),
     Case("FMU that is not a zip file", "one-line", _fmu_path(_garbage_fmu), text="cannot read the model description"),
@@ -771,7 +852,22 @@ def make_context(build: Path) -> Context:
         from fuzzycosim.app import pack_systems
 
         pack_systems(build, ["pendulum-ffb"])
-    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text())
+    return Context(build, ssp, (systems_dir() / "pendulum-ffb.yaml").read_text(), build_crasher(build / "test-fmus"),
+                   build_crasher(build / "test-fmus" / "pythonfmu", runtime="pythonfmu"))
+
+
+def build_crasher(out: Path, runtime: str = "fuzzycosim") -> Path:
+    """The Crasher test FMU (``tests/fmus/crasher``) built into ``out`` (incremental)."""
+    import importlib.util
+
+    from fuzzycosim.fmus.builder import FmuSource, build_fmu
+
+    here = ROOT / "tests" / "fmus" / "crasher"
+    spec = importlib.util.spec_from_file_location("crasher_model", here / "model.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return build_fmu(FmuSource("crasher", module.CrasherSlave, here), out, runtime=runtime).path
 
 
 def _limits(fsize: int | None, ignore_sigint: bool = False, group: bool = False) -> Callable[[], None] | None:
@@ -853,6 +949,22 @@ def run_case(case: Case, ctx: Context, root: Path, timeout: float = 240.0) -> Ou
     ws.mkdir(parents=True)
     tmp.mkdir()
     argv = case.make(ws, ctx)
+    if case.tmpfs is not None:
+        (ws / "full").mkdir()
+        mount = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={case.tmpfs}", "tmpfs", str(ws / "full")],
+                               capture_output=True, text=True, check=False)
+        if mount.returncode != 0:
+            return Outcome(case.name, True, [], 0, "", 0.0, 0.0,
+                           skipped=f"cannot mount a tmpfs: {mount.stderr.strip() or mount.returncode}")
+    try:
+        return _run_prepared(case, ctx, folder, ws, tmp, argv, timeout)
+    finally:
+        if case.tmpfs is not None:
+            subprocess.run(["umount", "-l", str(ws / "full")], capture_output=True, check=False)
+
+
+def _run_prepared(case: Case, ctx: Context, folder: Path, ws: Path, tmp: Path, argv: list[str],
+                  timeout: float) -> Outcome:
     t0 = time.perf_counter()
     reasons: list[str] = []
     first = None

@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,7 @@ from .safeio import check_regular
 from .structure import safe_name
 
 __all__ = ["FMI3_KIND", "DiscretePort", "Element", "FmuInstance", "FmuImage", "RealPort", "StringTable",
-           "fmi3_elements", "load_image", "release_images"]
+           "add_log_tap", "fmi3_elements", "keep_log_line", "load_image", "release_images"]
 
 logger = logging.getLogger(__name__)
 
@@ -277,6 +278,31 @@ def _format(status: int, message: bytes | None) -> tuple[str, str]:
 _BY_ENV: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
 
 
+_LOG_TAPS: list[Callable[[str, str], None]] = []
+
+
+def add_log_tap(tap: Callable[[str, str], None]) -> None:
+    """Also give every FMU log line kept to ``tap(instance, line)`` (a crash record keeps the
+    last ones, :mod:`fuzzycosim.supervisor`)."""
+    if tap not in _LOG_TAPS:
+        _LOG_TAPS.append(tap)
+
+
+def keep_log_line(log: list[str], name: str, label: str, text: str) -> str:
+    """Append ``[label] text`` to an instance's ``log``, cut to :data:`MAX_LOG_LINE`
+    characters, keeping the last :data:`MAX_LOG_LINES` lines; return the text kept."""
+    if len(text) > MAX_LOG_LINE:
+        text = f"{text[:MAX_LOG_LINE]}... ({len(text)} characters)"
+    log.append(f"[{label}] {text}")
+    if len(log) > 2 * MAX_LOG_LINES:  # keep the last lines (amortized: trimmed every MAX_LOG_LINES)
+        dropped = len(log) - MAX_LOG_LINES + 1
+        del log[:dropped]
+        log[0] = f"[...] {dropped} earlier log lines dropped (the last {MAX_LOG_LINES - 1} kept)"
+    for tap in _LOG_TAPS:
+        tap(name, log[-1])
+    return text
+
+
 def _on_log(environment, instance_name, status, category, message) -> None:  # noqa: ANN001
     """The FMI logger function of every instance.
 
@@ -293,14 +319,7 @@ def _on_log(environment, instance_name, status, category, message) -> None:  # n
     if target is not None:
         if not target.quirks.printf_messages:
             text = text.replace("%%", "%")  # a complete message with '%' doubled (the project's runtime)
-        if len(text) > MAX_LOG_LINE:
-            text = f"{text[:MAX_LOG_LINE]}... ({len(text)} characters)"
-        log = target.log
-        log.append(f"[{label}] {text}")
-        if len(log) > 2 * MAX_LOG_LINES:  # keep the last lines (amortized: trimmed every MAX_LOG_LINES)
-            dropped = len(log) - MAX_LOG_LINES + 1
-            del log[:dropped]
-            log[0] = f"[...] {dropped} earlier log lines dropped (the last {MAX_LOG_LINES - 1} kept)"
+        text = keep_log_line(target.log, name, label, text)
     # the messages travel in FMUError to the user; the log shows them with -v
     logger.log(logging.INFO if status >= 1 else logging.DEBUG, "%s: [%s] %s", name, label, text)
 
@@ -316,13 +335,34 @@ def _callback_structure(environment: int, printf_messages: bool = True) -> fmi2C
     cb.componentEnvironment = environment
     if not printf_messages:
         return cb
-    try:
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(cb))  # formats the message's printf arguments
-    except (ImportError, OSError, AttributeError):  # pragma: no cover - platform without proxy
-        logger.debug("fmpy logger proxy unavailable; messages are not formatted")
+    proxy = _logger_proxy()
+    if proxy is not None:
+        cb.logger = proxy  # formats the message's printf arguments (a %n format: passed unformatted)
     return cb
+
+
+_PROXY: list[Any] = []
+
+
+def _logger_proxy() -> Any:
+    """The variadic logger of ``_stepper.c`` (``fcs_logger_proxy``), which formats an FMU's
+    printf message and calls :func:`_on_log`, or None without the compiled extension (the
+    messages then arrive unformatted: fmpy's proxy would format a ``%n`` a careless FMU
+    sends as its text and write through a garbage pointer)."""
+    if not _PROXY:
+        proxy = None
+        try:
+            from . import _stepper
+
+            lib = ctypes.CDLL(_stepper.__file__)
+            lib.fcs_set_log_target.argtypes = [ctypes.c_void_p]
+            lib.fcs_set_log_target(ctypes.cast(_LOGGER, ctypes.c_void_p))
+            proxy = fmi2CallbackLoggerTYPE(ctypes.cast(lib.fcs_logger_proxy, ctypes.c_void_p).value)
+            _PROXY.append(lib)  # keeps the library loaded
+        except (ImportError, OSError, AttributeError):  # pragma: no cover - extension not built
+            logger.debug("compiled logger proxy unavailable; FMU messages are not formatted")
+        _PROXY.insert(0, proxy)
+    return _PROXY[0]
 
 
 _SHARED_CALLBACKS: list[fmi2CallbackFunctions] = []
