@@ -35,7 +35,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-__all__ = ["ENABLED", "REASON", "CACHE_DIR", "kernel", "kernels", "status"]
+__all__ = ["ENABLED", "REASON", "CACHE_DIR", "kernel", "kernels", "status", "uncached"]
 
 logger = logging.getLogger(__name__)
 
@@ -198,6 +198,21 @@ def kernel(fn: F) -> F:
 def kernels() -> list[Any]:
     """Every kernel defined so far (dispatchers, or plain functions without numba)."""
     return list(_KERNELS)
+
+
+def uncached() -> int:
+    """How many of the kernels defined so far have no machine code in the on-disk cache yet.
+
+    Those are compiled on their first call (seconds each); 0 without numba or without a cache.
+    """
+    if not _CACHING:
+        return 0
+    count = 0
+    for k in _KERNELS:
+        index = getattr(getattr(getattr(k, "_cache", None), "_cache_file", None), "_index_path", None)
+        if index is not None and not os.path.exists(index):
+            count += 1
+    return count
 
 
 def status() -> str:

@@ -58,8 +58,10 @@ import logging
 import os
 import re
 import sys
+import time
 import uuid
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -86,6 +88,17 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+#: what a command is doing, for the person waiting (the CLI shows it unless --no-progress)
+progress = logging.getLogger("fuzzycosim.progress")
+
+
+def _built_digest(target: Path) -> str | None:
+    """The source digest recorded in a built FMU (None: absent or unreadable)."""
+    try:
+        with zipfile.ZipFile(target) as zf:
+            return zf.read("resources/build-hash.txt").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
 
 FMUS_DIR = Path(__file__).resolve().parent
 ROOT = FMUS_DIR.parent
@@ -820,13 +833,8 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
     fmi3 = fmi_version == "3.0"
     digest = source_digest(src, runtime, fmi_version)
     target = out_dir / f"{src.name}.fmu"
-    if not force and target.exists():
-        try:
-            with zipfile.ZipFile(target) as zf:
-                if zf.read("resources/build-hash.txt").decode().strip() == digest:
-                    return BuildResult(src.name, target, False, digest)
-        except (KeyError, zipfile.BadZipFile):
-            pass
+    if not force and _built_digest(target) == digest:
+        return BuildResult(src.name, target, False, digest)
     out_dir.mkdir(parents=True, exist_ok=True)
     pkg = f"fcs_{src.folder}_{code_digest(src, runtime)[:8]}"
     entry_name = f"{pkg}_entry"
@@ -866,8 +874,12 @@ def build_fmu(src: FmuSource, out_dir: Path, *, force: bool = False, runtime: st
 
 
 def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = None,
-              runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> list[BuildResult]:
+              runtime: str = "fuzzycosim", fmi_version: str = "2.0",
+              on_result: Callable[[BuildResult], None] | None = None) -> list[BuildResult]:
     """Build every FMU source (or those named in ``only``) into ``out_dir``.
+
+    What is built is said as it happens on the ``fuzzycosim.progress`` logger ("building
+    17 FMUs", then one line per FMU); ``on_result`` is called with each result in turn.
 
     ``out_dir`` is the folder of the FMUs themselves for either FMI version (the command
     line puts the FMI 3.0 ones in ``build/fmus/3.0``, :data:`FMI3_SUBDIR`).
@@ -879,7 +891,19 @@ def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = No
         if unknown:
             raise BuildError(f"unknown FMU(s) {sorted(unknown)}; known: {[s.name for s in sources]}")
         sources = [s for s in sources if s.name in only]
-    results = [build_fmu(s, out_dir, force=force, runtime=runtime, fmi_version=fmi_version) for s in sources]
+    stale = sources if force else [s for s in sources if _built_digest(out_dir / f"{s.name}.fmu")
+                                   != source_digest(s, runtime, fmi_version)]
+    if stale:
+        progress.info("building %d FMU%s (FMI %s) into %s", len(stale), "s" * (len(stale) != 1), fmi_version, out_dir)
+    results = []
+    for s in sources:
+        t0 = time.perf_counter()
+        r = build_fmu(s, out_dir, force=force, runtime=runtime, fmi_version=fmi_version)
+        if r.rebuilt:
+            progress.info("  built %-24s %4.1f s  %s", r.name, time.perf_counter() - t0, r.path.name)
+        if on_result is not None:
+            on_result(r)
+        results.append(r)
     index = {r.name: {"path": str(r.path.name), "digest": r.digest} for r in results}
     (out_dir / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
     return results

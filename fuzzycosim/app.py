@@ -42,6 +42,11 @@ __all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted"
            "run_study", "run_system", "safe_name", "versions", "warm_kernels"]
 
 logger = logging.getLogger("fuzzycosim")
+#: what a command is doing, for the person waiting (the CLI shows it unless --no-progress)
+progress_log = logging.getLogger("fuzzycosim.progress")
+#: rough compilation time of one model kernel on a first run, s (measured: 17 kernels of
+#: pendulum-ffb in about 40 s on a 2-core x86-64 machine)
+KERNEL_COMPILE_S = 2.5
 
 #: runs of more base steps are refused unless asked for (``--max-steps``): 1e8 steps are
 #: about 3 h of simulated time at the paper's 1e-4 s and days of wall-clock time
@@ -173,12 +178,16 @@ def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
 
 
 def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim",
-                 fmi_version: str = "2.0") -> list[Any]:
-    """Build (incrementally) every FMU into ``fmu_dir``; raise AppError on failure."""
+                 fmi_version: str = "2.0", on_result: Any = None) -> list[Any]:
+    """Build (incrementally) every FMU into ``fmu_dir``; raise AppError on failure.
+
+    ``on_result`` is called with each FMU's ``BuildResult`` as soon as it is built or found up
+    to date; what is built is also said on the ``fuzzycosim.progress`` logger.
+    """
     from fuzzycosim.fmus.builder import BuildError, build_all
 
     try:
-        return build_all(fmu_dir, force=force, runtime=runtime, fmi_version=fmi_version)
+        return build_all(fmu_dir, force=force, runtime=runtime, fmi_version=fmi_version, on_result=on_result)
     except BuildError as exc:
         raise AppError(f"build failed: {exc}") from None
 
@@ -224,6 +233,27 @@ def warm_kernels(fmu_dir: Path, names: list[str] | None = None, steps: int = 3) 
             logger.info("warming %s: %s", name, exc)
             out[name] = float("nan")
     return out
+
+
+def announce_kernel_compilation(label: str) -> int:
+    """Say (``fuzzycosim.progress``) that model kernels are about to be compiled, if any are.
+
+    Counts the kernels of every loaded copy of :mod:`controllers.jit` (the FMUs' vendored
+    ones included) that have no machine code in the on-disk cache; returns that count.
+    """
+    import sys
+
+    count = 0
+    for mod_name, module in list(sys.modules.items()):
+        if mod_name.endswith("controllers.jit") and hasattr(module, "uncached"):
+            try:
+                count += int(module.uncached())
+            except Exception:  # noqa: BLE001 - an estimate only
+                continue
+    if count:
+        progress_log.info("%s: compiling %d model kernel%s (first run only, about %.0f s)", label, count,
+                          "s" * (count != 1), max(1.0, count * KERNEL_COMPILE_S))
+    return count
 
 
 def design_overrides(record: dict[str, Any]) -> dict[str, float]:
@@ -331,6 +361,12 @@ def run_study(
             raise AppError(f"--set {key}: that input is driven by the connection {driven[key]} -> {key}; "
                            "set a parameter or an unconnected input")
     overrides.update(sets or {})
+    loose = {ref: {"start": v, "from": where} for ref, (v, where) in bind(system, fmu_dir).unconnected_inputs().items()
+             if ref not in (sets or {})}
+    if loose:
+        logger.warning("%s: %d input%s connected to nothing, held at the start value: %s", system.name,
+                       len(loose), " is not" if len(loose) == 1 else "s are not",
+                       ", ".join(f"{r} = {d['start']}" for r, d in loose.items()))
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
         parameter_overrides=overrides, init_tolerance=init_tolerance,
@@ -342,7 +378,7 @@ def run_study(
         )
     folder = RunFolder(out_dir)
     try:
-        return _run_in_folder(system, execution, folder, design_record, metrics=metrics, plot=plot,
+        return _run_in_folder(system, execution, folder, design_record, loose, metrics=metrics, plot=plot,
                               progress=progress, scenario=scenario, realtime=realtime,
                               record_decimation=record_decimation, stop=stop, step=step,
                               algorithm=algorithm, build_dir=build_dir)
@@ -351,7 +387,8 @@ def run_study(
 
 
 def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFolder,
-                   design_record: dict[str, Any] | None, *, metrics: list[MetricSpec] | None,
+                   design_record: dict[str, Any] | None, unconnected: dict[str, Any], *,
+                   metrics: list[MetricSpec] | None,
                    plot: bool, progress: bool, scenario: Path | None, realtime: float | None,
                    record_decimation: int | None, stop: float | None, step: float | None,
                    algorithm: str | None, build_dir: Path) -> RunResult:
@@ -375,7 +412,8 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
 
         pacer = RealTimePacer(realtime)
         execution.add_observer(pacer)
-    execution.add_observer(ProgressObserver(system.name, enabled=progress))
+    execution.add_observer(ProgressObserver(system.name, enabled=progress,
+                                            before_steps=lambda: announce_kernel_compilation(system.name)))
     info: dict[str, Any] = {
         "system": system.name,
         "description": system.description,
@@ -385,6 +423,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "design": design_record,
         "scenario": scenario_info,
+        "unconnected_inputs": unconnected,
     }
     rows = execution.n_steps // recorder.decimation + 1
     csv_bytes = rows * 20 * (1 + len(system.study.record) * 4)
@@ -454,7 +493,8 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
                 other_dir = make_folder(out_dir / "compare", "comparison folder") / safe_name(other)
                 other_info = _read_json(other_dir / "run.json")
                 if not _same_experiment(other_info, info):
-                    logger.info("running %s for the comparison plot", other)
+                    progress_log.info("%s: running %s for the comparison figure (%s)", system.name, other,
+                                      ", ".join(f"{s.file}" for s in system.study.plots if s.compare_with == other))
                     run_system(other, out_dir=other_dir, stop=stop, step=step,
                                algorithm=algorithm, progress=progress, build_dir=build_dir,
                                scenario=scenario)

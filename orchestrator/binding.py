@@ -48,6 +48,26 @@ class BoundSystem:
         """The FMU file of each component."""
         return {name: img.path for name, img in self.images.items()}
 
+    def unconnected_inputs(self) -> dict[str, tuple[str, str]]:
+        """Inputs no connection drives: ``{"instance.variable": (start value, where it comes from)}``.
+
+        Such an input holds its start value for the whole run: the value the system file gives
+        it (``parameters:``) or else the FMU's own start value.
+        """
+        driven = {c.target for c in self.system.connections}
+        out: dict[str, tuple[str, str]] = {}
+        for name, img in self.images.items():
+            given = self.system.components[name].parameters
+            for vname, v in img.variables.items():
+                ref = f"{name}.{vname}"
+                if v.causality != "input" or ref in driven:
+                    continue
+                if vname in given:
+                    out[ref] = (str(given[vname]), "system file")
+                else:
+                    out[ref] = (str(v.start) if v.start is not None else "none", "FMU default")
+        return out
+
     @property
     def unique_images(self) -> list[FmuImage]:
         """Each distinct FMU once."""

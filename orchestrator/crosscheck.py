@@ -15,9 +15,11 @@ sizes). FMI 3.0 files name arrays as variables, their elements space-separated i
 from __future__ import annotations
 
 import json
+import logging
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -206,8 +208,13 @@ def write_crosscheck(fmu_dir: Path, out: Path, fmi_version: str = "2.0") -> list
 
     base = crosscheck_dir(out, fmi_version=fmi_version)
     reports = []
-    for fmu in sorted(fmu_dir.glob("*.fmu")):
+    fmus = sorted(fmu_dir.glob("*.fmu"))
+    progress = logging.getLogger("fuzzycosim.progress")
+    progress.info("cross-check (FMI %s): a %g s reference run of each of %d FMUs (a child process each) into %s",
+                  fmi_version, STOP, len(fmus), base)
+    for i, fmu in enumerate(fmus, 1):
         name = fmu.stem
+        t0 = time.perf_counter()
         d = base / name
         if d.exists():
             shutil.rmtree(d)
@@ -245,5 +252,7 @@ def write_crosscheck(fmu_dir: Path, out: Path, fmi_version: str = "2.0") -> list
         )
         problems = validate_test_fmu(str(d))
         reports.append({"fmu": name, "dir": str(d), "problems": problems, "inputs": n_inputs})
+        progress.info("  [%2d/%d] %-24s %5.1f s  %s", i, len(fmus), name, time.perf_counter() - t0,
+                      "ok" if not problems else f"{len(problems)} problem(s)")
     (base / "report.json").write_text(json.dumps(reports, indent=2) + "\n")
     return reports

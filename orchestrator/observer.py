@@ -276,30 +276,58 @@ class Recorder:
 
 
 class ProgressObserver:
-    """A tqdm progress bar over base steps (updated every 1 % of the run)."""
+    """A tqdm progress bar over base steps (updated every 1 % of the run).
 
-    def __init__(self, label: str, enabled: bool = True) -> None:
+    The bar appears once every component has stepped (one schedule period): the first
+    steps of a first run compile the model kernels, and a bar started before them would
+    show its rate and remaining time from that compilation. ``before_steps`` is called
+    when the run starts stepping (after initialization), e.g. to announce that compilation.
+    """
+
+    def __init__(self, label: str, enabled: bool = True,
+                 before_steps: Callable[[], None] | None = None) -> None:
         self.label = label
         self.enabled = enabled
+        self.before_steps = before_steps
         self._bar = None
         self._every = 1
         self._last = 0
+        self._open_at = 0
+        self._total = 0
 
     def start(self, execution: ExecutionView) -> None:
         if not self.enabled:
             return
+        if self.before_steps is not None:
+            self.before_steps()
+        self._total = execution.n_steps
+        self._every = max(1, execution.n_steps // 100)
+        self._open_at = min(execution.n_steps, max(1, execution.period))
+        self._last = execution.step_index
+
+    def _open(self, step_index: int) -> None:
         from tqdm import tqdm
 
-        self._bar = tqdm(total=execution.n_steps, desc=self.label, unit="step",
+        self._bar = tqdm(total=self._total, initial=step_index, desc=self.label, unit="step",
                          unit_scale=True, leave=False, mininterval=0.2)
-        self._every = max(1, execution.n_steps // 100)
+        self._last = step_index
 
     def next_step(self, step_index: int) -> int:
         """The step after ``step_index`` at which the bar moves (see :class:`~.execution.Observer`)."""
-        return max(step_index + 1, self._last + self._every) if self._bar is not None else 2**62
+        if not self.enabled:
+            return 2**62
+        if self._bar is None:
+            return max(step_index + 1, self._open_at)
+        return max(step_index + 1, self._last + self._every)
 
     def observe(self, t_ns: int, step_index: int, execution: ExecutionView) -> None:
-        if self._bar is not None and (step_index - self._last >= self._every):
+        if not self.enabled:
+            return
+        if self._bar is None:
+            if step_index >= self._open_at and step_index > 0:
+                self._open(step_index)
+            return
+        if step_index - self._last >= self._every:
             self._bar.update(step_index - self._last)
             self._last = step_index
 

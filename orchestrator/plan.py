@@ -80,6 +80,12 @@ def explain_schedule(
             what = "previous step: the value at t, held over [t, t + h] (zero-order hold)"
         arrow = f"{t.source} -> {t.target}"
         lines.append(f"  {arrow:<{cw}} {what}")
+    loose = bound.unconnected_inputs()
+    if loose:
+        lines += ["", "Unconnected inputs (each holds its start value for the whole run; --set or a scenario "
+                      "changes it):"]
+        iw = max(len(r) for r in loose)
+        lines += [f"  {ref:<{iw}}  = {value}  ({where})" for ref, (value, where) in loose.items()]
     cycle = schedule.period
     lines += ["", f"One schedule cycle ({cycle} base step(s), repeats every {cycle * h:g} s):"]
     for k in range(min(cycle, 12)):

@@ -77,6 +77,11 @@ class ExecutionView(_Clock):
         The execution viewed.
     """
 
+    @property
+    def period(self) -> int:
+        """Base steps of one schedule period (in which every component steps at least once)."""
+        return int(self._ex.schedule.period)
+
     def output_names(self) -> list[str]:
         """Every output of every component, as ``instance.variable``."""
         return self._ex.output_names()
