@@ -12,7 +12,6 @@ import errno
 import json
 import logging
 import math
-import os
 import re
 import sys
 import time
@@ -34,7 +33,13 @@ from fuzzycosim.app import (
     warm_kernels,
 )
 from fuzzycosim.orchestrator.errors import ConfigurationError, OrchestratorError, SystemStructureError
-from fuzzycosim.orchestrator.loader import available_systems, load_system
+from fuzzycosim.orchestrator.loader import (
+    available_systems,
+    bundled_files,
+    did_you_mean,
+    load_system,
+    resolve_bundled,
+)
 from fuzzycosim.orchestrator.scratch import exit_status, install_signal_cleanup, terminated
 from fuzzycosim.orchestrator.structure import evaluate_number
 
@@ -81,24 +86,26 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from fuzzycosim.fmus.builder import FMI3_SUBDIR, BuildError, build_all
 
-    out = Path(args.out) if args.out else args.ws.build
-    results = []
-    if "2.0" in args.fmi:
-        results += ensure_built(out / "fmus", force=args.force, runtime=args.runtime)
-    if "3.0" in args.fmi:
-        if args.runtime != "fuzzycosim":
-            raise CliError("--fmi 3 needs --runtime fuzzycosim (pythonfmu's wrapper is FMI 2.0 only)")
-        try:
-            results += build_all(out / "fmus" / FMI3_SUBDIR, force=args.force, fmi_version="3.0")
-        except BuildError as exc:
-            raise CliError(f"build failed: {exc}") from None
+    out = Path(args.build_dir)
     bad = 0
-    for r in results:
+
+    def report(r: Any) -> None:  # as each FMU is built, not all at the end
+        nonlocal bad
         problems = validate_fmu(str(r.path))
         bad += bool(problems)
         state = "built" if r.rebuilt else "up to date"
         print(f"{r.name:24s} {state:11s} {r.path}  validation: "
-              f"{'no message' if not problems else '; '.join(problems)}")
+              f"{'no message' if not problems else '; '.join(problems)}", flush=True)
+
+    if "3.0" in args.fmi and args.runtime != "fuzzycosim":
+        raise CliError("--fmi 3 needs --runtime fuzzycosim (pythonfmu's wrapper is FMI 2.0 only)")
+    if "2.0" in args.fmi:
+        ensure_built(out / "fmus", force=args.force, runtime=args.runtime, on_result=report)
+    if "3.0" in args.fmi:
+        try:
+            build_all(out / "fmus" / FMI3_SUBDIR, force=args.force, fmi_version="3.0", on_result=report)
+        except BuildError as exc:
+            raise CliError(f"build failed: {exc}") from None
     if bad:
         raise CliError(f"{bad} FMU(s) failed fmpy validation")
     for p in pack_systems(out) if "2.0" in args.fmi else []:
@@ -160,7 +167,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sets=_parse_sets(args.set or []),
         progress=not args.no_progress,
         build_dir=Path(args.build_dir),
-        scenario=Path(args.scenario) if args.scenario else None,
+        scenario=resolve_bundled(args.scenario, "scenario") if args.scenario else None,
         realtime=args.realtime,
         init_tolerance=args.init_tolerance,
         max_steps=args.max_steps or None,
@@ -201,7 +208,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     path = export_loop(args.system, Path(args.build_dir), Path(args.out) if args.out else args.ws.build / "loops",
-                       args.output or None)
+                       args.expose or None)
     problems = validate_fmu(str(path))
     print(f"{path}  validation: {'no message' if not problems else '; '.join(problems)}")
     if problems:
@@ -244,9 +251,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.max_runs < 1:
         raise CliError(f"--max-runs {args.max_runs}: must be at least 1")
-    kw: dict[str, Any] = load_sweep_spec(Path(args.spec), args.max_runs) if args.spec else {}
-    if args.system:
-        kw["systems"] = tuple(args.system)
+    systems = list(args.system)
+    spec_name = args.spec
+    if spec_name is None and len(systems) == 1 and systems[0] not in available_systems() \
+            and systems[0] in bundled_files("sweep"):  # sweep arm-robustness: a bundled specification
+        spec_name, systems = systems[0], []
+    kw: dict[str, Any] = (load_sweep_spec(resolve_bundled(spec_name, "sweep"), args.max_runs)
+                          if spec_name else {})
+    if systems:
+        kw["systems"] = tuple(systems)
     if args.param:
         kw["params"] = tuple(kw.get("params", ())) + tuple(parse_range(p) for p in args.param)
     if args.seeds is not None:
@@ -265,7 +278,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.metric:
         kw["plot_metrics"] = tuple(args.metric)
     if not kw.get("systems"):
-        raise CliError("sweep: name at least one system (or give --spec with systems)")
+        raise CliError("sweep: name at least one system or a sweep specification (bundled: "
+                       f"{', '.join(bundled_files('sweep'))})")
     if args.scheduler and not re.fullmatch(r"(tcp|tls|inproc|ucx|ws|wss)://[^\s/]+(:\d+)?/?", args.scheduler):
         raise CliError(f"--scheduler {args.scheduler!r}: expected an address like tcp://HOST:PORT")
     spec = SweepSpec(**kw)
@@ -289,22 +303,34 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    sentences = {}
+    if args.files:
+        print("Bundled files; print one with 'fuzzycosim show NAME', or copy one as a template:\n"
+              "  fuzzycosim show pendulum-ffb > my-system.yaml   (then: fuzzycosim run my-system.yaml)")
+        usage = {"system": "run NAME, extends: NAME", "base": "extends: NAME",
+                 "scenario": "run SYSTEM --scenario NAME", "sweep": "sweep NAME"}
+        for kind in ("system", "base", "scenario", "sweep"):
+            files = bundled_files(kind)
+            print(f"\n{kind}s ({usage[kind]}):")
+            for name, path in files.items():
+                print(f"  {name:26s} {path}")
+        return 0
     for name in available_systems():
-        text = " ".join(load_system(name).description.split())
-        sentences[name] = [x.rstrip(".") for x in text.split(". ") if x] or [""]
-    for name, parts in sentences.items():
-        # the first sentence that tells this system from the others (car cases share the first)
-        others = [p for n, ps in sentences.items() if n != name for p in ps]
-        line = next((x for x in parts if x not in others), parts[0])
-        kin = [o for o in others if o[:40] == line[:40]]
-        if kin and len(line) > 100:  # siblings share a long opening: show what differs
-            common = os.path.commonprefix([line, *kin])
-            cut = common.rfind(" ")
-            if ":" in common and len(line) - cut > 20:
-                line = line.split(":")[0] + ": ... " + line[cut + 1:]
-        print(f"{name:26s} {line[:110]}")
+        system = load_system(name)
+        text = " ".join(system.description.split())
+        comps = ", ".join(f"{c} ({Path(str(spec.fmu)).stem})" for c, spec in system.components.items())
+        print(f"{name}\n    {text}\n    components: {comps}\n    file: {system.source}")
     return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    for kind in ("system", "scenario", "sweep", "base"):
+        path = bundled_files(kind).get(args.name)
+        if path is not None:
+            sys.stdout.write(path.read_text(encoding="utf-8"))
+            return 0
+    names = [n for kind in ("system", "scenario", "sweep", "base") for n in bundled_files(kind)]
+    raise CliError(f"no bundled file named {args.name!r}{did_you_mean(args.name, names)}; "
+                   "'fuzzycosim list --files' lists them")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -312,28 +338,40 @@ def _parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="examples:\n  fuzzycosim run pendulum-ffb --plot\n  fuzzycosim list\n"
                                        "  fuzzycosim sweep pendulum-ffb --param plant.m=-15%:15%:5\n"
+                                       "  fuzzycosim show pendulum-ffb > my-system.yaml\n"
                                        "run 'fuzzycosim COMMAND --help' for a command's options")
-    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
-    p.add_argument("--debug", action="store_true",
-                   help="show the Python traceback of an error (and log at DEBUG level)")
+    def global_options(parser: argparse.ArgumentParser, default: Any) -> None:
+        # also accepted after the command (run pendulum-ffb -v): there they default to
+        # SUPPRESS, so that an option given before the command is not reset
+        parser.add_argument("-v", "--verbose", action="store_true", default=default or False,
+                            help="log at INFO level")
+        parser.add_argument("--debug", action="store_true", default=default or False,
+                            help="show the Python traceback of an error (and log at DEBUG level)")
+        parser.add_argument("--workspace", metavar="DIR", default=default,
+                            help="folder of build/ and runs/ (default: the current folder)")
+
+    global_options(p, None)
     p.add_argument("--version", action="version", version=f"fuzzycosim {__version__}")
-    p.add_argument("--workspace", metavar="DIR", default=None,
-                   help="folder of build/ and runs/ (default: the current folder)")
+    common = argparse.ArgumentParser(add_help=False)
+    global_options(common, argparse.SUPPRESS)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def command(name: str, help_: str, examples: list[str]) -> argparse.ArgumentParser:
-        return sub.add_parser(name, help=help_, description=help_,
+        return sub.add_parser(name, help=help_, description=help_, parents=[common],
                               formatter_class=argparse.RawDescriptionHelpFormatter,
                               epilog="examples:\n" + "\n".join(f"  fuzzycosim {e}" for e in examples))
 
     build_dir_help = "build folder with fmus/ and design/ (default: build/ of the workspace)"
     b = command("build", "build every FMU into build/fmus (incremental) and validate each with fmpy",
-                ["build", "build --force", "build --fmi both", "build --runtime pythonfmu --out /tmp/b"])
-    b.add_argument("--out", default=None,
-                   help="build folder (FMUs in OUT/fmus, systems in OUT/systems)")
+                ["build", "build --force", "build --fmi both", "build --runtime pythonfmu --build-dir /tmp/b"])
+    b.add_argument("--build-dir", dest="build_dir", default=None,
+                   help="build folder (FMUs in BUILD_DIR/fmus, systems in BUILD_DIR/systems; default: build/ of "
+                        "the workspace)")
+    b.add_argument("--out", dest="build_dir", help=argparse.SUPPRESS)  # the older spelling
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--fmi", type=fmi_versions, default=["2.0"], metavar="VERSIONS",
-                   help="FMI version(s) of the FMUs: 2 (default; OUT/fmus), 3 (OUT/fmus/3.0), 2,3 or both; the "
+                   help="FMI version(s) of the FMUs: 2 (default; BUILD_DIR/fmus), 3 (BUILD_DIR/fmus/3.0), 2,3 or "
+                        "both; the "
                         "systems are packed (SSP) when FMI 2.0 is built")
     b.add_argument("--warm", action="store_true",
                    help="then compile the FMUs' model kernels into the per-user cache (a few steps of "
@@ -353,16 +391,20 @@ def _parser() -> argparse.ArgumentParser:
     r = command("run", "run a system: build and design when needed, co-simulate, write results and metrics",
                 ["run pendulum-ffb --plot", "run car-fuzzy-ekf --stop 5 --set sensors.seed=3",
                  "run my-system.yaml --algorithm jacobi --out /tmp/run1",
-                 "run pendulum-ffb --scenario systems/scenarios/pendulum-step-disturbance.yaml"])
+                 "run pendulum-ffb --scenario pendulum-step-disturbance",
+                 "run pendulum-ffb -v --workspace /tmp/ws"])
     r.add_argument("system", help="a bundled system's name, a YAML file, an .ssd or an .ssp")
     r.add_argument("--stop", type=float, help="stop time, s")
     r.add_argument("--step", type=float, help="base step, s")
     r.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="master algorithm (default: the system's)")
     r.add_argument("--out", help="output folder (default: runs/<system> of the workspace)")
-    r.add_argument("--plot", action="store_true", help="write the scenario's PNG figures")
+    r.add_argument("--plot", action="store_true",
+                   help="write the system's PNG figures (a figure comparing with another system runs that one too)")
     r.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
                    help="start value of a parameter or of an unconnected input (repeatable)")
-    r.add_argument("--scenario", help="timed events (YAML/JSON, libcosim's scenario format)")
+    r.add_argument("--scenario", metavar="NAME_OR_FILE",
+                   help="timed events (libcosim's scenario format): a bundled scenario's name "
+                        f"({', '.join(bundled_files('scenario'))}) or a YAML/JSON file")
     r.add_argument("--realtime", type=float, metavar="FACTOR",
                    help="pace the run at FACTOR x real time (1 = wall clock)")
     r.add_argument("--init-tolerance", type=float, metavar="TOL",
@@ -385,11 +427,15 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--build-dir", default=None, help=build_dir_help)
     pl.set_defaults(func=_cmd_plan)
     ex = command("export", "export a system as one co-simulation FMU (the whole loop)",
-                 ["export pendulum-ffb", "export pendulum-ffb --output 'plant.*' --output controller.u[1]"])
+                 ["export pendulum-ffb", "export pendulum-ffb --expose 'plant.*' --expose controller.u[1]",
+                  "export pendulum-ffb --out /tmp/loops"])
     ex.add_argument("system", help="a bundled system's name or a YAML file")
-    ex.add_argument("--out", default=None, help="output folder (default: build/loops of the workspace)")
-    ex.add_argument("--output", action="append", metavar="GLOB",
-                    help="outputs to expose (default: the scenario's recorded signals)")
+    ex.add_argument("--out", default=None, metavar="DIR",
+                    help="folder the FMU is written into (default: build/loops of the workspace)")
+    ex.add_argument("--expose", dest="expose", action="append", metavar="GLOB",
+                    help="component outputs the FMU exposes as its own outputs, by glob (repeatable; default: "
+                         "the system's recorded signals)")
+    ex.add_argument("--output", dest="expose", action="append", help=argparse.SUPPRESS)  # the older spelling
     ex.add_argument("--build-dir", default=None, help=build_dir_help)
     ex.set_defaults(func=_cmd_export)
     cc = command("crosscheck", "write FMI cross-check deliverables (_in.csv, _ref.csv, _ref.opt) for every FMU",
@@ -408,9 +454,13 @@ def _parser() -> argparse.ArgumentParser:
                  ["sweep pendulum-ffb --param plant.m=-15%:15%:5 --param plant.l=0.4:0.6:3",
                   "sweep twolink-ffb twolink-fb --param plant.p4=-15%:15% --sample lhs --samples 40",
                   "sweep car-fuzzy-ekf --seeds 1..20 --stop 5",
-                  "sweep --spec systems/sweeps/arm-robustness.yaml --resume"])
-    sw.add_argument("system", nargs="*", help="scenario names or YAML paths (each gets the same points)")
-    sw.add_argument("--spec", help="sweep specification file (YAML); options below add to or replace it")
+                  "sweep arm-robustness --resume", "sweep --spec my-sweep.yaml"])
+    sw.add_argument("system", nargs="*",
+                    help="systems (bundled names or YAML files; each gets the same points), or one bundled "
+                         f"sweep specification's name ({', '.join(bundled_files('sweep'))})")
+    sw.add_argument("--spec", metavar="NAME_OR_FILE",
+                    help="sweep specification: a bundled one's name or a YAML file; options below add to or "
+                         "replace it")
     sw.add_argument("--param", action="append", metavar="INST.VAR=LOW:HIGH[:N]",
                     help="swept parameter; LOW/HIGH may be percentages of the nominal value (-15%%:15%%)")
     sw.add_argument("--seeds", metavar="A..B", help="replications: seeds A to B (inclusive)")
@@ -436,8 +486,15 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.add_argument("--build-dir", default=None, help=build_dir_help)
     sw.set_defaults(func=_cmd_sweep)
-    ls = command("list", "list the bundled systems, one line each", ["list"])
+    ls = command("list", "list the bundled systems (description, components, file)",
+                 ["list", "list --files"])
+    ls.add_argument("--files", action="store_true",
+                    help="list every bundled file (systems, bases, scenarios, sweeps) and where it is")
     ls.set_defaults(func=_cmd_list)
+    sh = command("show", "print a bundled file (system, scenario, sweep or base), e.g. to copy it as a template",
+                 ["show pendulum-ffb", "show pendulum-ffb > my-system.yaml", "show arm-robustness"])
+    sh.add_argument("name", help="a bundled file's name ('fuzzycosim list --files' lists them)")
+    sh.set_defaults(func=_cmd_show)
     return p
 
 
@@ -452,6 +509,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    _progress_messages(not getattr(args, "no_progress", False) or level < logging.WARNING)
     install_signal_cleanup()
     _enable_fault_handler()
     try:
@@ -484,6 +542,16 @@ def main(argv: list[str] | None = None) -> int:
         first = (str(exc).splitlines() or [""])[0]
         return _fail(args, exc, f"internal error: {type(exc).__name__}: {first} "
                                 "(please report it; --debug shows the traceback)")
+
+
+def _progress_messages(enabled: bool) -> None:
+    """Show what a command is doing ("building 17 FMUs", "compiling model kernels") on stderr."""
+    log = logging.getLogger("fuzzycosim.progress")
+    log.propagate = False
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(logging.INFO if enabled else logging.WARNING)
 
 
 def _enable_fault_handler() -> None:

@@ -539,6 +539,11 @@ def _merge_connections(base: Any, over: Any) -> Any:
     return out + [c for c in over if _target(c) in replaced]
 
 
+def systems_dir() -> Path:
+    """The folder holding the bundled systems (``fuzzycosim/systems``)."""
+    return Path(__file__).resolve().parent.parent / "systems"
+
+
 def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     """The file's mapping with its ``extends:`` chain applied (base first, this file over it)."""
     if not isinstance(data, Mapping) or "extends" not in data:
@@ -549,8 +554,19 @@ def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     base_path = Path(ref) if Path(ref).suffix in (".yaml", ".yml") else Path(f"{ref}.yaml")
     if not base_path.is_absolute():
         base_path = path.parent / base_path
+    if not base_path.exists() and not Path(ref).is_absolute() and ".." not in Path(ref).parts:
+        # a bundled system (extends: pendulum-ffb) or base (extends: car, extends: bases/car),
+        # also from a copy of a bundled file in another folder
+        rel = Path(ref) if Path(ref).suffix in (".yaml", ".yml") else Path(f"{ref}.yaml")
+        bundled = [systems_dir() / rel, systems_dir() / "bases" / rel]
+        base_path = next((b for b in bundled if b.is_file()), base_path)
     if not base_path.exists():
-        raise SystemStructureError(f"{path.name}: extends {ref!r}, but {base_path} does not exist")
+        import difflib
+
+        names = sorted({q.stem for q in (*systems_dir().glob("*.yaml"), *systems_dir().glob("bases/*.yaml"))})
+        close = difflib.get_close_matches(ref, names, n=3)
+        raise SystemStructureError(f"{path.name}: extends {ref!r}, but neither {base_path} nor a bundled system "
+                                   f"of that name exists" + (f" (did you mean {', '.join(close)}?)" if close else ""))
     base = _resolve_extends(load_yaml(base_path), base_path, depth + 1)
     if not isinstance(base, Mapping):
         raise SystemStructureError(f"{base_path.name}: the file must hold a mapping")
