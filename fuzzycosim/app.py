@@ -361,7 +361,9 @@ def run_study(
             raise AppError(f"--set {key}: that input is driven by the connection {driven[key]} -> {key}; "
                            "set a parameter or an unconnected input")
     overrides.update(sets or {})
-    loose = {ref: {"start": v, "from": where} for ref, (v, where) in bind(system, fmu_dir).unconnected_inputs().items()
+    bound = bind(system, fmu_dir)
+    _check_sets(bound, sets or {})
+    loose = {ref: {"start": v, "from": where} for ref, (v, where) in bound.unconnected_inputs().items()
              if ref not in (sets or {})}
     if loose:
         logger.warning("%s: %d input%s connected to nothing, held at the start value: %s", system.name,
@@ -384,6 +386,23 @@ def run_study(
                               algorithm=algorithm, build_dir=build_dir)
     finally:
         folder.release()
+
+
+def _check_sets(bound: Any, sets: dict[str, float]) -> None:
+    """Refuse a ``--set`` of an unknown component or variable, with did-you-mean and the settable names."""
+    from fuzzycosim.orchestrator.loader import did_you_mean
+
+    for key in sets:
+        inst, _, var = key.partition(".")
+        if inst not in bound.images:
+            raise AppError(f"--set {key}: system {bound.system.name} has no component {inst!r}"
+                           f"{did_you_mean(inst, list(bound.images))}; components: {', '.join(bound.images)}")
+        img = bound.images[inst]
+        if var not in img.variables:
+            settable = [n for n, v in img.variables.items() if v.causality in ("parameter", "input")]
+            shown = ", ".join(settable[:40]) + (f", ... ({len(settable)} in all)" if len(settable) > 40 else "")
+            raise AppError(f"--set {key}: FMU {img.md.modelName} (component {inst}) has no variable {var!r}"
+                           f"{did_you_mean(var, list(img.variables))}; its parameters and inputs: {shown}")
 
 
 def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFolder,

@@ -18,7 +18,7 @@ from pathlib import Path
 from .algorithm import FixedStepAlgorithm, Schedule
 from .errors import SystemStructureError
 from .fmu import FmuImage, load_image
-from .structure import SystemStructure
+from .structure import SystemStructure, did_you_mean
 
 __all__ = ["BoundSystem", "bind"]
 
@@ -99,6 +99,12 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     missing = {name: path for name, path in paths.items() if not path.exists()}
     if missing:  # every one named at once
         unbuilt = [n for n in missing if Path(system.components[n].fmu).suffix != ".fmu"]
+        built = sorted(q.stem for q in Path(fmu_dir).glob("*.fmu")) if Path(fmu_dir).is_dir() else []
+        if unbuilt and built and len(unbuilt) == len(missing):  # FMUs are built there, not one of this name
+            names = "; ".join(f"unknown FMU {str(system.components[n].fmu)!r} (component {n})"
+                              f"{did_you_mean(str(system.components[n].fmu), built)}" for n in unbuilt)
+            raise SystemStructureError(f"system {system.name}: {names}; FMUs of that name are looked up in "
+                                       f"{fmu_dir}: {', '.join(built)}")
         hint = f"; not built in {fmu_dir} (run 'fuzzycosim build')" if unbuilt else ""
         if len(missing) == 1:
             ((name, path),) = missing.items()

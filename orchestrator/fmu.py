@@ -202,8 +202,11 @@ class FmuImage:
         try:
             return self.variables[name]
         except KeyError:
+            import difflib
+
             close = [n for n in self.variables if n.split("[")[0] == name.split("[")[0]]
-            hint = f" (did you mean {close[:4]})" if close else ""
+            close = close or difflib.get_close_matches(name, list(self.variables), n=3)
+            hint = f" (did you mean {', '.join(close[:4])}?)" if close else ""
             raise SystemStructureError(
                 f"{where}: FMU {self.md.modelName} has no variable {name!r}{hint}"
             ) from None

@@ -13,7 +13,7 @@ from . import scratch
 from .errors import SystemStructureError
 from .safeio import check_regular
 from .ssp import read_ssd, read_ssp
-from .structure import SystemStructure, load_yaml_system, systems_dir
+from .structure import SystemStructure, did_you_mean, load_yaml_system, systems_dir
 
 __all__ = ["BUNDLED_KINDS", "available_systems", "bundled_files", "did_you_mean", "load_system", "resolve_bundled",
            "systems_dir"]
@@ -30,14 +30,6 @@ def available_systems() -> list[str]:
 def bundled_files(kind: str) -> dict[str, Path]:
     """The bundled files of one kind (``system``, ``base``, ``scenario``, ``sweep``), by name."""
     return {p.stem: p for p in sorted((systems_dir() / BUNDLED_KINDS[kind]).glob("*.yaml"))}
-
-
-def did_you_mean(name: str, candidates: list[str] | tuple[str, ...], n: int = 3) -> str:
-    """`` (did you mean a, b?)`` for the close matches of ``name`` among ``candidates`` (difflib), else ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.6)
-    return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
 def resolve_bundled(name_or_path: str | Path, kind: str) -> Path:

@@ -37,6 +37,8 @@ from .safeio import read_limited
 
 __all__ = [
     "Study",
+    "did_you_mean",
+    "systems_dir",
     "safe_name",
     "load_yaml_system",
     "check_keys",
@@ -114,8 +116,12 @@ def evaluate_number(value: Any, where: str) -> float:
         return float(ev(ast.parse(value.strip(), mode="eval")))
     except OverflowError:
         raise SystemStructureError(f"{where}: {value!r} is too large a number") from None
-    except (SyntaxError, ValueError, ZeroDivisionError) as exc:
-        raise SystemStructureError(f"{where}: cannot evaluate {value!r} ({exc})") from None
+    except ZeroDivisionError:
+        raise SystemStructureError(f"{where}: {value!r} divides by zero") from None
+    except (SyntaxError, ValueError):
+        raise SystemStructureError(
+            f"{where}: {value!r} is not a number (expected e.g. 0.5, 1e-3, pi/30 or sqrt(2)/2; names allowed: "
+            f"{', '.join(_NAMES)}, functions: {', '.join(_FUNCS)})") from None
 
 
 def split_variable(ref: str, where: str) -> tuple[str, str]:
@@ -537,6 +543,14 @@ def _merge_connections(base: Any, over: Any) -> Any:
     replaced = {_target(c): c for c in over if _target(c) is not None}
     out = [replaced.pop(_target(c), c) for c in base]
     return out + [c for c in over if _target(c) in replaced]
+
+
+def did_you_mean(name: str, candidates: list[str] | tuple[str, ...], n: int = 3) -> str:
+    """`` (did you mean a, b?)`` for the close matches of ``name`` among ``candidates`` (difflib), else ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.6)
+    return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
 def systems_dir() -> Path:
