@@ -141,15 +141,40 @@ class RunResult:
             raise KeyError(f"{name!r} was not recorded; recorded: {', '.join(self.signals)}") from None
 
     def to_pandas(self) -> Any:
-        """The recorded signals as a pandas DataFrame indexed by time (needs pandas)."""
-        import pandas as pd  # optional dependency: imported on use
+        """The recorded signals as a pandas DataFrame indexed by time, shape (n, signals).
+
+        pandas is optional: ``pip install 'fuzzycosim[pandas]'``. The units are in
+        ``frame.attrs["units"]``.
+
+        Raises
+        ------
+        AppError
+            pandas is not installed.
+        """
+        try:
+            import pandas as pd  # optional dependency: imported on use
+        except ImportError:
+            raise AppError("RunResult.to_pandas() needs pandas: pip install 'fuzzycosim[pandas]' "
+                           "(or pandas itself)") from None
 
         frame = pd.DataFrame(self.signals, index=pd.Index(self.time, name="time [s]"))
         frame.attrs["units"] = dict(self.units)
         return frame
 
-    def plot(self, names: list[str] | None = None, ax: Any = None) -> Any:
-        """Plot recorded variables against time (matplotlib axes, labelled with units)."""
+    def plot(self, names: list[str] | None = None, ax: Any = None, file: str | Path | None = None) -> Any:
+        """Plot recorded variables against time, labelled with their units; return the axes.
+
+        Parameters
+        ----------
+        names : list of str, optional
+            Recorded variables to plot (default: all).
+        ax : matplotlib Axes, optional
+            Axes to draw into (default: a new figure).
+        file : str or Path, optional
+            Also save the figure there (format from the suffix, e.g. ``.png``, ``.pdf``).
+            Without it nothing is shown or saved: call ``matplotlib.pyplot.show()`` in an
+            interactive session, or pass ``file``.
+        """
         import matplotlib.pyplot as plt  # imported on use: plotting is optional
 
         if ax is None:
@@ -160,6 +185,10 @@ class RunResult:
         ax.set_xlabel("time [s]")
         ax.legend(fontsize="small")
         ax.set_title(self.system)
+        if file is not None:
+            ax.figure.tight_layout()
+            ax.figure.savefig(Path(file), dpi=110)
+            logger.info("wrote %s", file)
         return ax
 
 

@@ -41,9 +41,15 @@ def _rms(t: np.ndarray, y: np.ndarray, window: list[float] | None) -> float | No
     return float(np.sqrt(np.mean(y[sel] ** 2))) if sel.any() else None
 
 
-def _label(text: str, t: np.ndarray, y: np.ndarray, window: list[float] | None) -> str:
+def _label(text: str, t: np.ndarray, y: np.ndarray, window: list[float] | None,
+           ref: tuple[str, float | None] | None = None) -> str:
+    """``text (RMS over [a, b] s: r)``, r to 4 significant digits; with ``ref = (name, rms)``
+    also the ratio to that curve's RMS (``1.23 x name``)."""
     rms = _rms(t, y, window)
-    return text if rms is None else f"{text} (RMS over [{window[0]:g}, {window[1]:g}] s: {rms:.3g})"
+    if rms is None or not window:
+        return text
+    ratio = f", {rms / ref[1]:.3g} x {ref[0]}" if ref is not None and ref[1] else ""
+    return f"{text} (RMS over [{window[0]:g}, {window[1]:g}] s: {rms:.4g}{ratio})"
 
 
 def plot_run(
@@ -65,7 +71,10 @@ def plot_run(
         ``{system_name: series}`` of the runs named by ``compare_with``.
 
     A panel may set ``xlim: [a, b]`` (a zoomed time window, y range fitted to it) and
-    ``rms_window: [a, b]`` (the RMS of every curve over that window in its legend).
+    ``rms_window: [a, b]`` (the RMS of every curve over that window in its legend, 4
+    significant digits) and ``aspect: equal`` (one unit of x as long as one of y: a path in
+    the plane). In a comparison figure (``compare_with``) both runs' curves are labelled
+    ``<system>: <variable>``, the other run's RMS also as a ratio to this run's.
     """
     import matplotlib
 
@@ -85,8 +94,9 @@ def plot_run(
                     plt.close(fig)
                     raise SystemStructureError(f"plot {spec.file}: {var!r} was not recorded")
                 xs = series[s["x"]] if "x" in s else t
+                text = f"{system_name}: {var.split('.')[-1]}" if spec.compare_with else s.get("label", var)
                 ax.plot(xs, series[var], s.get("style", "-"), lw=1.2,
-                        label=_label(s.get("label", var), t, series[var], panel.get("rms_window")))
+                        label=_label(text, t, series[var], panel.get("rms_window")))
             if spec.compare_with:
                 other = (compare or {}).get(spec.compare_with)
                 if other is None:
@@ -97,9 +107,11 @@ def plot_run(
                 for s in panel.get("series", []):
                     if s["var"] in other:
                         xs = other[s["x"]] if "x" in s and s["x"] in other else other["time"]
+                        window = panel.get("rms_window")
+                        own = (system_name, _rms(t, series[s["var"]], window))
                         ax.plot(xs, other[s["var"]], "--", lw=1.2,
                                 label=_label(f"{spec.compare_with}: {s['var'].split('.')[-1]}", other["time"],
-                                             other[s["var"]], panel.get("rms_window")))
+                                             other[s["var"]], window, own))
             if panel.get("xlim"):
                 a, b = (float(v) for v in panel["xlim"])
                 ax.set_xlim(a, b)
@@ -110,6 +122,8 @@ def plot_run(
                     lo, hi = min(v.min() for v in inside), max(v.max() for v in inside)
                     pad = 0.05 * (hi - lo or 1.0)
                     ax.set_ylim(lo - pad, hi + pad)
+            if panel.get("aspect") == "equal":
+                ax.set_aspect("equal", adjustable="datalim")
             ax.set_ylabel(panel.get("ylabel", ""))
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=8)

@@ -8,6 +8,7 @@ plots:
   panels:
   - ylabel: y (m)
     xlabel: x (m)
+    aspect: equal
     series:
     - {var: 'plant.pose[2]', x: 'plant.pose[1]', label: car}
     - {var: 'reference.qr[2]', x: 'reference.qr[1]', label: reference, style: --}
