@@ -44,9 +44,9 @@ __all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted"
 logger = logging.getLogger("fuzzycosim")
 #: what a command is doing, for the person waiting (the CLI shows it unless --no-progress)
 progress_log = logging.getLogger("fuzzycosim.progress")
-#: rough compilation time of one model kernel on a first run, s (measured: 17 kernels of
-#: pendulum-ffb in about 40 s on a 2-core x86-64 machine)
-KERNEL_COMPILE_S = 2.5
+#: rough compilation time of the model kernels of one FMU on a first run, s (an FMU vendors
+#: its own copy of the kernels; measured with pendulum-ffb's four FMUs on a 2-core x86-64 machine)
+KERNEL_COMPILE_S_PER_FMU = 10.0
 
 #: runs of more base steps are refused unless asked for (``--max-steps``): 1e8 steps are
 #: about 3 h of simulated time at the paper's 1e-4 s and days of wall-clock time
@@ -267,8 +267,9 @@ def warm_kernels(fmu_dir: Path, names: list[str] | None = None, steps: int = 3) 
 def announce_kernel_compilation(label: str) -> int:
     """Say (``fuzzycosim.progress``) that model kernels are about to be compiled, if any are.
 
-    Counts the kernels of every loaded copy of :mod:`controllers.jit` (the FMUs' vendored
-    ones included) that have no machine code in the on-disk cache; returns that count.
+    Looks at every loaded copy of :mod:`controllers.jit` (each FMU vendors one): those with
+    kernels that have no machine code in the on-disk cache yet are compiled on their first
+    call. Returns the number of such copies (0: nothing to compile, nothing said).
     """
     import sys
 
@@ -276,12 +277,12 @@ def announce_kernel_compilation(label: str) -> int:
     for mod_name, module in list(sys.modules.items()):
         if mod_name.endswith("controllers.jit") and hasattr(module, "uncached"):
             try:
-                count += int(module.uncached())
+                count += int(module.uncached()) > 0
             except Exception:  # noqa: BLE001 - an estimate only
                 continue
     if count:
-        progress_log.info("%s: compiling %d model kernel%s (first run only, about %.0f s)", label, count,
-                          "s" * (count != 1), max(1.0, count * KERNEL_COMPILE_S))
+        progress_log.info("%s: compiling model kernels (first run only, about %.0f s)", label,
+                          count * KERNEL_COMPILE_S_PER_FMU)
     return count
 
 
@@ -396,7 +397,7 @@ def run_study(
              if ref not in (sets or {})}
     if loose:
         logger.warning("%s: %d input%s connected to nothing, held at the start value: %s", system.name,
-                       len(loose), " is not" if len(loose) == 1 else "s are not",
+                       len(loose), " is" if len(loose) == 1 else "s are",
                        ", ".join(f"{r} = {d['start']}" for r, d in loose.items()))
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
@@ -460,8 +461,12 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
 
         pacer = RealTimePacer(realtime)
         execution.add_observer(pacer)
-    execution.add_observer(ProgressObserver(system.name, enabled=progress,
-                                            before_steps=lambda: announce_kernel_compilation(system.name)))
+    cold = []
+    bar = ProgressObserver(system.name, enabled=progress,
+                           before_steps=lambda: cold.append(announce_kernel_compilation(system.name)),
+                           after_first_period=lambda s: progress_log.info(
+                               "%s: model kernels compiled in %.0f s", system.name, s) if any(cold) else None)
+    execution.add_observer(bar)
     info: dict[str, Any] = {
         "system": system.name,
         "description": system.description,
@@ -495,6 +500,8 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
     info["simulated_time_s"] = execution.time
     info["real_time_factor"] = execution.time / wall if wall > 0 else None
     info["steps"] = execution.step_index
+    if bar.first_period_s is not None:
+        info["first_period_wall_s"] = bar.first_period_s
     if pacer is not None:
         info["realtime_target"] = realtime
         info["realtime_achieved"] = pacer.achieved

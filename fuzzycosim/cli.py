@@ -295,6 +295,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     for system, metrics in meta.get("summary", {}).items():
         print(f"  {system}")
         for name, st in metrics.items():
+            if "note" in st:
+                print(f"    {name:28s} {st['note']}")
+                continue
             print(f"    {name:28s} median {st['median']:.4g}  mean {st['mean']:.4g}  std {st['std']:.3g}  "
                   f"[{st['min']:.4g}, {st['max']:.4g}]  n={st['n']}")
     print(f"  table: {out / 'results.parquet'} (and results.csv); metadata: {out / 'sweep.json'}"

@@ -756,7 +756,10 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
     import matplotlib.pyplot as plt
 
     ok = [r for r in rows if r["status"] == "ok"]
-    metric_names = [m for m in metric_names if any(r.get(m) is not None for r in ok)]
+    missing = [m for m in metric_names if ok and all(r.get(m) is None for r in ok)]
+    for m in missing:
+        logger.warning("sweep: metric %s left out of the summary plot: %s", m, NOT_AVAILABLE)
+    metric_names = [m for m in metric_names if m not in missing]
     if not ok or not metric_names:
         return None
     systems = list(dict.fromkeys(r["system"] for r in rows))
@@ -1111,15 +1114,26 @@ def _sweep_in_folder(spec: SweepSpec, out_dir: Path, runs: list[dict[str, Any]],
     return meta
 
 
-def summarize(rows: list[dict[str, Any]], metric_names: list[str]) -> dict[str, dict[str, dict[str, float]]]:
-    """Per system and metric: count, mean, std, min, median, max over the successful runs."""
-    out: dict[str, dict[str, dict[str, float]]] = {}
+#: the summary's entry of a metric no successful run has a value of (as ``run`` says it)
+NOT_AVAILABLE = "n/a (window beyond the end)"
+
+
+def summarize(rows: list[dict[str, Any]], metric_names: list[str]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per system and metric: count, mean, std, min, median, max over the successful runs.
+
+    A metric that no successful run could evaluate (its window lies beyond the stop time:
+    :func:`~fuzzycosim.orchestrator.metrics.compute_metrics` gives it no value) is kept, as
+    ``{"n": 0, "note": NOT_AVAILABLE}``, rather than left out.
+    """
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for s in dict.fromkeys(r["system"] for r in rows):
+        ok = [r for r in rows if r["system"] == s and r["status"] == "ok"]
         for m in metric_names:
-            vals = np.array([r[m] for r in rows if r["system"] == s and r["status"] == "ok"
-                             and r.get(m) is not None], dtype=float)
+            vals = np.array([r[m] for r in ok if r.get(m) is not None], dtype=float)
             vals = vals[np.isfinite(vals)]
-            if vals.size:
+            if ok and all(r.get(m) is None for r in ok):
+                out.setdefault(s, {})[m] = {"n": 0, "note": NOT_AVAILABLE}
+            elif vals.size:
                 out.setdefault(s, {})[m] = {"n": int(vals.size), "mean": float(vals.mean()),
                                             "std": float(vals.std(ddof=1)) if vals.size > 1 else 0.0,
                                             "min": float(vals.min()), "median": float(np.median(vals)),

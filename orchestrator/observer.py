@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import re
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -281,19 +282,25 @@ class ProgressObserver:
     The bar appears once every component has stepped (one schedule period): the first
     steps of a first run compile the model kernels, and a bar started before them would
     show its rate and remaining time from that compilation. ``before_steps`` is called
-    when the run starts stepping (after initialization), e.g. to announce that compilation.
+    when the run starts stepping (after initialization), e.g. to announce that compilation;
+    :attr:`first_period_s` is then the wall time of that first period, s (also handed to
+    ``after_first_period``).
     """
 
     def __init__(self, label: str, enabled: bool = True,
-                 before_steps: Callable[[], None] | None = None) -> None:
+                 before_steps: Callable[[], None] | None = None,
+                 after_first_period: Callable[[float], None] | None = None) -> None:
         self.label = label
         self.enabled = enabled
         self.before_steps = before_steps
+        self.after_first_period = after_first_period
         self._bar = None
         self._every = 1
         self._last = 0
         self._open_at = 0
         self._total = 0
+        self._t0 = 0.0
+        self.first_period_s: float | None = None
 
     def start(self, execution: ExecutionView) -> None:
         if not self.enabled:
@@ -304,9 +311,14 @@ class ProgressObserver:
         self._every = max(1, execution.n_steps // 100)
         self._open_at = min(execution.n_steps, max(1, execution.period))
         self._last = execution.step_index
+        self._t0 = time.perf_counter()
 
     def _open(self, step_index: int) -> None:
         from tqdm import tqdm
+
+        self.first_period_s = time.perf_counter() - self._t0
+        if self.after_first_period is not None:
+            self.after_first_period(self.first_period_s)
 
         self._bar = tqdm(total=self._total, initial=step_index, desc=self.label, unit="step",
                          unit_scale=True, leave=False, mininterval=0.2)

@@ -48,7 +48,7 @@ def _label(text: str, t: np.ndarray, y: np.ndarray, window: list[float] | None,
     rms = _rms(t, y, window)
     if rms is None or not window:
         return text
-    ratio = f", {rms / ref[1]:.3g} x {ref[0]}" if ref is not None and ref[1] else ""
+    ratio = f", {rms / ref[1]:.4g} x {ref[0]}" if ref is not None and ref[1] else ""
     return f"{text} (RMS over [{window[0]:g}, {window[1]:g}] s: {rms:.4g}{ratio})"
 
 
