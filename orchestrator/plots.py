@@ -44,11 +44,11 @@ def _rms(t: np.ndarray, y: np.ndarray, window: list[float] | None) -> float | No
 def _label(text: str, t: np.ndarray, y: np.ndarray, window: list[float] | None,
            ref: tuple[str, float | None] | None = None) -> str:
     """``text (RMS over [a, b] s: r)``, r to 4 significant digits; with ``ref = (name, rms)``
-    also the ratio to that curve's RMS (``1.23 x name``)."""
+    also the relative difference to that curve's RMS (``+0.45 % vs name``)."""
     rms = _rms(t, y, window)
     if rms is None or not window:
         return text
-    ratio = f", {rms / ref[1]:.4g} x {ref[0]}" if ref is not None and ref[1] else ""
+    ratio = f", {100 * (rms / ref[1] - 1):+.2g} % vs {ref[0]}" if ref is not None and ref[1] else ""
     return f"{text} (RMS over [{window[0]:g}, {window[1]:g}] s: {rms:.4g}{ratio})"
 
 
@@ -74,7 +74,7 @@ def plot_run(
     ``rms_window: [a, b]`` (the RMS of every curve over that window in its legend, 4
     significant digits) and ``aspect: equal`` (one unit of x as long as one of y: a path in
     the plane). In a comparison figure (``compare_with``) both runs' curves are labelled
-    ``<system>: <variable>``, the other run's RMS also as a ratio to this run's.
+    ``<system>: <variable>``, the other run's RMS also relative to this run's (``+0.45 % vs <system>``).
     """
     import matplotlib
 

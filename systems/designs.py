@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -402,7 +403,11 @@ def design_system(
         stored = json.loads(path.read_text())
         if stored.get("digest") == digest:
             return stored
+    t0 = time.perf_counter()
+    progress = logging.getLogger("fuzzycosim.progress")
+    progress.info("%s: designing the gains of %s (%s, once per design)", system_name, design["component"], recipe)
     result = RECIPES[recipe](spec, plant_params)
+    progress.info("%s: gains designed in %.1f s", system_name, time.perf_counter() - t0)
     record = {
         "system": system_name,
         "component": design["component"],

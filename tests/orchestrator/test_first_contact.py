@@ -305,7 +305,8 @@ def test_plot_saves_to_a_file(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- figures
-def test_comparison_legends_one_form_four_digits_and_ratio(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_comparison_legends_one_form_four_digits_and_difference(tmp_path: Path,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
     import matplotlib.pyplot as plt
 
     from fuzzycosim.orchestrator.plots import plot_run
@@ -323,6 +324,6 @@ def test_comparison_legends_one_form_four_digits_and_ratio(tmp_path: Path, monke
     plot_run([spec, path], {**ffb, "x": 10 * t, "y": t}, tmp_path, "pendulum-ffb", {"pendulum-fb": fb})
     texts = [x.get_text() for x in kept[0].axes[0].get_legend().get_texts()]
     assert texts == ["pendulum-ffb: e[1] (RMS over [10, 20] s: 0.001234)",
-                     "pendulum-fb: e[1] (RMS over [10, 20] s: 0.00124, 1.004 x pendulum-ffb)"]
+                     "pendulum-fb: e[1] (RMS over [10, 20] s: 0.00124, +0.45 % vs pendulum-ffb)"]
     assert kept[1].axes[0].get_aspect() == 1.0
     assert all(p.exists() for p in (tmp_path / "cmp.png", tmp_path / "path.png"))
