@@ -450,9 +450,10 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
     execution.add_observer(recorder)
     scenario_info = None
     if scenario is not None:
+        from fuzzycosim.orchestrator.loader import resolve_bundled
         from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
 
-        sc = load_scenario(Path(scenario))
+        sc = load_scenario(resolve_bundled(scenario, "scenario"))  # a file, or a bundled scenario's name
         execution.add_manipulator(ScenarioRunner(sc))
         scenario_info = sc.to_dict()
     pacer = None
@@ -588,7 +589,8 @@ def run(
     set : dict, optional
         Parameter or input start values ``{"instance.variable": value}`` (``--set``).
     scenario : str or Path, optional
-        A timed-event file (libcosim's scenario format).
+        A timed-event file (libcosim's scenario format) or a bundled scenario's name
+        (``"pendulum-step-disturbance"``).
     out : str or Path, optional
         Run folder (default ``<workspace>/runs/<system>``).
     workspace : str or Path, optional

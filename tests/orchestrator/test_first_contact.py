@@ -327,3 +327,32 @@ def test_comparison_legends_one_form_four_digits_and_difference(tmp_path: Path,
                      "pendulum-fb: e[1] (RMS over [10, 20] s: 0.00124, +0.45 % vs pendulum-ffb)"]
     assert kept[1].axes[0].get_aspect() == 1.0
     assert all(p.exists() for p in (tmp_path / "cmp.png", tmp_path / "path.png"))
+
+
+def test_readme_names_bundled_files_not_checkout_paths() -> None:
+    import re
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "systems/sweeps/" not in text and "systems/scenarios/" not in text
+    sweeps = re.findall(r"fuzzycosim sweep ([a-z][\w-]+) ", text)
+    assert {"arm-robustness", "car-noise"} <= set(sweeps)
+    for name in sweeps:
+        assert name in bundled_files("sweep") or name in bundled_files("system"), name
+    for name in re.findall(r"--scenario ([a-z][\w-]+)", text):
+        assert name in bundled_files("scenario"), name
+
+
+def test_crosscheck_says_what_it_does(tmp_path: Path, fmu_dir: Path, caplog: pytest.LogCaptureFixture) -> None:
+    import shutil
+
+    from fuzzycosim.orchestrator.crosscheck import write_crosscheck
+
+    one = tmp_path / "fmus"
+    one.mkdir()
+    shutil.copy2(fmu_dir / "ReferenceGenerator.fmu", one)
+    with caplog.at_level(logging.INFO, logger="fuzzycosim.progress"):
+        reports = write_crosscheck(one, tmp_path / "xc")
+    said = [r.getMessage() for r in caplog.records]
+    assert said[0].startswith("cross-check (FMI 2.0): a ") and "of each of 1 FMUs" in said[0]
+    assert said[1].startswith("  [ 1/1] ReferenceGenerator") and said[1].endswith("ok")
+    assert reports[0]["problems"] == []
