@@ -264,6 +264,10 @@ def warm_kernels(fmu_dir: Path, names: list[str] | None = None, steps: int = 3) 
     return out
 
 
+#: the FMUs' copies of controllers.jit seen by announce_kernel_compilation (stepped since)
+_STEPPED_JIT: set[str] = set()
+
+
 def announce_kernel_compilation(label: str) -> int:
     """Say (``fuzzycosim.progress``) that model kernels are about to be compiled, if any are.
 
@@ -275,7 +279,10 @@ def announce_kernel_compilation(label: str) -> int:
 
     count = 0
     for mod_name, module in list(sys.modules.items()):
+        if mod_name in _STEPPED_JIT:  # its FMU has run in this process: what it calls is compiled
+            continue
         if mod_name.endswith("controllers.jit") and hasattr(module, "uncached"):
+            _STEPPED_JIT.add(mod_name)
             try:
                 count += int(module.uncached()) > 0
             except Exception:  # noqa: BLE001 - an estimate only
