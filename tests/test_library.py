@@ -140,12 +140,13 @@ def test_every_command_has_help_with_examples(capsys: pytest.CaptureFixture[str]
                 assert action.help, f"{name} {action.dest} has no help"
 
 
-def test_list_is_one_line_per_system_and_each_is_in_the_readme(capsys: pytest.CaptureFixture[str]) -> None:
+def test_list_names_every_system_and_each_is_in_the_readme(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     names = fuzzycosim.available_systems()
-    assert [ln.split()[0] for ln in lines] == names
-    assert all(len(ln) <= 140 for ln in lines)
+    # one entry per system: its name, then (indented) the whole description, components and file
+    assert [ln for ln in lines if not ln.startswith(" ")] == names
+    assert len(lines) == 4 * len(names)
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     missing = [n for n in names if f"`{n}`" not in readme]
     assert not missing, f"systems not in the README: {missing}"
