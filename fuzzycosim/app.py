@@ -42,6 +42,11 @@ __all__ = ["DEFAULT_MAX_STEPS", "AppError", "FolderInUseError", "RunInterrupted"
            "run_study", "run_system", "safe_name", "versions", "warm_kernels"]
 
 logger = logging.getLogger("fuzzycosim")
+#: what a command is doing, for the person waiting (the CLI shows it unless --no-progress)
+progress_log = logging.getLogger("fuzzycosim.progress")
+#: rough compilation time of the model kernels of one FMU on a first run, s (an FMU vendors
+#: its own copy of the kernels; measured with pendulum-ffb's four FMUs on a 2-core x86-64 machine)
+KERNEL_COMPILE_S_PER_FMU = 10.0
 
 #: runs of more base steps are refused unless asked for (``--max-steps``): 1e8 steps are
 #: about 3 h of simulated time at the paper's 1e-4 s and days of wall-clock time
@@ -136,15 +141,40 @@ class RunResult:
             raise KeyError(f"{name!r} was not recorded; recorded: {', '.join(self.signals)}") from None
 
     def to_pandas(self) -> Any:
-        """The recorded signals as a pandas DataFrame indexed by time (needs pandas)."""
-        import pandas as pd  # optional dependency: imported on use
+        """The recorded signals as a pandas DataFrame indexed by time, shape (n, signals).
+
+        pandas is optional: ``pip install 'fuzzycosim[pandas]'``. The units are in
+        ``frame.attrs["units"]``.
+
+        Raises
+        ------
+        AppError
+            pandas is not installed.
+        """
+        try:
+            import pandas as pd  # optional dependency: imported on use
+        except ImportError:
+            raise AppError("RunResult.to_pandas() needs pandas: pip install 'fuzzycosim[pandas]' "
+                           "(or pandas itself)") from None
 
         frame = pd.DataFrame(self.signals, index=pd.Index(self.time, name="time [s]"))
         frame.attrs["units"] = dict(self.units)
         return frame
 
-    def plot(self, names: list[str] | None = None, ax: Any = None) -> Any:
-        """Plot recorded variables against time (matplotlib axes, labelled with units)."""
+    def plot(self, names: list[str] | None = None, ax: Any = None, file: str | Path | None = None) -> Any:
+        """Plot recorded variables against time, labelled with their units; return the axes.
+
+        Parameters
+        ----------
+        names : list of str, optional
+            Recorded variables to plot (default: all).
+        ax : matplotlib Axes, optional
+            Axes to draw into (default: a new figure).
+        file : str or Path, optional
+            Also save the figure there (format from the suffix, e.g. ``.png``, ``.pdf``).
+            Without it nothing is shown or saved: call ``matplotlib.pyplot.show()`` in an
+            interactive session, or pass ``file``.
+        """
         import matplotlib.pyplot as plt  # imported on use: plotting is optional
 
         if ax is None:
@@ -155,6 +185,10 @@ class RunResult:
         ax.set_xlabel("time [s]")
         ax.legend(fontsize="small")
         ax.set_title(self.system)
+        if file is not None:
+            ax.figure.tight_layout()
+            ax.figure.savefig(Path(file), dpi=110)
+            logger.info("wrote %s", file)
         return ax
 
 
@@ -173,12 +207,16 @@ def versions(packages: tuple[str, ...] = VERSIONED) -> dict[str, str]:
 
 
 def ensure_built(fmu_dir: Path, force: bool = False, runtime: str = "fuzzycosim",
-                 fmi_version: str = "2.0") -> list[Any]:
-    """Build (incrementally) every FMU into ``fmu_dir``; raise AppError on failure."""
+                 fmi_version: str = "2.0", on_result: Any = None) -> list[Any]:
+    """Build (incrementally) every FMU into ``fmu_dir``; raise AppError on failure.
+
+    ``on_result`` is called with each FMU's ``BuildResult`` as soon as it is built or found up
+    to date; what is built is also said on the ``fuzzycosim.progress`` logger.
+    """
     from fuzzycosim.fmus.builder import BuildError, build_all
 
     try:
-        return build_all(fmu_dir, force=force, runtime=runtime, fmi_version=fmi_version)
+        return build_all(fmu_dir, force=force, runtime=runtime, fmi_version=fmi_version, on_result=on_result)
     except BuildError as exc:
         raise AppError(f"build failed: {exc}") from None
 
@@ -224,6 +262,35 @@ def warm_kernels(fmu_dir: Path, names: list[str] | None = None, steps: int = 3) 
             logger.info("warming %s: %s", name, exc)
             out[name] = float("nan")
     return out
+
+
+#: the FMUs' copies of controllers.jit seen by announce_kernel_compilation (stepped since)
+_STEPPED_JIT: set[str] = set()
+
+
+def announce_kernel_compilation(label: str) -> int:
+    """Say (``fuzzycosim.progress``) that model kernels are about to be compiled, if any are.
+
+    Looks at every loaded copy of :mod:`controllers.jit` (each FMU vendors one): those with
+    kernels that have no machine code in the on-disk cache yet are compiled on their first
+    call. Returns the number of such copies (0: nothing to compile, nothing said).
+    """
+    import sys
+
+    count = 0
+    for mod_name, module in list(sys.modules.items()):
+        if mod_name in _STEPPED_JIT:  # its FMU has run in this process: what it calls is compiled
+            continue
+        if mod_name.endswith("controllers.jit") and hasattr(module, "uncached"):
+            _STEPPED_JIT.add(mod_name)
+            try:
+                count += int(module.uncached()) > 0
+            except Exception:  # noqa: BLE001 - an estimate only
+                continue
+    if count:
+        progress_log.info("%s: compiling model kernels (first run only, about %.0f s)", label,
+                          count * KERNEL_COMPILE_S_PER_FMU)
+    return count
 
 
 def design_overrides(record: dict[str, Any]) -> dict[str, float]:
@@ -331,6 +398,14 @@ def run_study(
             raise AppError(f"--set {key}: that input is driven by the connection {driven[key]} -> {key}; "
                            "set a parameter or an unconnected input")
     overrides.update(sets or {})
+    bound = bind(system, fmu_dir)
+    _check_sets(bound, sets or {})
+    loose = {ref: {"start": v, "from": where} for ref, (v, where) in bound.unconnected_inputs().items()
+             if ref not in (sets or {})}
+    if loose:
+        logger.warning("%s: %d input%s connected to nothing, held at the start value: %s", system.name,
+                       len(loose), " is" if len(loose) == 1 else "s are",
+                       ", ".join(f"{r} = {d['start']}" for r, d in loose.items()))
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
         parameter_overrides=overrides, init_tolerance=init_tolerance,
@@ -342,7 +417,7 @@ def run_study(
         )
     folder = RunFolder(out_dir)
     try:
-        return _run_in_folder(system, execution, folder, design_record, metrics=metrics, plot=plot,
+        return _run_in_folder(system, execution, folder, design_record, loose, metrics=metrics, plot=plot,
                               progress=progress, scenario=scenario, realtime=realtime,
                               record_decimation=record_decimation, stop=stop, step=step,
                               algorithm=algorithm, build_dir=build_dir)
@@ -350,8 +425,26 @@ def run_study(
         folder.release()
 
 
+def _check_sets(bound: Any, sets: dict[str, float]) -> None:
+    """Refuse a ``--set`` of an unknown component or variable, with did-you-mean and the settable names."""
+    from fuzzycosim.orchestrator.loader import did_you_mean
+
+    for key in sets:
+        inst, _, var = key.partition(".")
+        if inst not in bound.images:
+            raise AppError(f"--set {key}: system {bound.system.name} has no component {inst!r}"
+                           f"{did_you_mean(inst, list(bound.images))}; components: {', '.join(bound.images)}")
+        img = bound.images[inst]
+        if var not in img.variables:
+            settable = [n for n, v in img.variables.items() if v.causality in ("parameter", "input")]
+            shown = ", ".join(settable[:40]) + (f", ... ({len(settable)} in all)" if len(settable) > 40 else "")
+            raise AppError(f"--set {key}: FMU {img.md.modelName} (component {inst}) has no variable {var!r}"
+                           f"{did_you_mean(var, list(img.variables))}; its parameters and inputs: {shown}")
+
+
 def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFolder,
-                   design_record: dict[str, Any] | None, *, metrics: list[MetricSpec] | None,
+                   design_record: dict[str, Any] | None, unconnected: dict[str, Any], *,
+                   metrics: list[MetricSpec] | None,
                    plot: bool, progress: bool, scenario: Path | None, realtime: float | None,
                    record_decimation: int | None, stop: float | None, step: float | None,
                    algorithm: str | None, build_dir: Path) -> RunResult:
@@ -364,9 +457,10 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
     execution.add_observer(recorder)
     scenario_info = None
     if scenario is not None:
+        from fuzzycosim.orchestrator.loader import resolve_bundled
         from fuzzycosim.orchestrator.scenario import ScenarioRunner, load_scenario
 
-        sc = load_scenario(Path(scenario))
+        sc = load_scenario(resolve_bundled(scenario, "scenario"))  # a file, or a bundled scenario's name
         execution.add_manipulator(ScenarioRunner(sc))
         scenario_info = sc.to_dict()
     pacer = None
@@ -375,7 +469,12 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
 
         pacer = RealTimePacer(realtime)
         execution.add_observer(pacer)
-    execution.add_observer(ProgressObserver(system.name, enabled=progress))
+    cold = []
+    bar = ProgressObserver(system.name, enabled=progress,
+                           before_steps=lambda: cold.append(announce_kernel_compilation(system.name)),
+                           after_first_period=lambda s: progress_log.info(
+                               "%s: model kernels compiled in %.0f s", system.name, s) if any(cold) else None)
+    execution.add_observer(bar)
     info: dict[str, Any] = {
         "system": system.name,
         "description": system.description,
@@ -385,6 +484,7 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "design": design_record,
         "scenario": scenario_info,
+        "unconnected_inputs": unconnected,
     }
     rows = execution.n_steps // recorder.decimation + 1
     csv_bytes = rows * 20 * (1 + len(system.study.record) * 4)
@@ -408,6 +508,8 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
     info["simulated_time_s"] = execution.time
     info["real_time_factor"] = execution.time / wall if wall > 0 else None
     info["steps"] = execution.step_index
+    if bar.first_period_s is not None:
+        info["first_period_wall_s"] = bar.first_period_s
     if pacer is not None:
         info["realtime_target"] = realtime
         info["realtime_achieved"] = pacer.achieved
@@ -454,7 +556,8 @@ def _run_in_folder(system: SystemStructure, execution: Execution, folder: RunFol
                 other_dir = make_folder(out_dir / "compare", "comparison folder") / safe_name(other)
                 other_info = _read_json(other_dir / "run.json")
                 if not _same_experiment(other_info, info):
-                    logger.info("running %s for the comparison plot", other)
+                    progress_log.info("%s: running %s for the comparison figure (%s)", system.name, other,
+                                      ", ".join(f"{s.file}" for s in system.study.plots if s.compare_with == other))
                     run_system(other, out_dir=other_dir, stop=stop, step=step,
                                algorithm=algorithm, progress=progress, build_dir=build_dir,
                                scenario=scenario)
@@ -493,7 +596,8 @@ def run(
     set : dict, optional
         Parameter or input start values ``{"instance.variable": value}`` (``--set``).
     scenario : str or Path, optional
-        A timed-event file (libcosim's scenario format).
+        A timed-event file (libcosim's scenario format) or a bundled scenario's name
+        (``"pendulum-step-disturbance"``).
     out : str or Path, optional
         Run folder (default ``<workspace>/runs/<system>``).
     workspace : str or Path, optional

@@ -18,7 +18,7 @@ from pathlib import Path
 from .algorithm import FixedStepAlgorithm, Schedule
 from .errors import SystemStructureError
 from .fmu import FmuImage, load_image
-from .structure import SystemStructure
+from .structure import SystemStructure, did_you_mean
 
 __all__ = ["BoundSystem", "bind"]
 
@@ -47,6 +47,26 @@ class BoundSystem:
     def fmu_paths(self) -> dict[str, Path]:
         """The FMU file of each component."""
         return {name: img.path for name, img in self.images.items()}
+
+    def unconnected_inputs(self) -> dict[str, tuple[str, str]]:
+        """Inputs no connection drives: ``{"instance.variable": (start value, where it comes from)}``.
+
+        Such an input holds its start value for the whole run: the value the system file gives
+        it (``parameters:``) or else the FMU's own start value.
+        """
+        driven = {c.target for c in self.system.connections}
+        out: dict[str, tuple[str, str]] = {}
+        for name, img in self.images.items():
+            given = self.system.components[name].parameters
+            for vname, v in img.variables.items():
+                ref = f"{name}.{vname}"
+                if v.causality != "input" or ref in driven:
+                    continue
+                if vname in given:
+                    out[ref] = (str(given[vname]), "system file")
+                else:
+                    out[ref] = (str(v.start) if v.start is not None else "none", "FMU default")
+        return out
 
     @property
     def unique_images(self) -> list[FmuImage]:
@@ -79,6 +99,12 @@ def bind(system: SystemStructure | BoundSystem, fmu_dir: Path) -> BoundSystem:
     missing = {name: path for name, path in paths.items() if not path.exists()}
     if missing:  # every one named at once
         unbuilt = [n for n in missing if Path(system.components[n].fmu).suffix != ".fmu"]
+        built = sorted(q.stem for q in Path(fmu_dir).glob("*.fmu")) if Path(fmu_dir).is_dir() else []
+        if unbuilt and built and len(unbuilt) == len(missing):  # FMUs are built there, not one of this name
+            names = "; ".join(f"unknown FMU {str(system.components[n].fmu)!r} (component {n})"
+                              f"{did_you_mean(str(system.components[n].fmu), built)}" for n in unbuilt)
+            raise SystemStructureError(f"system {system.name}: {names}; FMUs of that name are looked up in "
+                                       f"{fmu_dir}: {', '.join(built)}")
         hint = f"; not built in {fmu_dir} (run 'fuzzycosim build')" if unbuilt else ""
         if len(missing) == 1:
             ((name, path),) = missing.items()

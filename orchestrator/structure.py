@@ -37,6 +37,8 @@ from .safeio import read_limited
 
 __all__ = [
     "Study",
+    "did_you_mean",
+    "systems_dir",
     "safe_name",
     "load_yaml_system",
     "check_keys",
@@ -114,8 +116,12 @@ def evaluate_number(value: Any, where: str) -> float:
         return float(ev(ast.parse(value.strip(), mode="eval")))
     except OverflowError:
         raise SystemStructureError(f"{where}: {value!r} is too large a number") from None
-    except (SyntaxError, ValueError, ZeroDivisionError) as exc:
-        raise SystemStructureError(f"{where}: cannot evaluate {value!r} ({exc})") from None
+    except ZeroDivisionError:
+        raise SystemStructureError(f"{where}: {value!r} divides by zero") from None
+    except (SyntaxError, ValueError):
+        raise SystemStructureError(
+            f"{where}: {value!r} is not a number (expected e.g. 0.5, 1e-3, pi/30 or sqrt(2)/2; names allowed: "
+            f"{', '.join(_NAMES)}, functions: {', '.join(_FUNCS)})") from None
 
 
 def split_variable(ref: str, where: str) -> tuple[str, str]:
@@ -539,6 +545,19 @@ def _merge_connections(base: Any, over: Any) -> Any:
     return out + [c for c in over if _target(c) in replaced]
 
 
+def did_you_mean(name: str, candidates: list[str] | tuple[str, ...], n: int = 3) -> str:
+    """`` (did you mean a, b?)`` for the close matches of ``name`` among ``candidates`` (difflib), else ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.6)
+    return f" (did you mean {', '.join(close)}?)" if close else ""
+
+
+def systems_dir() -> Path:
+    """The folder holding the bundled systems (``fuzzycosim/systems``)."""
+    return Path(__file__).resolve().parent.parent / "systems"
+
+
 def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     """The file's mapping with its ``extends:`` chain applied (base first, this file over it)."""
     if not isinstance(data, Mapping) or "extends" not in data:
@@ -549,8 +568,19 @@ def _resolve_extends(data: Any, path: Path, depth: int = 0) -> Any:
     base_path = Path(ref) if Path(ref).suffix in (".yaml", ".yml") else Path(f"{ref}.yaml")
     if not base_path.is_absolute():
         base_path = path.parent / base_path
+    if not base_path.exists() and not Path(ref).is_absolute() and ".." not in Path(ref).parts:
+        # a bundled system (extends: pendulum-ffb) or base (extends: car, extends: bases/car),
+        # also from a copy of a bundled file in another folder
+        rel = Path(ref) if Path(ref).suffix in (".yaml", ".yml") else Path(f"{ref}.yaml")
+        bundled = [systems_dir() / rel, systems_dir() / "bases" / rel]
+        base_path = next((b for b in bundled if b.is_file()), base_path)
     if not base_path.exists():
-        raise SystemStructureError(f"{path.name}: extends {ref!r}, but {base_path} does not exist")
+        import difflib
+
+        names = sorted({q.stem for q in (*systems_dir().glob("*.yaml"), *systems_dir().glob("bases/*.yaml"))})
+        close = difflib.get_close_matches(ref, names, n=3)
+        raise SystemStructureError(f"{path.name}: extends {ref!r}, but neither {base_path} nor a bundled system "
+                                   f"of that name exists" + (f" (did you mean {', '.join(close)}?)" if close else ""))
     base = _resolve_extends(load_yaml(base_path), base_path, depth + 1)
     if not isinstance(base, Mapping):
         raise SystemStructureError(f"{base_path.name}: the file must hold a mapping")
