@@ -1115,7 +1115,7 @@ def _sweep_in_folder(spec: SweepSpec, out_dir: Path, runs: list[dict[str, Any]],
 
 
 #: the summary's entry of a metric no successful run has a value of (as ``run`` says it)
-NOT_AVAILABLE = "n/a (window beyond the end)"
+NOT_AVAILABLE = "n/a (the metric's window lies beyond the end of the run)"
 
 
 def summarize(rows: list[dict[str, Any]], metric_names: list[str]) -> dict[str, dict[str, dict[str, Any]]]:

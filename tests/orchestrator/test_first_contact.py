@@ -227,7 +227,14 @@ def test_sweep_summary_keeps_a_metric_without_value() -> None:
     summary = summarize(rows, ["late", "early"])
     assert summary["s"]["late"] == {"n": 0, "note": NOT_AVAILABLE}
     assert summary["s"]["early"]["n"] == 2 and summary["s"]["early"]["median"] == 2.0
-    assert NOT_AVAILABLE == "n/a (window beyond the end)"
+    # the words of run's metric lines (from compute_metrics' note)
+    from fuzzycosim.orchestrator.metrics import compute_metrics
+    from fuzzycosim.orchestrator.structure import MetricSpec
+
+    t = np.linspace(0.0, 1.0, 11)
+    late = MetricSpec(name="late", kind="rms", variable="y", start=5.0, end=6.0)
+    note = compute_metrics([late], {"time": t, "y": t})["late"]["note"]
+    assert NOT_AVAILABLE == f"n/a ({note})"
 
 
 # ---------------------------------------------------------------------- progress
