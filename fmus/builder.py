@@ -879,7 +879,8 @@ def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = No
     """Build every FMU source (or those named in ``only``) into ``out_dir``.
 
     What is built is said as it happens on the ``fuzzycosim.progress`` logger ("building
-    17 FMUs", then one line per FMU); ``on_result`` is called with each result in turn.
+    17 FMUs", then one line per FMU built); ``on_result``, if given, is called with each result
+    in turn instead of that line (the caller reports).
 
     ``out_dir`` is the folder of the FMUs themselves for either FMI version (the command
     line puts the FMI 3.0 ones in ``build/fmus/3.0``, :data:`FMI3_SUBDIR`).
@@ -899,10 +900,10 @@ def build_all(out_dir: Path, *, force: bool = False, only: list[str] | None = No
     for s in sources:
         t0 = time.perf_counter()
         r = build_fmu(s, out_dir, force=force, runtime=runtime, fmi_version=fmi_version)
-        if r.rebuilt:
-            progress.info("  built %-24s %4.1f s  %s", r.name, time.perf_counter() - t0, r.path.name)
-        if on_result is not None:
+        if on_result is not None:  # the caller reports each FMU
             on_result(r)
+        elif r.rebuilt:
+            progress.info("  built %-24s %4.1f s  %s", r.name, time.perf_counter() - t0, r.path.name)
         results.append(r)
     index = {r.name: {"path": str(r.path.name), "digest": r.digest} for r in results}
     (out_dir / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")

@@ -278,14 +278,17 @@ def test_build_says_each_fmu_as_it_is_built(tmp_path: Path, caplog: pytest.LogCa
 
     seen = []
     with caplog.at_level(logging.INFO, logger="fuzzycosim.progress"):
-        build_all(tmp_path, only=["ReferenceGenerator"], on_result=lambda r: seen.append((r.name, r.rebuilt)))
+        build_all(tmp_path, only=["ReferenceGenerator"])
         first = [r.getMessage() for r in caplog.records]
         caplog.clear()
         build_all(tmp_path, only=["ReferenceGenerator"], on_result=lambda r: seen.append((r.name, r.rebuilt)))
+        assert not caplog.records  # up to date: nothing said
+        build_all(tmp_path, only=["ReferenceGenerator"], force=True,
+                  on_result=lambda r: seen.append((r.name, r.rebuilt)))
     assert first[0] == f"building 1 FMU (FMI 2.0) into {tmp_path}"
-    assert first[1].startswith("  built ReferenceGenerator")
-    assert not caplog.records  # up to date: nothing said
-    assert seen == [("ReferenceGenerator", True), ("ReferenceGenerator", False)]
+    assert first[1].startswith("  built ReferenceGenerator ")
+    assert [r.getMessage() for r in caplog.records] == [first[0]]  # the caller reports each FMU itself
+    assert seen == [("ReferenceGenerator", False), ("ReferenceGenerator", True)]
 
 
 # ---------------------------------------------------------------------- Python API
