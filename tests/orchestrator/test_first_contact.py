@@ -147,7 +147,7 @@ def test_old_spellings_are_hidden(capsys: pytest.CaptureFixture[str]) -> None:
     for argv, hidden in ((["build", "--help"], "--out"), (["export", "--help"], "--output")):
         with pytest.raises(SystemExit):
             main(argv)
-        assert hidden + " " not in capsys.readouterr().out.replace(hidden + "put", "")
+        assert hidden + " " not in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------- errors that help
