@@ -147,7 +147,7 @@ def test_old_spellings_are_hidden(capsys: pytest.CaptureFixture[str]) -> None:
     for argv, hidden in ((["build", "--help"], "--out"), (["export", "--help"], "--output")):
         with pytest.raises(SystemExit):
             main(argv)
-        assert hidden + " " not in capsys.readouterr().out.replace(hidden + "put", "")
+        assert hidden + " " not in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------- errors that help
@@ -227,7 +227,14 @@ def test_sweep_summary_keeps_a_metric_without_value() -> None:
     summary = summarize(rows, ["late", "early"])
     assert summary["s"]["late"] == {"n": 0, "note": NOT_AVAILABLE}
     assert summary["s"]["early"]["n"] == 2 and summary["s"]["early"]["median"] == 2.0
-    assert NOT_AVAILABLE == "n/a (window beyond the end)"
+    # the words of run's metric lines (from compute_metrics' note)
+    from fuzzycosim.orchestrator.metrics import compute_metrics
+    from fuzzycosim.orchestrator.structure import MetricSpec
+
+    t = np.linspace(0.0, 1.0, 11)
+    late = MetricSpec(name="late", kind="rms", variable="y", start=5.0, end=6.0)
+    note = compute_metrics([late], {"time": t, "y": t})["late"]["note"]
+    assert NOT_AVAILABLE == f"n/a ({note})"
 
 
 # ---------------------------------------------------------------------- progress
@@ -271,14 +278,17 @@ def test_build_says_each_fmu_as_it_is_built(tmp_path: Path, caplog: pytest.LogCa
 
     seen = []
     with caplog.at_level(logging.INFO, logger="fuzzycosim.progress"):
-        build_all(tmp_path, only=["ReferenceGenerator"], on_result=lambda r: seen.append((r.name, r.rebuilt)))
+        build_all(tmp_path, only=["ReferenceGenerator"])
         first = [r.getMessage() for r in caplog.records]
         caplog.clear()
         build_all(tmp_path, only=["ReferenceGenerator"], on_result=lambda r: seen.append((r.name, r.rebuilt)))
+        assert not caplog.records  # up to date: nothing said
+        build_all(tmp_path, only=["ReferenceGenerator"], force=True,
+                  on_result=lambda r: seen.append((r.name, r.rebuilt)))
     assert first[0] == f"building 1 FMU (FMI 2.0) into {tmp_path}"
-    assert first[1].startswith("  built ReferenceGenerator")
-    assert not caplog.records  # up to date: nothing said
-    assert seen == [("ReferenceGenerator", True), ("ReferenceGenerator", False)]
+    assert first[1].startswith("  built ReferenceGenerator ")
+    assert [r.getMessage() for r in caplog.records] == [first[0]]  # the caller reports each FMU itself
+    assert seen == [("ReferenceGenerator", False), ("ReferenceGenerator", True)]
 
 
 # ---------------------------------------------------------------------- Python API
