@@ -461,6 +461,45 @@ def _intact_and_ok(folder: str = "runs/pendulum-ffb") -> Callable[[Path], str | 
     return check
 
 
+def _planted_design(link_folder: bool = False) -> Callable[[Path, Context], list[str]]:
+    """``design`` of a YAML system into ``ws/build`` whose design record (or design folder)
+    is a planted link to the victim."""
+    def make(ws: Path, ctx: Context) -> list[str]:
+        (ws / VICTIM).write_text(VICTIM_TEXT)
+        (ws / "victim-dir").mkdir()
+        p = _yaml(ws, ctx, "d.yaml", lambda s: re.sub(r"^name: .*$", "name: linked-design", s, flags=re.M))
+        (ws / "build").mkdir()
+        if link_folder:
+            (ws / "build" / "design").symlink_to(ws / "victim-dir")
+        else:
+            (ws / "build" / "design").mkdir()
+            (ws / "build" / "design" / "linked-design.json").symlink_to(ws / VICTIM)
+        return ["design", str(p), "--build-dir", str(ws / "build")]
+    return make
+
+
+def _planted_export(ws: Path, ctx: Context) -> list[str]:
+    """``export`` of a YAML system whose generated sources (``model.py``, ``__init__.py``)
+    and packed system (``system.ssp``, written through ``system.ssp.part``) are planted links."""
+    (ws / VICTIM).write_text(VICTIM_TEXT)
+    (ws / "victim-dir").mkdir()
+    name = f"linked-export-{os.getpid()}"
+    p = _yaml(ws, ctx, "e.yaml", lambda s: re.sub(r"^name: .*$", f"name: {name}", s, flags=re.M))
+    src = ctx.build / "export" / (name.replace("-", "_") + "_loop")
+    shutil.rmtree(src, ignore_errors=True)
+    src.mkdir(parents=True)
+    for f in ("model.py", "__init__.py", "system.ssp", "system.ssp.part"):
+        (src / f).symlink_to(ws / VICTIM)
+    return ["export", str(p), "--build-dir", str(ctx.build), "--out", str(ws / "loops")]
+
+
+def _export_ok(ws: Path) -> str | None:
+    problem = _victim_intact(ws)
+    if problem:
+        return problem
+    return None if list((ws / "loops").glob("*.fmu")) else "no exported FMU in loops/"
+
+
 def _sweep_argv(ctx: Context, *extra: str) -> list[str]:
     return ["sweep", "pendulum-ffb", "--param", "plant.m=0.1:0.12:2", "--stop", "0.01", "--workers", "1",
             "--no-progress",
@@ -665,6 +704,12 @@ CASES: list[Case] = [
          _planted("runs", folder="sweep", target_dir=True,
                   command=lambda ctx: _sweep_argv(ctx, "--trajectories")),
          text="is a symbolic link", check=_victim_intact),
+    Case("planted link design record -> a victim file", "confinement", _planted_design(), rc=0,
+         check=lambda ws: _victim_intact(ws) or _check_ok_inside("build/design/linked-design.json")(ws)),
+    Case("planted link design/ -> a victim folder", "confinement", _planted_design(link_folder=True),
+         text="design folder .*design is a symbolic link", check=_victim_intact),
+    Case("planted links in export's sources and packed system -> a victim file", "confinement", _planted_export,
+         rc=0, check=_export_ok, max_rss_mb=600),
     # --- resources
     Case("1 GiB zip bomb in an .ssp", "resources", _zip_bomb, text="compression ratio above 200", max_rss_mb=300),
     Case("200,000-entry archive", "resources", _many_entries, text="2000[0-9][0-9] entries .limit 20000.",

@@ -14,6 +14,7 @@ import errno
 import json
 import os
 import stat
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +28,19 @@ from fuzzycosim.orchestrator.safeio import (
     write_atomic,
 )
 
-__all__ = ["FolderInUseError", "RunFolder", "UnsafePathError", "make_folder", "open_new", "read_limited",
-           "write_json_atomic"]
+__all__ = ["FolderInUseError", "RunFolder", "UnsafePathError", "make_folder", "on_running", "open_new",
+           "read_limited", "write_json_atomic"]
 
 LOCK_NAME = ".lock"
+
+_ON_RUNNING: list[Callable[[Path], None]] = []
+
+
+def on_running(hook: Callable[[Path], None]) -> None:
+    """Call ``hook(folder)`` whenever a run folder's ``run.json`` says ``running``
+    (:mod:`fuzzycosim.supervisor` learns the folder of the run it watches)."""
+    if hook not in _ON_RUNNING:
+        _ON_RUNNING.append(hook)
 
 
 class FolderInUseError(OrchestratorError):
@@ -126,8 +136,8 @@ class RunFolder:
                 (self.path / name).unlink(missing_ok=True)
 
     def write_record(self, info: dict[str, Any]) -> None:
-        """Write ``run.json`` atomically (a record saying ``running`` is announced to a
-        supervising parent, :mod:`fuzzycosim.supervisor`, which records a crash there)."""
+        """Write ``run.json`` atomically (a record saying ``running`` is announced to the
+        :func:`on_running` hooks: a supervising parent records a crash there)."""
         path = self.path / "run.json"
         try:
             write_json_atomic(path, info)
@@ -136,9 +146,8 @@ class RunFolder:
                     path, json.dumps(info, indent=2, default=str) + "\n"):
                 raise
         if info.get("status") == "running":
-            from fuzzycosim.supervisor import note_folder
-
-            note_folder(self.path)
+            for hook in _ON_RUNNING:
+                hook(self.path)
 
     def release(self) -> None:
         """Release the lock (also released when the process ends)."""

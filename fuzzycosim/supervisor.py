@@ -180,8 +180,10 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
 
                 faulthandler.disable()  # the parent reports a crash in one line
             from fuzzycosim.orchestrator import fmu
+            from fuzzycosim.runfolder import on_running
 
             fmu.add_log_tap(note_log)
+            on_running(note_folder)
             status = body()
         except SystemExit as exc:
             status = exc.code if isinstance(exc.code, int) else 1

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .safeio import make_folder, open_new, write_atomic
+
 __all__ = ["INPUT_SIGNALS", "crosscheck_dir", "input_table", "input_table3", "simulate_in_child", "write_crosscheck"]
 
 STOP, STEP = 0.5, 1e-3
@@ -108,7 +110,7 @@ def _cell(values: np.ndarray) -> str:
 
 
 def _write_csv3(path: Path, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
-    with open(path, "w", encoding="utf-8") as fh:
+    with open_new(path, "w", encoding="utf-8") as fh:
         fh.write(",".join(["time", *columns]) + "\n")
         for k in range(t.size):
             fh.write(",".join([repr(float(t[k])), *(_cell(v[k]) for v in columns.values())]) + "\n")
@@ -193,7 +195,7 @@ def simulate_in_child(fmu: Path, in_csv: Path | None, out_csv: Path, fmi_version
 
 def _write_csv(path: Path, table: np.ndarray) -> None:
     names = table.dtype.names
-    with open(path, "w", encoding="utf-8") as fh:
+    with open_new(path, "w", encoding="utf-8") as fh:
         fh.write(",".join(names) + "\n")
         for row in table:
             fh.write(",".join(repr(float(row[n])) for n in names) + "\n")
@@ -205,13 +207,17 @@ def write_crosscheck(fmu_dir: Path, out: Path, fmi_version: str = "2.0") -> list
     from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 
     base = crosscheck_dir(out, fmi_version=fmi_version)
+    for part in (*reversed(base.relative_to(out).parents), base.relative_to(out)):  # no link on the way
+        make_folder(out / part, "cross-check folder")
     reports = []
     for fmu in sorted(fmu_dir.glob("*.fmu")):
         name = fmu.stem
         d = base / name
-        if d.exists():
+        if d.is_symlink() or d.is_file():  # a planted link is removed, its target untouched
+            d.unlink()
+        elif d.exists():
             shutil.rmtree(d)
-        d.mkdir(parents=True)
+        make_folder(d, "cross-check folder")
         shutil.copy2(fmu, d / fmu.name)
         in_csv, n_inputs = None, 0
         if fmi_version == "2.0":
@@ -229,21 +235,19 @@ def write_crosscheck(fmu_dir: Path, out: Path, fmi_version: str = "2.0") -> list
             t_end = float(fh.readlines()[-1].split(",")[0])
         if t_end < STOP - STEP / 2:
             raise RuntimeError(f"{name}: the reference run ended at {t_end:g} s before {STOP:g} s")
-        (d / f"{name}_ref.opt").write_text(
-            f"StepSize,{STEP!r}\nStartTime,0.0\nStopTime,{STOP!r}\nRelTol,1e-06\n", encoding="utf-8"
-        )
+        write_atomic(d / f"{name}_ref.opt", f"StepSize,{STEP!r}\nStartTime,0.0\nStopTime,{STOP!r}\nRelTol,1e-06\n")
         how = ("fmpy.simulate_fmu" if fmi_version == "2.0" else
                "fmpy's FMU3Slave (fmi3DoStep at every step; arrays as space-separated values in one cell)")
-        (d / "ReadMe.txt").write_text(
+        write_atomic(
+            d / "ReadMe.txt",
             f"{name}: FMI {fmi_version} co-simulation FMU of the fuzzycosim project.\n"
             f"Reference result: {how}, step {STEP} s, stop {STOP} s, inputs from "
             f"{name}_in.csv (held over each step) where present, all outputs recorded at every step.\n"
             "Needs CPython 3.11 with numpy and scipy (see resources/requirements.txt). The binary is the\n"
             "project's own FMU runtime: in a Python host it uses the host's interpreter, in any other host\n"
             "it loads the libpython named in resources/runtime.cfg (no environment variable is needed).\n",
-            encoding="utf-8",
         )
         problems = validate_test_fmu(str(d))
         reports.append({"fmu": name, "dir": str(d), "problems": problems, "inputs": n_inputs})
-    (base / "report.json").write_text(json.dumps(reports, indent=2) + "\n")
+    write_atomic(base / "report.json", json.dumps(reports, indent=2) + "\n")
     return reports

@@ -43,6 +43,7 @@ from .archive import safe_extract
 from .binding import BoundSystem
 from .errors import SystemStructureError
 from .fmu import fmi3_elements
+from .safeio import make_folder, open_new
 from .structure import Component, Connection, MetricSpec, PlotSpec, Study, SystemStructure, _local_path
 
 __all__ = [
@@ -324,13 +325,13 @@ def write_ssp(
             # --parameterSet) apply the whole system's parameters
             files[ssv_arc] = write_ssv(system.name, {k: (types[k], v) for k, v in values.items()})
     ssd = write_ssd(system, mds, sources, ssvs)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(out.parent, "output folder")
     tmp = out.with_suffix(".ssp.part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+    with open_new(tmp, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as zf:  # a link there: removed
         zf.writestr("SystemStructure.ssd", ssd)
         for arc, data in sorted(files.items()):
             zf.writestr(arc, data)
-    tmp.replace(out)
+    tmp.replace(out)  # replaces a link at out, never follows it
     return SspPackage(out, ssd)
 
 

@@ -25,6 +25,7 @@ from fuzzycosim.controllers import (
 )
 from fuzzycosim.fmus.inverted_pendulum.dynamics import PendulumParams, f_and_g
 from fuzzycosim.fmus.two_link_arm.dynamics import ArmParams, coriolis, gravity, mass_matrix
+from fuzzycosim.orchestrator.safeio import make_folder, read_limited, write_atomic
 from fuzzycosim.orchestrator.structure import safe_name
 
 __all__ = ["RECIPES", "design_system", "design_path", "load_design", "pendulum_hinf", "theorem3_wa_bound"]
@@ -399,8 +400,11 @@ def design_system(
     digest = _digest(spec | {"recipe": recipe}, plant_params)
     path = design_path(system_name, build_dir)
     if not force and path.exists():
-        stored = json.loads(path.read_text())
-        if stored.get("digest") == digest:
+        try:
+            stored = json.loads(read_limited(path, 64 << 20, error=ValueError))
+        except ValueError:  # unreadable, not a regular file or not JSON: designed again
+            stored = {}
+        if isinstance(stored, dict) and stored.get("digest") == digest:
             return stored
     result = RECIPES[recipe](spec, plant_params)
     record = {
@@ -410,8 +414,9 @@ def design_system(
         "parameters": result["parameters"],
         "report": result["report"],
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(record, indent=2) + "\n")
+    path.parent.parent.mkdir(parents=True, exist_ok=True)  # the build folder (a link the user chose is fine)
+    make_folder(path.parent, "design folder")
+    write_atomic(path, json.dumps(record, indent=2) + "\n")  # a link planted there is replaced, not followed
     logger.info("design of %s written to %s", system_name, path)
     return record
 
