@@ -901,7 +901,7 @@ def make_context(build: Path) -> Context:
                    build_crasher(build / "test-fmus" / "pythonfmu", runtime="pythonfmu"))
 
 
-def build_crasher(out: Path, runtime: str = "fuzzycosim") -> Path:
+def build_crasher(out: Path, runtime: str = "fuzzycosim", fmi_version: str = "2.0") -> Path:
     """The Crasher test FMU (``tests/fmus/crasher``) built into ``out`` (incremental)."""
     import importlib.util
 
@@ -912,7 +912,8 @@ def build_crasher(out: Path, runtime: str = "fuzzycosim") -> Path:
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return build_fmu(FmuSource("crasher", module.CrasherSlave, here), out, runtime=runtime).path
+    return build_fmu(FmuSource("crasher", module.CrasherSlave, here), out, runtime=runtime,
+                     fmi_version=fmi_version).path
 
 
 def _limits(fsize: int | None, ignore_sigint: bool = False, group: bool = False) -> Callable[[], None] | None:
