@@ -972,7 +972,7 @@ class Execution:
         if self._closed:
             return
         for c in self._comps.values():  # final values of the outputs no connection reads
-            if c.stale and not c.inst.fatal:
+            if c.stale and not (c.inst.fatal or c.inst.errored):
                 try:
                     self._read_cold(c)
                 except FMUError as exc:

@@ -419,6 +419,7 @@ class FmuInstance:
             ) from None
         self.quirks = image.quirks
         self.fatal = False
+        self.errored = False  # a call returned fmi2Error: only free and reset are allowed after it
         self._library_loaded = True  # fmpy loads the library in the slave's constructor
         self._instantiated = False
         self._stepping = False  # initialization ended: stepping and terminating allowed
@@ -499,6 +500,8 @@ class FmuInstance:
         """Raise the FMUError of a call that returned ``status`` (> fmi2Warning)."""
         if status >= 4:
             self.fatal = True
+        elif status == 3:
+            self.errored = True
         raise FMUError(self.name, function, status, self.time, self.log)
 
     def check_usable(self, function: str) -> None:
@@ -529,13 +532,15 @@ class FmuInstance:
     def reset(self) -> None:
         """``fmi2Reset``: back to the state after instantiation."""
         self._named_call("reset")
+        self.errored = False
         self._terminated = False
         self._stepping = False
 
     def terminate(self) -> None:
         """``fmi2Terminate``, if the FMI state machine allows it: only after initialization
-        ended (an instance that failed in initialization mode is freed, not terminated)."""
-        if self._instantiated and self._stepping and not self._terminated and not self.fatal:
+        ended and no call returned ``fmi2Error`` or ``fmi2Fatal`` (such an instance is freed,
+        not terminated)."""
+        if self._instantiated and self._stepping and not self._terminated and not (self.fatal or self.errored):
             self._terminated = True
             self._named_call("terminate")
 

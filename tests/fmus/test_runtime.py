@@ -54,6 +54,23 @@ def test_exception_in_step_is_error_with_type_message_and_frame(faulty: Path) ->
     again.free()
 
 
+def test_after_an_error_the_instance_is_freed_not_terminated(faulty: Path) -> None:
+    """FMI 2.0 allows only free and reset after fmi2Error: the host side does not call
+    fmi2Terminate then (the runtime would refuse it with a second error line)."""
+    inst = _started(faulty, "err_free")
+    x = inst.make_real_port(["x"], "test")
+    x.write([13.0])
+    with pytest.raises(FMUError):
+        inst.do_step(0.0, 1e-3)
+    assert inst.errored and not inst.fatal
+    n = len(inst.log)
+    inst.terminate()  # skipped: no call reaches the FMU
+    assert len(inst.log) == n and not any("fmi2Terminate" in m for m in inst.log)
+    inst.reset()  # reset is allowed and leaves the error state
+    assert not inst.errored
+    inst.free()
+
+
 def test_keyboard_interrupt_is_handed_back_to_the_host(faulty: Path) -> None:
     inst = _started(faulty, "intr")
     inst.make_real_port(["x"], "test").write([7.0])
