@@ -719,6 +719,7 @@ def export_loop(name: str | Path | SystemStructure, build_dir: Path, out_dir: Pa
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     cls = getattr(module, f"{model}Slave")
-    return build_fmu(FmuSource(folder, cls, make_folder(out_dir, "output folder")), out_dir, force=True).path
+    make_folder(out_dir, "output folder")
+    return build_fmu(FmuSource(folder, cls, src_dir), out_dir, force=True).path
 
 

@@ -1208,7 +1208,25 @@ static int fast_value(Instance *in, FastCursor *cur, fcs_vr vr, double *value_ou
     return 1;
 }
 
+/* A slave holding resources outside the process's memory (the exported loop's temporary
+ * folder) releases them through its optional release() method here: fmi2FreeInstance may
+ * come without fmi2Terminate, and a C host never finalizes the interpreter, so neither the
+ * slave's collection nor an exit handler is certain to run. Errors are ignored (GIL held). */
+static void release_slave(Instance *in) {
+    if (!in->slave) return;
+    PyObject *fn = py.GetAttrString(in->slave, "release");
+    if (!fn) {
+        py.ErrClear();
+        return;
+    }
+    PyObject *r = py.CallFunctionObjArgs(fn, NULL);
+    if (r) py.DecRef(r);
+    else py.ErrClear();
+    py.DecRef(fn);
+}
+
 static void drop_slave(Instance *in) {
+    release_slave(in);
     drop_fast(in);
     clear_ref(&in->m_do_step);
     clear_ref(&in->m_get_real);

@@ -155,3 +155,31 @@ def test_loop_instances_leave_no_temporary_folder(tmp_path: Path, fmu_dir: Path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "live 1" in proc.stdout
     assert list(private.iterdir()) == []
+
+
+
+def test_loop_freed_without_terminate_in_a_c_host_leaves_no_folder(tmp_path: Path, fmu_dir: Path) -> None:
+    """A C host (empty environment, its own TMPDIR) runs the exported loop and frees it
+    without fmi2Terminate: the runtime calls the slave's ``release`` at fmi2FreeInstance, so
+    the temporary folder is gone although a C host never runs Python's exit handlers."""
+    import shutil
+
+    import fmpy
+
+    from fuzzycosim.orchestrator.archive import safe_extract
+
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc is not installed")
+    exe = tmp_path / "fmi_host"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(exe),
+                    str(ROOT / "tests" / "host" / "fmi_host.c"), "-ldl", "-lm", "-lpthread"],
+                   check=True, capture_output=True)
+    fmu = export_loop(_write(tmp_path, "my-pendulum"), fmu_dir.parent, tmp_path / "out")
+    md = fmpy.read_model_description(str(fmu))
+    unzip = safe_extract(fmu, tmp_path / "unzip")
+    private = tmp_path / "tmp"
+    private.mkdir()
+    proc = subprocess.run([str(exe), "free", str(unzip), md.coSimulation.modelIdentifier, md.guid, "20"],
+                          env={"TMPDIR": str(private)}, capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0 and "freed" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert list(private.iterdir()) == []

@@ -23,6 +23,10 @@
  *       callback struct: each must be refused; after a refusal only fmi2Reset (or free)
  *       works, and after fmi2Reset the instance runs again. Prints "order ok".
  *
+ *   fmi_host free FMU N_STEPS
+ *       instantiate, initialize, N steps, then fmi2FreeInstance without fmi2Terminate (as a
+ *       host that abandons a run does) and dlclose. Prints "freed".
+ *
  * Exit status 0 only if every call returned what was expected.
  */
 #include <dlfcn.h>
@@ -201,6 +205,18 @@ static int cmd_reload(char **argv, int argc) {
     return 1;
 }
 
+static int cmd_free(char **argv, int argc) {
+    if (argc < 4) return 0;
+    Fmu f;
+    if (!load(&f, argv[0], argv[1], argv[2])) return 0;
+    fmi2Component c = start(&f, "free", 1.0);
+    if (!c || !steps(&f, c, atoi(argv[3]), 1e-3)) return 0;
+    f.free_instance(c);
+    if (!unload(&f)) return 0;
+    printf("freed\n");
+    return 1;
+}
+
 static int cmd_error(char **argv, int argc) {
     Fmu f;
     if (argc < 5 || !load(&f, argv[0], argv[1], argv[2])) return 0;
@@ -353,6 +369,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(cmd, "multi")) ok = cmd_multi(rest, n);
     else if (!strcmp(cmd, "threads")) ok = cmd_threads(rest, n);
     else if (!strcmp(cmd, "order")) ok = cmd_order(rest, n);
+    else if (!strcmp(cmd, "free")) ok = cmd_free(rest, n);
     else {
         fprintf(stderr, "unknown command %s\n", cmd);
         return 2;
