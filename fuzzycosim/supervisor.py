@@ -175,10 +175,10 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
         status = 70
         try:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-            if not debug:
+            if debug:  # the Python stack of a crash as well (the parent reports it in one line)
                 import faulthandler
 
-                faulthandler.disable()  # the parent reports a crash in one line
+                faulthandler.enable(file=sys.stderr, all_threads=False)
             from fuzzycosim.orchestrator import fmu
             from fuzzycosim.runfolder import on_running
 
@@ -204,11 +204,12 @@ def supervise(body: Callable[[], int], debug: bool = False) -> int:
     if at is not None:
         print(f"fuzzycosim: error: the simulation process {words}{at}; run.json says crashed "
               f"({folder / 'run.json'})", file=sys.stderr)
-    elif crashed:
-        print(f"fuzzycosim: error: the process {words}", file=sys.stderr)
+    elif crashed or (os.WIFEXITED(status) and code not in _OWN_STATUSES and code < 128):
+        print(f"fuzzycosim: error: the simulation process {words}", file=sys.stderr)
     return code
 
 
+_OWN_STATUSES = (0, 1, 2, 70, 130, 141)  # what the command itself ends with (128 + signal aside)
 _SI_KERNEL = 0x80  # si_code of a signal the kernel generated (a terminal's Ctrl-C to its foreground group)
 
 
