@@ -942,15 +942,20 @@ def _spawn(argv: list[str], ws: Path, tmp: Path, fsize: int | None, log: str = "
 
 
 def _peak_rss_mb(pid: int) -> float:
-    """The process's peak resident memory so far (``VmHWM``; ``ru_maxrss`` would include
-    the parent's size at ``fork``), MB."""
+    """The peak resident memory so far (``VmHWM``; ``ru_maxrss`` would include the parent's
+    size at ``fork``) of the process and its descendants (``fuzzycosim run`` simulates in a
+    child it supervises, a sweep its local workers): the largest of them, MB."""
+    peak = 0.0
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
+                peak = int(line.split()[1]) / 1024
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            for child in (task / "children").read_text().split():
+                peak = max(peak, _peak_rss_mb(int(child)))
     except (OSError, ValueError, IndexError):
         pass
-    return 0.0
+    return peak
 
 
 def _wait(p: subprocess.Popen, timeout: float) -> tuple[int, float]:
