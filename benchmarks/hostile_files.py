@@ -180,14 +180,24 @@ def _whole_rows(path: Path) -> str | None:
 
 
 # ---------------------------------------------------------------------- cases
+def _renamed(name: str) -> Callable[[str], str]:
+    """The packed system renamed to ``name``: the SSD's identifier and the study
+    annotation's ``name``, which the reader prefers (the run folder is named after it)."""
+    def rewrite(s: str) -> str:
+        out = s.replace('name="pendulum_ffb"', f'name="{name}"').replace('"name": "pendulum-ffb"', f'"name": "{name}"')
+        assert out != s, "the packed system's name was not found"
+        return out
+    return rewrite
+
+
 def _name_escape(ws: Path, ctx: Context) -> list[str]:
-    p = _rewrite_ssp(ctx, ws / "escape.ssp", lambda s: s.replace('name="pendulum-ffb"', 'name="../../escaped"'))
+    p = _rewrite_ssp(ctx, ws / "escape.ssp", _renamed("../../escaped"))
     return _run(ctx, str(p))
 
 
 def _name_absolute(ws: Path, ctx: Context) -> list[str]:
     target = ws.parent / "absolute-escape"
-    p = _rewrite_ssp(ctx, ws / "abs.ssp", lambda s: s.replace('name="pendulum-ffb"', f'name="{target}"'))
+    p = _rewrite_ssp(ctx, ws / "abs.ssp", _renamed(str(target)))
     return _run(ctx, str(p))
 
 

@@ -345,6 +345,9 @@ def _parameter_value(value: Any, where: str) -> float | int | bool | str:
             exact = int(value)
         except ValueError:  # more digits than int() takes
             raise SystemStructureError(f"{where}: {text[:20]}... is too long a number") from None
+        if not -(2**63) <= exact < 2**64:  # beyond every FMI integer type (Int64, UInt64) and a float's range
+            raise SystemStructureError(f"{where}: {(text or str(value))[:20]}... is too large a number "
+                                       "(no FMI integer type holds it)")
         if abs(exact) > 2**53:
             return exact
     if isinstance(value, str):
