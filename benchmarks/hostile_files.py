@@ -618,7 +618,7 @@ step_size: 0.001
 components:
   crash:
     fmu: Crasher.fmu
-    parameters: {{mode: {mode}, chatter: {chatter}}}
+    parameters: {{mode: {mode}, chatter: {chatter}, x: 0.0}}
 connections: []
 record: ["crash.*"]
 """

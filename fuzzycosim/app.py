@@ -402,10 +402,11 @@ def run_study(
     _check_sets(bound, sets or {})
     loose = {ref: {"start": v, "from": where} for ref, (v, where) in bound.unconnected_inputs().items()
              if ref not in (sets or {})}
-    if loose:
-        logger.warning("%s: %d input%s connected to nothing, held at the start value: %s", system.name,
-                       len(loose), " is" if len(loose) == 1 else "s are",
-                       ", ".join(f"{r} = {d['start']}" for r, d in loose.items()))
+    silent = {r: d for r, d in loose.items() if d["from"] == "FMU default"}  # not set by the system file
+    if silent:
+        logger.warning("%s: %d input%s connected to nothing, held at the FMU's start value: %s", system.name,
+                       len(silent), " is" if len(silent) == 1 else "s are",
+                       ", ".join(f"{r} = {d['start']}" for r, d in silent.items()))
     execution = Execution(
         system, fmu_dir, step_size=step, stop_time=stop, algorithm=algorithm,
         parameter_overrides=overrides, init_tolerance=init_tolerance,

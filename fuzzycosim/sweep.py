@@ -758,7 +758,8 @@ def plot_sweep(rows: list[dict[str, Any]], spec: SweepSpec, path: Path, metric_n
     ok = [r for r in rows if r["status"] == "ok"]
     missing = [m for m in metric_names if ok and all(r.get(m) is None for r in ok)]
     for m in missing:
-        logger.warning("sweep: metric %s left out of the summary plot: %s", m, NOT_AVAILABLE)
+        # the summary table says n/a for it already; the plot's omission is a detail
+        logger.info("sweep: metric %s left out of the summary plot: %s", m, NOT_AVAILABLE)
     metric_names = [m for m in metric_names if m not in missing]
     if not ok or not metric_names:
         return None

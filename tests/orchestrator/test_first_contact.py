@@ -214,7 +214,7 @@ def test_run_warns_about_and_records_unconnected_inputs(capsys: pytest.CaptureFi
                           "--build-dir", str(fmu_dir.parent)], capsys)
     assert rc == 0, err
     warned = [r.getMessage() for r in caplog.records if "connected to nothing" in r.getMessage()]
-    assert warned == ["loose-pendulum: 1 input is connected to nothing, held at the start value: "
+    assert warned == ["loose-pendulum: 1 input is connected to nothing, held at the FMU's start value: "
                       "plant.disturbance = 0.0"]
     info = json.loads((tmp_path / "o" / "run.json").read_text())
     assert info["unconnected_inputs"] == {"plant.disturbance": {"start": "0.0", "from": "FMU default"}}
@@ -366,3 +366,26 @@ def test_crosscheck_says_what_it_does(tmp_path: Path, fmu_dir: Path, caplog: pyt
     assert said[0].startswith("cross-check (FMI 2.0): a ") and "of each of 1 FMUs" in said[0]
     assert said[1].startswith("  [ 1/1] ReferenceGenerator") and said[1].endswith("ok")
     assert reports[0]["problems"] == []
+
+
+def test_an_unconnected_input_the_file_sets_is_recorded_not_warned(capsys: pytest.CaptureFixture[str],
+                                                                   tmp_path: Path, fmu_dir: Path,
+                                                                   caplog: pytest.LogCaptureFixture) -> None:
+    """An input the system file gives a value on purpose is no silent default: run.json
+    records it, the run does not warn."""
+    data = yaml.safe_load((systems_dir() / "pendulum-ffb.yaml").read_text(encoding="utf-8"))
+    data.update(name="set-pendulum", connections=[c for c in data["connections"] if "disturbance" not in str(c)])
+    for key in ("design", "plots", "metrics"):
+        data.pop(key, None)
+    data["components"].pop("disturbance")
+    data["components"]["plant"].setdefault("parameters", {})["disturbance"] = 0.25
+    data["record"] = ["plant.*"]
+    path = tmp_path / "set.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    with caplog.at_level(logging.WARNING, logger="fuzzycosim"):
+        rc, _, err = run(["run", str(path), "--stop", "0.01", "--no-progress", "--out", str(tmp_path / "o"),
+                          "--build-dir", str(fmu_dir.parent)], capsys)
+    assert rc == 0, err
+    assert not [r for r in caplog.records if "connected to nothing" in r.getMessage()]
+    info = json.loads((tmp_path / "o" / "run.json").read_text())
+    assert info["unconnected_inputs"] == {"plant.disturbance": {"start": "0.25", "from": "system file"}}
