@@ -101,6 +101,7 @@ def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
     def unknown_vr(inst) -> None:  # noqa: ANN001
         import ctypes
 
+        inst.enter_initialization_mode()  # FMI 2.0 allows fmi2GetReal from initialization mode on
         f = inst._fmu
         vr = (ctypes.c_uint * 1)(len(md.modelVariables) + 10)
         buf = (ctypes.c_double * 1)()
@@ -133,13 +134,14 @@ def cases_for(img) -> list[tuple[str, Callable, str]]:  # noqa: ANN001
 
     cases += [
         ("fmi2GetFMUstate before initialization, restored, initialized again", state_before_init, "held"),
-        ("fmi2DoStep before initialization", step_before_init, "before initialization"),
-        ("fmi2ExitInitializationMode without enter", exit_without_enter, "without fmi2Enter"),
-        ("fmi2EnterInitializationMode twice", enter_twice, "out of order"),
+        ("fmi2DoStep before initialization", step_before_init, "initialization has not begun"),
+        ("fmi2ExitInitializationMode without enter", exit_without_enter,
+         "fmi2ExitInitializationMode: not allowed while the instance is instantiated"),
+        ("fmi2EnterInitializationMode twice", enter_twice, "not allowed while the instance is in initialization mode"),
         ("fmi2SetReal on an output", set_output, "cannot be set"),
         ("fmi2GetReal of an unknown value reference", unknown_vr, "does not exist"),
         ("fmi2SetReal of a fixed parameter after initialization", fixed_after_init, "fixed"),
-        ("fmi2DoStep after fmi2Terminate", step_after_terminate, "after fmi2Terminate"),
+        ("fmi2DoStep after fmi2Terminate", step_after_terminate, "not allowed while the instance is terminated"),
     ]
     return cases
 

@@ -899,6 +899,7 @@ typedef struct {
     unsigned magic;
     PyObject *state;
     PyObject *bytes; /* serialized form, made when its size is asked */
+    int lifecycle;   /* FCS_ST_INSTANTIATED or FCS_ST_INIT when taken before stepping; else 0 */
 } State;
 
 static void emit(Instance *in, fcs_Status status, const char *category, const char *msg) {
@@ -1786,6 +1787,9 @@ static fcs_Status core_get_state(void *c, const char *fn, void **FMUstate) {
         st->magic = FCS_STATE_MAGIC;
     }
     st->state = obj;
+    /* a state taken before initialization ended brings the instance back there (the model's
+     * own state is that of an instance not yet initialized) */
+    st->lifecycle = in->state & (FCS_ST_INSTANTIATED | FCS_ST_INIT);
     *FMUstate = st;
     flush_log(in);
     LEAVE(FCS_OK);
@@ -1800,6 +1804,7 @@ static fcs_Status core_set_state(void *c, const char *fn, void *FMUstate) {
     if (s < FCS_ERROR) { /* back where the instance was before a failed step or an error */
         int back = in->state == FCS_ST_ERROR ? in->prev_state : in->state;
         in->state = back == FCS_ST_STEP_FAILED || back == FCS_ST_ERROR || !back ? FCS_ST_STEP : back;
+        if (st->lifecycle) in->state = st->lifecycle;
     }
     LEAVE(s);
 }
