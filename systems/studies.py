@@ -134,7 +134,7 @@ def format_ratio_table(study: Study, rows: list[dict[str, Any]]) -> str:
     """Markdown table of :func:`ratio_rows`, with its heading and how it was made."""
     keys = list(rows[0])
     lines = [f"<!-- written by python -m fuzzycosim.systems.studies from docs/studies/{study.name}.csv -->",
-             f"**{study.title}** (`systems/sweeps/{study.name}.yaml`)", "",
+             f"**{study.title}** (bundled sweep `{study.name}`)", "",
              "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     lines += ["| " + " | ".join(str(r[k]) for k in keys) + " |" for r in rows]
     return "\n".join(lines) + "\n"

@@ -45,5 +45,10 @@ def test_infeasible_design_is_one_line_error(tmp_path: Path, capsys: pytest.Capt
     rc = main(["design", str(path), "--build-dir", str(tmp_path)])
     err = capsys.readouterr().err
     assert rc == 2
-    assert err.startswith("fuzzycosim: error:") and "infeasible" in err
-    assert err.count("\n") == 1 and "Traceback" not in err
+    # the progress announcement of the design ("<system>: designing the gains ..."), then
+    # the error as one line
+    lines = err.splitlines()
+    errors = [line for line in lines if line.startswith("fuzzycosim: error:")]
+    assert len(errors) == 1 and lines[-1] == errors[0] and "infeasible" in errors[0]
+    assert all(line.startswith("pendulum-ffb-variant: designing") for line in lines[:-1]), lines
+    assert "Traceback" not in err
