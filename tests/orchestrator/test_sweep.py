@@ -441,7 +441,7 @@ def test_workers_without_the_checkout_run_every_system_and_the_studies(stripped_
     address = stripped_cluster["address"]
     py = sys.executable
     studies = [
-        ("all", [*available_systems(), "--stop", "0.02"], 18),
+        ("all", [*available_systems(), "--stop", "0.02"], len(available_systems())),
         ("arm", ["--spec", str(ROOT / "systems" / "sweeps" / "arm-robustness.yaml"), "--samples", "2",
                  "--stop", "0.3"], 4),
         ("car", ["--spec", str(ROOT / "systems" / "sweeps" / "car-noise.yaml"), "--seeds", "1..2", "--stop", "0.05",
