@@ -21,18 +21,19 @@ from pathlib import Path, PurePosixPath
 from .errors import SystemStructureError
 from .safeio import check_regular
 
-__all__ = ["ArchiveLimits", "safe_extract"]
+__all__ = ["ArchiveLimits", "env_int", "safe_extract"]
 
 _MiB = 1 << 20
 
 
-def _env_int(name: str, default: int) -> int:
+def env_int(name: str, default: int) -> int:
+    """A positive whole-number limit from the environment variable ``name``, else ``default``."""
     raw = os.environ.get(name)
     if raw is None or raw == "":
         return default
     try:
         value = int(float(raw))
-    except ValueError:
+    except (ValueError, OverflowError):
         raise SystemStructureError(f"environment variable {name}={raw!r} is not a number") from None
     if value <= 0:
         raise SystemStructureError(f"environment variable {name}={raw!r} must be > 0")
@@ -71,9 +72,9 @@ class ArchiveLimits:
         """The defaults, overridden by the ``FUZZYCOSIM_MAX_ARCHIVE_*`` environment variables."""
         d = cls()
         return cls(
-            max_bytes=_env_int("FUZZYCOSIM_MAX_ARCHIVE_BYTES", d.max_bytes),
-            max_entries=_env_int("FUZZYCOSIM_MAX_ARCHIVE_ENTRIES", d.max_entries),
-            max_ratio=_env_int("FUZZYCOSIM_MAX_ARCHIVE_RATIO", d.max_ratio),
+            max_bytes=env_int("FUZZYCOSIM_MAX_ARCHIVE_BYTES", d.max_bytes),
+            max_entries=env_int("FUZZYCOSIM_MAX_ARCHIVE_ENTRIES", d.max_entries),
+            max_ratio=env_int("FUZZYCOSIM_MAX_ARCHIVE_RATIO", d.max_ratio),
         )
 
 

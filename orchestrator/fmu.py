@@ -14,7 +14,6 @@ import hashlib
 import itertools
 import logging
 import math
-import os
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from fmpy.fmi2 import (
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import scratch
-from .archive import safe_extract
+from .archive import env_int, safe_extract
 from .errors import FMUError, SystemStructureError
 from .quirks import RuntimeQuirks, quirks_for
 from .safeio import check_regular
@@ -105,19 +104,6 @@ MAX_LOG_LINES = 1000
 MAX_LOG_LINE = 8192
 
 
-def _env_int(name: str, default: int) -> int:
-    raw = os.environ.get(name)
-    if raw is None or raw == "":
-        return default
-    try:
-        value = int(float(raw))
-    except (ValueError, OverflowError):
-        raise SystemStructureError(f"environment variable {name}={raw!r} is not a number") from None
-    if value <= 0:
-        raise SystemStructureError(f"environment variable {name}={raw!r} must be > 0")
-    return value
-
-
 def fmi3_elements(md: ModelDescription) -> dict[str, Element]:
     """Every scalar of an FMI 3.0 model description (arrays element by element), by name.
 
@@ -127,7 +113,7 @@ def fmi3_elements(md: ModelDescription) -> dict[str, Element]:
         An array whose start values do not match its shape.
     """
     out: dict[str, Element] = {}
-    limit = _env_int("FUZZYCOSIM_MAX_ARRAY_ELEMENTS", MAX_ARRAY_ELEMENTS)
+    limit = env_int("FUZZYCOSIM_MAX_ARRAY_ELEMENTS", MAX_ARRAY_ELEMENTS)
     total = 0
     for v in md.modelVariables:
         if v.causality == "independent":
