@@ -581,6 +581,19 @@ static void tried(char *list, size_t cap, const char *what, const char *why) {
  * one; else python3, python3.X and python on PATH (on Windows also the py launcher and the
  * PythonCore registry keys), the first that is recent enough and imports the FMU's
  * requirements. `note` says which one was taken when it is not the recorded one. */
+/* Try one candidate interpreter (argv, named `label` in messages): 1 when usable, with the
+ * note saying it is used; else its reason is added to `list`. */
+static int try_candidate(const char *const argv[], const char *label, const char *resources, Config *c,
+                         char *list, char *note, size_t notelen) {
+    char why[FCS_MAX_PATH + 256];
+    if (query_python(argv, resources, c, why, sizeof why)) {
+        snprintf(note, notelen, "the build interpreter is not usable; using %s (Python %s)", label, c->version);
+        return 1;
+    }
+    tried(list, 8192, label, why);
+    return 0;
+}
+
 static int find_python(Config *c, const char *resources, char *err, size_t errlen, char *note, size_t notelen) {
     char why[FCS_MAX_PATH + 256];
     const char *override = getenv("FUZZYCOSIM_PYTHON");
@@ -623,12 +636,7 @@ static int find_python(Config *c, const char *resources, char *err, size_t errle
             if (dup) continue;
             snprintf(seen[n_seen++], FCS_MAX_PATH, "%s", real);
             const char *argv[] = {exe, NULL};
-            if (query_python(argv, resources, c, why, sizeof why)) {
-                found = 1;
-                snprintf(note, notelen, "the build interpreter is not usable; using %s (Python %s)", exe, c->version);
-            } else {
-                tried(list, 8192, exe, why);
-            }
+            found = try_candidate(argv, exe, resources, c, list, note, notelen);
         }
     }
 #ifdef _WIN32
@@ -637,12 +645,7 @@ static int find_python(Config *c, const char *resources, char *err, size_t errle
         char py_exe[MAX_PATH];
         if (SearchPathA(NULL, "py.exe", NULL, MAX_PATH, py_exe, NULL)) {
             const char *argv[] = {py_exe, "-3", NULL};
-            if (query_python(argv, resources, c, why, sizeof why)) {
-                found = 1;
-                snprintf(note, notelen, "the build interpreter is not usable; using py -3 (Python %s)", c->version);
-            } else {
-                tried(list, 8192, "py -3", why);
-            }
+            found = try_candidate(argv, "py -3", resources, c, list, note, notelen);
         }
     }
     /* the registry: HKCU, then HKLM, Software\Python\PythonCore\3.X\InstallPath */
@@ -664,12 +667,7 @@ static int find_python(Config *c, const char *resources, char *err, size_t errle
             snprintf(exe, sizeof exe, "%s\\python.exe", dir);
             if (!is_executable(exe)) continue;
             const char *argv[] = {exe, NULL};
-            if (query_python(argv, resources, c, why, sizeof why)) {
-                found = 1;
-                snprintf(note, notelen, "the build interpreter is not usable; using %s (Python %s)", exe, c->version);
-            } else {
-                tried(list, 8192, exe, why);
-            }
+            found = try_candidate(argv, exe, resources, c, list, note, notelen);
         }
     }
     if (advapi) FreeLibrary(advapi);
